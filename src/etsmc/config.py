@@ -1,0 +1,181 @@
+"""Scenario files: a validated TOML description of one simulation.
+
+A scenario covers every parameter of plant, reference, disturbance, surface, observer,
+controller, trigger, integrator and metrics; every key is checked (unknown keys, types, ranges)
+and any problem is reported as a :class:`ScenarioError` whose message names the file, the key and
+the allowed values, in one line. The article's scenarios ship inside the package
+(``etsmc/scenarios/*.toml``) and are loaded by name.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from etsmc.controllers import ProposedController
+from etsmc.metrics import MetricsParams
+from etsmc.observers import AdaptiveObserver, NullObserver
+from etsmc.params import Positive
+from etsmc.signals import Signal
+from etsmc.surface import SurfaceParams
+from etsmc.triggers import EveryStep, Periodic
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; the message is one line naming file, key and problem."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Sinusoid(_Model):
+    """One term ``amplitude sin(frequency t + phase)``."""
+
+    amplitude: float
+    frequency: float = Field(ge=0.0, description="angular frequency, rad/s")
+    phase: float = Field(0.0, description="rad")
+
+
+class SignalSpec(_Model):
+    """A constant plus a sum of sinusoids."""
+
+    constant: float = 0.0
+    sinusoids: list[Sinusoid] = Field(default_factory=list)
+
+    def channel(self) -> tuple[float, list[tuple[float, float, float]]]:
+        return self.constant, [(s.amplitude, s.frequency, s.phase) for s in self.sinusoids]
+
+
+class SimulationSpec(_Model):
+    dt: Positive = 0.01
+    """Fixed step, s (Experiment 1: 0.01 s)."""
+    duration: Positive = 60.0
+    """Horizon, s (Experiment 1: 60 s)."""
+    integrator: Literal["euler", "rk4"] = "rk4"
+    """Plant integrator (the article does not name one)."""
+    max_error: Positive = 100.0
+    """Divergence bound on ``|E_x|`` and ``|E_y|``, m: the run stops beyond it."""
+
+    @model_validator(mode="after")
+    def _dt_within_duration(self):
+        if self.dt > self.duration:
+            raise ValueError(f"dt = {self.dt} must not exceed duration = {self.duration}")
+        return self
+
+
+class RobotSpec(_Model):
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """``q(0) = [x, y, theta]`` (m, m, rad)."""
+
+
+class ReferenceSpec(_Model):
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """``q_r(0)`` (m, m, rad)."""
+    v: SignalSpec = SignalSpec(constant=0.7)
+    """``v_r(t)``, m/s."""
+    omega: SignalSpec = SignalSpec(constant=0.6)
+    """``omega_r(t)``, rad/s."""
+
+
+class DisturbanceSpec(_Model):
+    d1: SignalSpec = SignalSpec()
+    """Disturbance on the linear velocity channel, m/s."""
+    d2: SignalSpec = SignalSpec()
+    """Disturbance on the angular velocity channel, rad/s."""
+
+    def signal(self) -> Signal:
+        return Signal.from_channels([self.d1.channel(), self.d2.channel()])
+
+
+ObserverSpec = Annotated[Union[AdaptiveObserver, NullObserver], Field(discriminator="kind")]
+ControllerSpec = Annotated[Union[ProposedController], Field(discriminator="kind")]
+TriggerSpec = Annotated[Union[EveryStep, Periodic], Field(discriminator="kind")]
+
+
+class Scenario(_Model):
+    """One simulation, as read from a scenario file."""
+
+    name: str = "scenario"
+    description: str = ""
+    simulation: SimulationSpec = SimulationSpec()
+    robot: RobotSpec = RobotSpec()
+    reference: ReferenceSpec = ReferenceSpec()
+    disturbance: DisturbanceSpec = DisturbanceSpec()
+    surface: SurfaceParams = SurfaceParams()
+    observer: ObserverSpec = AdaptiveObserver()
+    controller: ControllerSpec = ProposedController()
+    trigger: TriggerSpec = EveryStep()
+    metrics: MetricsParams = MetricsParams()
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with top-level sections (or ``"section.key"`` paths) replaced, re-validated."""
+        data = self.model_dump()
+        for path, value in changes.items():
+            keys = path.split(".")
+            node = data
+            for key in keys[:-1]:
+                node = node[key]
+            node[keys[-1]] = value
+        return Scenario.model_validate(data)
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped in the package."""
+    root = resources.files("etsmc") / "scenarios"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a scenario from a path, or by the name of a shipped scenario (``"exp1_case1"``)."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        if str(name_or_path) in shipped_scenarios():
+            res = resources.files("etsmc") / "scenarios" / f"{name_or_path}.toml"
+            return parse_scenario(res.read_text(), source=f"<shipped {name_or_path}>")
+        raise ScenarioError(f"{name_or_path}: no such file and no shipped scenario of that name "
+                            f"(shipped: {', '.join(shipped_scenarios())})")
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    return parse_scenario(text, source=str(path))
+
+
+def parse_scenario(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate TOML text; errors name ``source``."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: malformed TOML: {exc}") from None
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(f"{source}: {format_validation_error(exc)}") from None
+
+
+def format_validation_error(exc: ValidationError) -> str:
+    """One line per problem, joined by ``; ``: ``key.path: message (got value)``."""
+    parts = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"] if not _is_union_tag(p))
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif err["type"] == "union_tag_invalid":
+            msg = f"unknown kind; allowed: {err['ctx']['expected_tags']}"
+        got = err.get("input")
+        shown = "" if err["type"] in ("missing",) or isinstance(got, dict) else f" (got {got!r})"
+        parts.append(f"{loc or '<top>'}: {msg}{shown}")
+    return "; ".join(parts)
+
+
+def _is_union_tag(part) -> bool:
+    return isinstance(part, str) and part in {"adaptive", "none", "proposed", "every_step",
+                                              "periodic", "function-after[_dt_within_duration()]"}

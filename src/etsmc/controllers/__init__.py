@@ -1,0 +1,7 @@
+"""Controllers, one module each; :data:`CONTROLLERS` maps a scenario ``kind`` to its class."""
+
+from __future__ import annotations
+
+from etsmc.controllers.proposed import ProposedController
+
+CONTROLLERS = {cls.name: cls for cls in (ProposedController,)}

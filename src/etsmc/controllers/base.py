@@ -1,0 +1,43 @@
+"""The controller contract.
+
+A controller maps a measurement to a command ``V = [v, omega]``. It holds only its gains; any
+memory (integrators, filters) is an explicit state vector ``x`` (1-D ``float64``, possibly empty)
+passed in and returned by the engine. Implementers provide:
+
+``pack(surface) -> p``
+    The gains as one 1-D ``float64`` array; ``surface`` is the scenario's
+    :class:`etsmc.surface.SurfaceParams`.
+``initial_state(surface, E0, ref0) -> x0``
+    The controller state at ``t = 0``.
+``surface(p, x, E, ref) -> s``  (kernel, static)
+    The controller's sliding variable (shape ``(2,)``) at the current measurement, for logging.
+``compute(p, x, t, dt, E, ref, d_hat) -> (V, x_new)``  (kernel, static)
+    The command ``V`` (shape ``(2,)``) and the new state, from the time ``t`` (the sampling instant ``t_k`` under event
+    triggering), the error ``E`` (shape ``(3,)``), the reference row ``ref`` (shape ``(7,)``,
+    :data:`etsmc.reference.REF_COLUMNS`) and the disturbance estimate ``d_hat`` (shape ``(2,)``).
+    ``dt`` is the time since the previous call (the engine step for every-step triggering); a
+    controller with an integrator advances it by ``dt`` with forward Euler.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, Protocol
+
+import numpy as np
+
+
+class Controller(Protocol):
+    """Structural interface of every controller (see module docstring)."""
+
+    name: ClassVar[str]
+
+    def pack(self, surface) -> np.ndarray: ...
+
+    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray: ...
+
+    @staticmethod
+    def surface(p: np.ndarray, x: np.ndarray, E: np.ndarray, ref: np.ndarray) -> np.ndarray: ...
+
+    @staticmethod
+    def compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E: np.ndarray, ref: np.ndarray,
+                d_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...

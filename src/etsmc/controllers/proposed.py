@@ -1,0 +1,87 @@
+"""The proposed observer-based finite-time sliding-mode controller, Eq. (3.29).
+
+``V_c = -B^-1(E) (J H + beta sw(s) + k s + P + k_s^2 s / (k_s ||s|| + exp(-lambda_s t))) - d_hat``
+
+with ``sw`` the switching function: the article's literal ``sign`` or a continuous boundary layer
+(NOTES item 5, deviation D2 in ``docs/reproduction.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.functions import SWITCHING_CODES, switch
+from etsmc.params import STRICT, Pair, Positive
+from etsmc.surface import SurfaceParams, apply_b_inverse, coefficient_b, drift, sliding_variable
+
+NP = 7  # length of the packed surface array at the head of p
+
+SwitchingName = Literal["sign", "boundary_layer", "tanh"]
+
+
+@kernel
+def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E: np.ndarray,
+                     ref: np.ndarray,
+                     d_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Command of the finite-time SMC, Eq. (3.29), on the surface (3.1)."""
+    sp = p[:NP]
+    beta = p[NP:NP + 2]
+    k, ks, lam_s = p[NP + 2], p[NP + 3], p[NP + 4]
+    code, width = int(p[NP + 5]), p[NP + 6]
+    s = sliding_variable(E, ref[4], sp)
+    norm_s = math.sqrt(s[0] * s[0] + s[1] * s[1])
+    u = drift(E, ref, sp) + k * s + ks * ks * s / (ks * norm_s + math.exp(-lam_s * t))
+    for i in range(2):
+        u[i] += beta[i] * switch(s[i], code, width)
+    V = -apply_b_inverse(u, coefficient_b(E, ref[4], sp)) - d_hat
+    return V, x
+
+
+@kernel
+def proposed_surface(p: np.ndarray, x: np.ndarray, E: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Sliding variable of the proposed controller, Eq. (3.1)."""
+    return sliding_variable(E, ref[4], p[:NP])
+
+
+@dataclass(frozen=True, config=STRICT)
+class ProposedController:
+    """Gains of (3.29); defaults from Table 1 ("Controller").
+
+    ``switching`` / ``switching_width`` are not in the article (deviation D2): ``"sign"`` is the
+    literal (3.29); ``"boundary_layer"`` uses ``clip(s / width, -1, 1)``; ``"tanh"`` uses
+    ``tanh(s / width)``.
+    """
+
+    kind: Literal["proposed"] = "proposed"
+    beta: Pair = (3.0, 3.0)
+    """Switching gains ``beta_i`` of (3.29) (``beta_i > Gamma_i``)."""
+    k: Positive = 1.0
+    """Linear gain ``k`` of (3.29), 1/s."""
+    k_s: Positive = 2.0
+    """Gain ``k_s`` of (3.29)."""
+    lambda_s: Annotated[float, Field(ge=0.0)] = 0.05
+    """Decay rate ``lambda_s`` of (3.29), 1/s."""
+    switching: SwitchingName = "boundary_layer"
+    """Switching function replacing ``sign`` (deviation D2)."""
+    switching_width: Positive = 0.05
+    """Boundary-layer width of the continuous switching functions (units of ``s``)."""
+
+    name: ClassVar[str] = "proposed"
+
+    def pack(self, surface: SurfaceParams) -> np.ndarray:
+        """``[surface(7), beta(2), k, k_s, lambda_s, switching code, width]`` (14,)."""
+        return np.concatenate([surface.pack(), self.beta,
+                               [self.k, self.k_s, self.lambda_s,
+                                float(SWITCHING_CODES[self.switching]), self.switching_width]])
+
+    def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+        return np.zeros(0)
+
+    surface = staticmethod(proposed_surface)
+    compute = staticmethod(proposed_compute)

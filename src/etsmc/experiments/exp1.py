@@ -1,0 +1,96 @@
+"""Experiment 1 (Section 4.1): Tables 2-3 and Figures 1-2, 4-13.
+
+Data: the shipped scenarios ``exp1_case1`` / ``exp1_case2`` and, per controller, the overrides
+that turn the scenario into that controller's run. Runner: simulate each, compute metrics, write
+``metrics.json``, the tables and the figures.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+from etsmc import plots
+from etsmc.config import Scenario, load_scenario
+from etsmc.experiments import article_values
+from etsmc.experiments.tables import comparison_rows, write_tables
+from etsmc.metrics import tracking_metrics
+from etsmc.result import Result, write_text_atomic
+from etsmc.simulate import simulate
+
+CASES = {"case1": "exp1_case1", "case2": "exp1_case2"}
+CONTROLLERS: dict[str, dict] = {"proposed": {}}
+"""Controller label -> scenario overrides (``Scenario.replace`` keywords)."""
+
+FIGURE_NUMBERS = {"case1": {"position": 4, "errors": 6, "sliding": 8, "inputs": 10,
+                            "estimation": 12},
+                  "case2": {"position": 5, "errors": 7, "sliding": 9, "inputs": 11,
+                            "estimation": 13}}
+CAPTIONS = {"position": "Robot position", "errors": "Posture tracking error",
+            "sliding": "Sliding variable", "inputs": "Control input",
+            "estimation": "Disturbance estimation error"}
+FIGURES = {"position": plots.figure_position, "errors": plots.figure_errors,
+           "sliding": plots.figure_sliding, "inputs": plots.figure_inputs,
+           "estimation": plots.figure_estimation_error}
+
+
+def metric_notes(scenario: Scenario) -> str:
+    m = scenario.metrics
+    band = (f"|e| <= {m.settle_band:g}" if m.settle_band is not None
+            else f"|e| <= {m.settle_fraction:g} x peak |e|")
+    return (f"Definitions (not given by the article; `docs/reproduction.md`): IAE = "
+            f"integral of |e| over [0, {scenario.simulation.duration:g}] s (trapezoidal); "
+            f"MAX = max |e| over t >= {m.steady_start:g} s; settling time = first time after "
+            f"which {band} for the rest of the run; energy = (4.9), sum of ||V_k|| dt. "
+            f"Step {scenario.simulation.dt:g} s, integrator {scenario.simulation.integrator}, "
+            f"switching function of (3.29): {scenario.controller.switching}"
+            + (f" (width {scenario.controller.switching_width:g})"
+               if scenario.controller.switching != "sign" else "") + ".")
+
+
+def run_case(case: str, controllers: dict[str, dict] | None = None) -> dict[str, tuple[Scenario, Result]]:
+    """Simulate every controller of Experiment 1 on one case."""
+    base = load_scenario(CASES[case])
+    out = {}
+    for label, overrides in (controllers or CONTROLLERS).items():
+        sc = base.replace(**overrides) if overrides else base
+        out[label] = (sc, simulate(sc))
+    return out
+
+
+def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
+    """Write ``out/exp1/``: metrics.json, table2/3 (.md, .csv), runs.json, results, figures."""
+    directory = Path(out) / "exp1"
+    directory.mkdir(parents=True, exist_ok=True)
+    published = article_values()["exp1"]
+    metrics: dict = {}
+    runs: dict = {}
+    for case, table in (("case1", "table2"), ("case2", "table3")):
+        runs_case = run_case(case)
+        metrics[case] = {label: tracking_metrics(res, sc.metrics)
+                         for label, (sc, res) in runs_case.items()}
+        runs[case] = {label: {"status": res.status, "message": res.message}
+                      for label, (_, res) in runs_case.items()}
+        for label, (_, res) in runs_case.items():
+            res.save(directory / "results", f"{case}_{label}")
+            if not res.ok:
+                log(f"warning: exp1 {case} {label}: {res.status}: {res.message}")
+        sc0 = next(iter(runs_case.values()))[0]
+        number = 2 if case == "case1" else 3
+        write_tables(comparison_rows(metrics[case], published[case]), directory, table,
+                     f"Table {number}. Tracking performance in {case.replace('case', 'Case ')} "
+                     "(ours beside the article's)", metric_notes(sc0))
+        results = {label: res for label, (_, res) in runs_case.items()}
+        for key, fig_fn in FIGURES.items():
+            n = FIGURE_NUMBERS[case][key]
+            title = f"Figure {n}. {CAPTIONS[key]} in {case.replace('case', 'Case ')}"
+            plots.save(fig_fn(results, title), directory / f"figure{n:02d}_{key}_{case}.png")
+        plots.save(plots.figure_gains(results, f"Adaptive gains r(t) in {case}"),
+                   directory / f"gains_{case}.png")
+    plots.save(plots.figure_psi(), directory / "figure01_psi.png")
+    plots.save(plots.figure_psi(derivative=True), directory / "figure02_psi_derivative.png")
+    write_text_atomic(directory / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    write_text_atomic(directory / "runs.json", json.dumps(runs, indent=2) + "\n")
+    log(f"exp1: wrote {directory}")
+    return metrics

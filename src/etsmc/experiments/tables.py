@@ -1,0 +1,69 @@
+"""Markdown and CSV tables of our metrics beside the article's."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+from etsmc.metrics import ERROR_NAMES
+from etsmc.result import write_text_atomic
+
+LABELS = {"proposed": "Proposed controller", "fsmc_do1": "FSMC+Do1", "fc_do2": "FC+Do2"}
+UNITS = {"E_x": "m", "E_y": "m", "E_theta": "rad"}
+
+
+def fmt(x: float | None, digits: int = 4) -> str:
+    """Compact number: ``-`` for missing, ``nan`` kept visible."""
+    if x is None:
+        return "-"
+    if isinstance(x, float) and math.isnan(x):
+        return "nan"
+    if x != 0 and (abs(x) < 1e-2 or abs(x) >= 1e4):
+        return f"{x:.2e}"
+    return f"{x:.{digits}g}"
+
+
+def comparison_rows(ours: dict, article: dict) -> list[dict]:
+    """One row per (error, controller): ours and the article's IAE, MAX, settling time, energy."""
+    rows = []
+    for err in ERROR_NAMES:
+        for ctrl, m in ours.items():
+            a = article.get(ctrl, {})
+            rows.append({
+                "error": err, "controller": ctrl,
+                "iae": m[err]["iae"], "iae_article": a.get(err, {}).get("iae"),
+                "max": m[err]["max"], "max_article": a.get(err, {}).get("max"),
+                "settling_time": m[err]["settling_time"],
+                "settling_time_article": a.get(err, {}).get("settling_time"),
+                "energy": m["energy"] if err == "E_x" else None,
+                "energy_article": a.get("energy") if err == "E_x" else None,
+            })
+    return rows
+
+
+def markdown_table(rows: list[dict], title: str, notes: str) -> str:
+    head = ("| Error | Controller | IAE (ours) | IAE (article) | MAX (ours) | MAX (article) | "
+            "Settling time, s (ours) | (article) | Energy (ours) | (article) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n")
+    body = ""
+    for r in rows:
+        u = UNITS[r["error"]]
+        body += (f"| {r['error']} | {LABELS.get(r['controller'], r['controller'])} | "
+                 f"{fmt(r['iae'])} {u}·s | {fmt(r['iae_article'])} | {fmt(r['max'])} {u} | "
+                 f"{fmt(r['max_article'])} | {fmt(r['settling_time'])} | "
+                 f"{fmt(r['settling_time_article'])} | {fmt(r['energy'])} | "
+                 f"{fmt(r['energy_article'])} |\n")
+    return f"## {title}\n\n{head}{body}\n{notes}\n"
+
+
+def write_tables(rows: list[dict], directory: Path, stem: str, title: str, notes: str) -> None:
+    """Write ``stem.md`` and ``stem.csv`` atomically."""
+    write_text_atomic(directory / f"{stem}.md", markdown_table(rows, title, notes))
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: ("" if v is None else v) for k, v in r.items()})
+    write_text_atomic(directory / f"{stem}.csv", buf.getvalue())

@@ -1,0 +1,90 @@
+"""Performance metrics of Tables 2-3 and (4.9), as pure functions of a result.
+
+The article does not define IAE, MAX or the settling time (NOTES item 8). Definitions used here,
+each parameter in :class:`MetricsParams`:
+
+IAE
+    ``int_0^T |e(t)| dt`` by the trapezoidal rule on the logged samples (m or rad times s; the
+    article prints it in m / rad).
+MAX
+    ``max |e(t)|`` over the steady-state window ``t >= steady_start`` (default: the second half
+    of a 60 s run), the "maximum steady-state error".
+Settling time
+    The smallest ``t_s`` such that ``|e(t)| <= band`` for every logged ``t >= t_s``, with
+    ``band = settle_fraction * max_t |e(t)|`` (the usual 2 % criterion relative to the peak error),
+    or the absolute ``settle_band`` when that is given. ``nan`` if the error never settles.
+Energy
+    ``E_u(T) = int_0^T ||V_c(tau)|| dtau``, Eq. (4.9), Euclidean norm of ``[v, omega]`` (mixed
+    units, as in the article). The command is held over each step, so the sum
+    ``sum_k ||V_k|| dt`` is the exact integral.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
+from etsmc.params import STRICT
+
+ERROR_NAMES = ("E_x", "E_y", "E_theta")
+
+
+@dataclass(frozen=True, config=STRICT)
+class MetricsParams:
+    """Parameters of the metric definitions (see module docstring)."""
+
+    settle_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
+    """Settling band relative to the peak absolute error (dimensionless)."""
+    settle_band: Annotated[float, Field(gt=0.0)] | None = None
+    """Absolute settling band (m or rad); overrides ``settle_fraction`` when set."""
+    steady_start: Annotated[float, Field(ge=0.0)] = 30.0
+    """Start of the steady-state window for MAX, s."""
+
+
+def iae(t: np.ndarray, e: np.ndarray) -> float:
+    """Integral of the absolute error, trapezoidal rule."""
+    return float(np.trapezoid(np.abs(e), t))
+
+
+def max_steady(t: np.ndarray, e: np.ndarray, start: float) -> float:
+    """Maximum absolute error over ``t >= start`` (``nan`` if the run ended before ``start``)."""
+    mask = t >= start - 1e-12
+    return float(np.max(np.abs(e[mask]))) if np.any(mask) else math.nan
+
+
+def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float:
+    """First time after which ``|e| <= band`` holds for all later samples; ``nan`` if never."""
+    outside = np.nonzero(np.abs(e) > band)[0]
+    if len(outside) == 0:
+        return float(t[0])
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < len(t) else math.nan
+
+
+def control_energy(V: np.ndarray, dt: float) -> float:
+    """Control energy (4.9) of a zero-order-held command: ``sum_k ||V_k|| dt`` over applied steps."""
+    return float(np.sum(np.linalg.norm(V[:-1], axis=1)) * dt)
+
+
+def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict[str, float]:
+    """``{"iae", "max", "settling_time"}`` of one error signal."""
+    band = params.settle_band if params.settle_band is not None else (
+        params.settle_fraction * float(np.max(np.abs(e))))
+    return {"iae": iae(t, e), "max": max_steady(t, e, params.steady_start),
+            "settling_time": settling_time(t, e, band)}
+
+
+def tracking_metrics(result, params: MetricsParams | None = None) -> dict:
+    """Metrics of one result, shaped as one controller entry of ``metrics.json``.
+
+    ``{"E_x": {"iae", "max", "settling_time"}, "E_y": {...}, "E_theta": {...}, "energy": .}``
+    """
+    params = params or MetricsParams()
+    out: dict = {name: error_metrics(result.t, result.E[:, i], params)
+                 for i, name in enumerate(ERROR_NAMES)}
+    out["energy"] = control_energy(result.V, result.dt)
+    return out

@@ -1,0 +1,8 @@
+"""Disturbance observers, one module each; :data:`OBSERVERS` maps a scenario ``kind`` to its class."""
+
+from __future__ import annotations
+
+from etsmc.observers.adaptive import AdaptiveObserver
+from etsmc.observers.null import NullObserver
+
+OBSERVERS = {cls.name: cls for cls in (AdaptiveObserver, NullObserver)}

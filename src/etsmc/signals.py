@@ -1,0 +1,88 @@
+"""Time signals: sums of a constant and sinusoids, per channel.
+
+Used for the disturbances ``d(t)`` of (2.4) ((4.7), (4.8) and any user profile) and for the
+reference velocities ``v_r(t)``, ``omega_r(t)``. A user writes such a signal in a scenario file as
+data (constant, and amplitude / angular frequency / phase of each sinusoid); no code is ever
+evaluated.
+
+A signal with ``m`` channels and up to ``n`` sinusoids per channel is stored as four arrays:
+``offset`` of shape ``(m,)`` and ``amp``, ``freq``, ``phase`` of shape ``(m, n)`` (padded with
+zero amplitude). Channel ``i`` is ``offset[i] + sum_j amp[i, j] sin(freq[i, j] t + phase[i, j])``,
+``freq`` in rad/s, ``phase`` in rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from etsmc._kernel import kernel
+
+
+@kernel
+def signal_value(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
+                 phase: np.ndarray) -> np.ndarray:
+    """Value of every channel at time ``t``; shape ``(m,)``."""
+    return offset + np.sum(amp * np.sin(freq * t + phase), axis=1)
+
+
+@kernel
+def signal_rate(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
+                phase: np.ndarray) -> np.ndarray:
+    """Time derivative of every channel at time ``t``; shape ``(m,)``."""
+    return np.sum(amp * freq * np.cos(freq * t + phase), axis=1)
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A multi-channel sum of constants and sinusoids (packed arrays, see module docstring)."""
+
+    offset: np.ndarray
+    amp: np.ndarray
+    freq: np.ndarray
+    phase: np.ndarray
+
+    @classmethod
+    def from_channels(cls, channels: list[tuple[float, list[tuple[float, float, float]]]]) -> Signal:
+        """Build from ``[(constant, [(amplitude, frequency, phase), ...]), ...]``, one per channel."""
+        m = len(channels)
+        n = max(1, max(len(sins) for _, sins in channels))
+        offset = np.zeros(m)
+        amp, freq, phase = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
+        for i, (const, sins) in enumerate(channels):
+            offset[i] = const
+            for j, (a, w, ph) in enumerate(sins):
+                amp[i, j], freq[i, j], phase[i, j] = a, w, ph
+        return cls(offset, amp, freq, phase)
+
+    def value(self, t: float) -> np.ndarray:
+        """Value at a scalar time; shape ``(m,)``."""
+        return signal_value(t, self.offset, self.amp, self.freq, self.phase)
+
+    def rate(self, t: float) -> np.ndarray:
+        """Derivative at a scalar time; shape ``(m,)``."""
+        return signal_rate(t, self.offset, self.amp, self.freq, self.phase)
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        """Values on a time grid; shape ``(len(t), m)``."""
+        arg = self.freq[None] * t[:, None, None] + self.phase[None]
+        return self.offset[None] + np.sum(self.amp[None] * np.sin(arg), axis=2)
+
+    def rates(self, t: np.ndarray) -> np.ndarray:
+        """Derivatives on a time grid; shape ``(len(t), m)``."""
+        arg = self.freq[None] * t[:, None, None] + self.phase[None]
+        return np.sum((self.amp * self.freq)[None] * np.cos(arg), axis=2)
+
+    def bound(self) -> np.ndarray:
+        """Upper bound ``|offset| + sum |amp|`` of each channel (Assumption 3's ``delta_1i``)."""
+        return np.abs(self.offset) + np.sum(np.abs(self.amp), axis=1)
+
+    def rate_bound(self) -> np.ndarray:
+        """Upper bound ``sum |amp * freq|`` of each channel's derivative (``delta_2i``)."""
+        return np.sum(np.abs(self.amp * self.freq), axis=1)
+
+    @property
+    def is_constant(self) -> bool:
+        """True when no sinusoid has a non-zero amplitude and frequency."""
+        return not np.any((self.amp != 0.0) & (self.freq != 0.0))

@@ -1,0 +1,34 @@
+"""Every-step (continuous) triggering: a sample is sent at each engine step."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.params import STRICT
+
+
+@kernel
+def every_step_check(p: np.ndarray, w: np.ndarray, t: float, E: np.ndarray, d_hat: np.ndarray,
+                     E_sent: np.ndarray, d_sent: np.ndarray) -> tuple[bool, np.ndarray]:
+    """Always an event."""
+    return True, w
+
+
+@dataclass(frozen=True, config=STRICT)
+class EveryStep:
+    """Continuous (non-event-triggered) operation at the engine step."""
+
+    kind: Literal["every_step"] = "every_step"
+    name: ClassVar[str] = "every_step"
+
+    def pack(self, dt: float) -> np.ndarray:
+        return np.zeros(0)
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(0)
+
+    check = staticmethod(every_step_check)

@@ -1,0 +1,42 @@
+"""Periodic sampling: a sample every ``period`` seconds (rounded to whole engine steps)."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.params import STRICT, Positive
+
+
+@kernel
+def periodic_check(p: np.ndarray, w: np.ndarray, t: float, E: np.ndarray, d_hat: np.ndarray,
+                   E_sent: np.ndarray, d_sent: np.ndarray) -> tuple[bool, np.ndarray]:
+    """Event every ``p[0]`` steps; ``w[0]`` counts steps since the last event."""
+    count = w[0] + 1.0
+    out = w.copy()
+    if count >= p[0]:
+        out[0] = 0.0
+        return True, out
+    out[0] = count
+    return False, out
+
+
+@dataclass(frozen=True, config=STRICT)
+class Periodic:
+    """Periodic sampling with period ``period`` (s)."""
+
+    kind: Literal["periodic"] = "periodic"
+    period: Positive = 0.01
+    """Sampling period, s; rounded to a whole number (>= 1) of engine steps."""
+    name: ClassVar[str] = "periodic"
+
+    def pack(self, dt: float) -> np.ndarray:
+        return np.array([max(1.0, round(self.period / dt))])
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(1)
+
+    check = staticmethod(periodic_check)
