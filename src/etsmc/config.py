@@ -16,13 +16,13 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from etsmc.controllers import ProposedController
+from etsmc.controllers import CONTROLLERS, ProposedController
 from etsmc.metrics import MetricsParams
-from etsmc.observers import AdaptiveObserver, NullObserver
+from etsmc.observers import OBSERVERS, AdaptiveObserver, NullObserver
 from etsmc.params import Positive
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
-from etsmc.triggers import EveryStep, Periodic
+from etsmc.triggers import TRIGGERS, EveryStep, Periodic
 
 
 class ScenarioError(ValueError):
@@ -97,6 +97,9 @@ ControllerSpec = Annotated[Union[ProposedController], Field(discriminator="kind"
 TriggerSpec = Annotated[Union[EveryStep, Periodic], Field(discriminator="kind")]
 
 
+DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step"}
+
+
 class Scenario(_Model):
     """One simulation, as read from a scenario file."""
 
@@ -111,6 +114,16 @@ class Scenario(_Model):
     controller: ControllerSpec = ProposedController()
     trigger: TriggerSpec = EveryStep()
     metrics: MetricsParams = MetricsParams()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_kinds(cls, data):
+        """A component table without ``kind`` gets the article's component."""
+        if isinstance(data, dict):
+            for section, kind in DEFAULT_KINDS.items():
+                if isinstance(data.get(section), dict) and "kind" not in data[section]:
+                    data = {**data, section: {"kind": kind, **data[section]}}
+        return data
 
     def replace(self, **changes) -> Scenario:
         """A copy with top-level sections (or ``"section.key"`` paths) replaced, re-validated."""
@@ -166,7 +179,7 @@ def format_validation_error(exc: ValidationError) -> str:
     for err in exc.errors():
         loc = ".".join(str(p) for p in err["loc"] if not _is_union_tag(p))
         msg = err["msg"]
-        if err["type"] == "extra_forbidden":
+        if err["type"] in ("extra_forbidden", "unexpected_keyword_argument"):
             msg = "unknown key"
         elif err["type"] == "union_tag_invalid":
             msg = f"unknown kind; allowed: {err['ctx']['expected_tags']}"
@@ -177,5 +190,6 @@ def format_validation_error(exc: ValidationError) -> str:
 
 
 def _is_union_tag(part) -> bool:
-    return isinstance(part, str) and part in {"adaptive", "none", "proposed", "every_step",
-                                              "periodic", "function-after[_dt_within_duration()]"}
+    """Location parts that pydantic adds for union members and validators, not user keys."""
+    return isinstance(part, str) and (part in set(OBSERVERS) | set(CONTROLLERS) | set(TRIGGERS)
+                                      or part.startswith("function-"))

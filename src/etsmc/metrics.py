@@ -11,8 +11,10 @@ MAX
     of a 60 s run), the "maximum steady-state error".
 Settling time
     The smallest ``t_s`` such that ``|e(t)| <= band`` for every logged ``t >= t_s``, with
-    ``band = settle_fraction * max_t |e(t)|`` (the usual 2 % criterion relative to the peak error),
-    or the absolute ``settle_band`` when that is given. ``nan`` if the error never settles.
+    ``band = settle_fraction * max_t |e(t)|`` (default 1 % of the peak error), or the absolute
+    ``settle_band`` when that is given. ``nan`` if the error never settles. Of the usual bands
+    (5 %, 2 %, 1 % of the peak) the 1 % band is the one consistent with the article's Table 2 for
+    both ``E_x`` and ``E_y``; ``docs/reproduction.md`` shows every band.
 Energy
     ``E_u(T) = int_0^T ||V_c(tau)|| dtau``, Eq. (4.9), Euclidean norm of ``[v, omega]`` (mixed
     units, as in the article). The command is held over each step, so the sum
@@ -37,7 +39,7 @@ ERROR_NAMES = ("E_x", "E_y", "E_theta")
 class MetricsParams:
     """Parameters of the metric definitions (see module docstring)."""
 
-    settle_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
+    settle_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.01
     """Settling band relative to the peak absolute error (dimensionless)."""
     settle_band: Annotated[float, Field(gt=0.0)] | None = None
     """Absolute settling band (m or rad); overrides ``settle_fraction`` when set."""

@@ -7,9 +7,10 @@ State ``z`` (shape ``(8,)``)::
 with ``I = int_0^t kappa_1 phi_1 dtau`` the integral inside ``sigma`` of (3.6), ``u_eq`` the
 filtered equivalent control of (3.22) and ``rho`` the adaptive part of ``r = r_0 + rho`` (3.23).
 
-Initial conditions (not given by the article, NOTES item 9, deviation D5): ``s_hat(0) = s(0)``
-(so ``e(0) = 0``), ``I(0) = 0``, hence ``sigma(0) = 0``; ``u_eq(0)`` and ``rho(0)`` are parameters,
-zero by default, so ``r(0) = r_0``.
+Initial conditions (not given by the article, NOTES item 9, deviation D5): by default
+``s_hat(0) = s(0)`` (so ``e(0) = 0``; ``s_hat0 = "zero"`` starts from ``e(0) = s(0)`` instead),
+``I(0) = 0``, hence ``sigma(0) = e(0)``; ``u_eq(0)`` and ``rho(0)`` are parameters, zero by
+default, so ``r(0) = r_0``.
 
 Discretisation: the observer is a digital filter running on the robot side at the control step;
 its ODEs are advanced by forward Euler with the measurement and held command of the step.
@@ -119,6 +120,9 @@ class AdaptiveObserver:
     """Initial filter state ``u_eq(0)`` (not in the article)."""
     rho0: tuple[NonNegative, NonNegative] = (0.0, 0.0)
     """Initial adaptive state ``rho(0)`` (not in the article); ``r(0) = r_0 + rho(0)``."""
+    s_hat0: Literal["measured", "zero"] = "measured"
+    """Initial estimate ``s_hat(0)`` (not in the article): the measured ``s(0)`` (``e(0) = 0``) or
+    zero (``e(0) = s(0)``)."""
 
     name: ClassVar[str] = "adaptive"
 
@@ -129,6 +133,8 @@ class AdaptiveObserver:
 
     def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
         s0 = sliding_variable(E0, ref0[4], surface.pack())
+        if self.s_hat0 == "zero":
+            s0 = np.zeros(2)
         return np.concatenate([s0, [0.0, 0.0], self.u_eq0, self.rho0])
 
     estimate = staticmethod(adaptive_estimate)

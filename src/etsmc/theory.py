@@ -1,0 +1,78 @@
+"""The article's bounds, computed from parameters so they can be set beside a simulation.
+
+Theorem 1 (observer residual set and settling time (3.8)), Theorem 3 (controller settling time
+(3.30)) and Remark 8 (residual set of ``E_x``). Bounds of Assumptions 1-3 (``v_m``, ``omega_m``,
+``g``, ``x_m``, ``y_m``, ``delta_1i``) are arguments: the article gives no values for them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from etsmc.functions import alpha_coefficients, f, psi_coefficients
+from etsmc.observers.adaptive import AdaptiveObserver
+from etsmc.surface import SurfaceParams
+
+
+def f2_at_xi(surface: SurfaceParams) -> float:
+    """``alpha_2 xi + alpha_1 sin^2(xi) + alpha_2 = f_2(xi)``, the factor of (3.20) and Remark 8."""
+    return f(surface.xi, psi_coefficients(surface.xi, surface.alpha3))
+
+
+def b_bound(surface: SurfaceParams, omega_m: float, x_m: float, y_m: float) -> float:
+    """``b_bar = y_m + 2 lambda omega_m alpha_3 x_m / xi``, Eq. (A.18) (with (A.5))."""
+    return y_m + 2.0 * surface.lam * omega_m * surface.alpha3 * x_m / surface.xi
+
+
+def observer_error_bound(surface: SurfaceParams, obs: AdaptiveObserver, b_bar: float,
+                         q: tuple[float, float] | None = None) -> np.ndarray:
+    """Residual set ``gamma = [Gamma_1 + b_bar Gamma_2, Gamma_2]`` of Theorem 1, Eq. (3.21).
+
+    With ``q = None`` it uses ``Gamma_i = kappa_1i f_2(xi)`` as printed in Theorem 1's
+    statement; with ``q = (Q_1, Q_2)`` it uses (3.20), ``Gamma_i = kappa_1i f_2(xi) + Q_i``,
+    which the proof derives (the statement drops ``Q_i``: deviation noted in the docs).
+    """
+    gam = np.array(obs.kappa1) * f2_at_xi(surface)
+    if q is not None:
+        gam = gam + np.asarray(q)
+    return np.array([gam[0] + b_bar * gam[1], gam[1]])
+
+
+def observer_gain_condition(surface: SurfaceParams, obs: AdaptiveObserver,
+                            q: tuple[float, float]) -> np.ndarray:
+    """Theorem 1's condition ``kappa_1i > max(Q_i / alpha_1, Q_i / alpha_3)``, per channel."""
+    a1, _, a3, _, _ = alpha_coefficients(surface.xi, surface.alpha3)
+    return np.array(obs.kappa1) > np.maximum(np.asarray(q) / a1, np.asarray(q) / a3)
+
+
+def ex_residual_bound(surface: SurfaceParams, omega_m: float) -> float:
+    """Remark 8: ``|E_x| < lambda omega_m (alpha_2 xi + alpha_1 sin^2 xi + alpha_2)``."""
+    return surface.lam * omega_m * f2_at_xi(surface)
+
+
+@dataclass(frozen=True)
+class ControllerBound:
+    """Theorem 3's reaching and sliding times; ``applies`` is False where a condition fails."""
+
+    K1: float
+    K2: float
+    T_rc: float
+    T_rs: float
+    applies: bool
+
+
+def controller_settling(surface: SurfaceParams, beta: tuple[float, float], k: float,
+                        gamma: np.ndarray, s0: np.ndarray, Ey0: float, g: float) -> ControllerBound:
+    """``T_rc`` (3.33) and ``T_rs`` (3.41) of Theorem 3 (``T_c <= T_obs + T_rc + T_rs``)."""
+    a1 = alpha_coefficients(surface.xi, surface.alpha3)[0]
+    K1 = math.sqrt(2.0) * min(beta[0] - gamma[0], beta[1] - gamma[1])
+    K2 = 2.0 * k
+    V3 = 0.5 * float(np.dot(s0, s0))
+    applies = K1 > 0.0
+    T_rc = 2.0 / K2 * math.log(1.0 + K2 / K1 * math.sqrt(V3)) if applies else math.inf
+    V4 = 0.5 * Ey0 * Ey0
+    T_rs = (6.0 * V4 ** (1.0 / 6.0) / 2.0 ** (5.0 / 6.0) + 1.0 / a1) / (surface.lam * g * g)
+    return ControllerBound(K1, K2, T_rc, T_rs, applies)
