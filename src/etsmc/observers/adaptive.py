@@ -68,9 +68,9 @@ def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray,
 
 
 @kernel
-def adaptive_advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
-                     V: np.ndarray, dt: float) -> np.ndarray:
-    """One forward-Euler step of (3.6), the filter (3.22) and the adaptive law (3.23)."""
+def adaptive_rate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
+                  V: np.ndarray) -> np.ndarray:
+    """Time derivative of the state: (3.6), the filter (3.22) and the adaptive law (3.23)."""
     sp = p[:NP]
     k1, k2 = p[NP:NP + 2], p[NP + 2:NP + 4]
     mu1, mu2, mu3, eps = p[NP + 4:NP + 6], p[NP + 8:NP + 10], p[NP + 10:NP + 12], p[NP + 12:NP + 14]
@@ -84,7 +84,14 @@ def adaptive_advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref:
         rate[4 + i] = mu1[i] * psi(-k2[i] * phi2[i] - r[i] * phi2[i] - u_eq, sp[1:])  # (3.22)
         zeta = r[i] - abs(u_eq) / mu3[i] - eps[i]  # (3.23)
         rate[6 + i] = -mu2[i] * psi(zeta, sp[1:])  # (3.23)
-    return z + dt * rate
+    return rate
+
+
+@kernel
+def adaptive_advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
+                     V: np.ndarray, dt: float) -> np.ndarray:
+    """One forward-Euler step of :func:`adaptive_rate`."""
+    return z + dt * adaptive_rate(p, z, t, E, ref, V)
 
 
 @dataclass(frozen=True, config=STRICT)

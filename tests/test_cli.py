@@ -1,0 +1,56 @@
+"""The command line: exit statuses, one-line errors, partial results on divergence."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from etsmc.result import Result
+
+
+def etsmc(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "etsmc.cli", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def test_run_writes_result_metrics_and_figures(tmp_path):
+    p = etsmc("run", "exp1_case1", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    for name in ("result.npz", "result.json", "metrics.json", "errors.png", "inputs.png"):
+        assert (tmp_path / name).exists()
+    meta = json.loads((tmp_path / "result.json").read_text())
+    assert meta["status"] == "ok" and meta["etsmc_version"]
+    assert meta["config"]["controller"]["beta"] == [3.0, 3.0]
+    res = Result.load(tmp_path)
+    assert res.E.shape == (6001, 3) and res.r.shape == (6001, 2)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(metrics) == {"E_x", "E_y", "E_theta", "energy"}
+
+
+def test_bad_input_exit_2_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[surface]\nxi = 1.5\n")
+    p = etsmc("run", str(bad), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and "bad.toml" in p.stderr and "surface.xi" in p.stderr
+    assert "Traceback" not in p.stderr
+    p = etsmc("run", str(tmp_path / "missing.toml"))
+    assert p.returncode == 2 and "file not found" in p.stderr
+    p = etsmc("reproduce", "exp9", "--out", str(tmp_path))
+    assert p.returncode == 2 and "unknown experiment" in p.stderr
+
+
+def test_divergence_exit_3_keeps_partial_result(tmp_path):
+    sc = tmp_path / "div.toml"
+    # A step ten times the article's destabilises the sampled loop; the run stops at the
+    # error bound and what it computed up to then is still written.
+    sc.write_text("[robot]\ninitial_pose = [-1.0, -1.0, 0.0]\n"
+                  "[simulation]\nmax_error = 10.0\ndt = 0.1\nduration = 30.0\n")
+    p = etsmc("run", str(sc), "--out", str(tmp_path / "o"), "--no-figures")
+    assert p.returncode == 3, p.stderr
+    assert "diverged" in p.stderr
+    res = Result.load(tmp_path / "o")
+    assert res.status == "diverged" and 1 < len(res.t) < 301
+    assert np.all(np.isfinite(res.E))
+    assert np.max(np.abs(res.E[-1, :2])) > 10.0
