@@ -20,7 +20,8 @@ def out(tmp_path_factory):
 
 def test_reproduce_writes_every_file(out):
     for name in ("metrics.json", "table2.md", "table2.csv", "table3.md", "table3.csv",
-                 "figure01_psi.png", "figure02_psi_derivative.png"):
+                 "ablation.md", "ablation.csv", "claims.md", "figure01_psi.png",
+                 "figure02_psi_derivative.png"):
         assert (out / name).stat().st_size > 0
     for n, key, case in [(4, "position", 1), (5, "position", 2), (6, "errors", 1),
                          (7, "errors", 2), (8, "sliding", 1), (9, "sliding", 2),
@@ -33,7 +34,7 @@ def test_metrics_json_shape(out):
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics) == {"case1", "case2"}
     for case in metrics.values():
-        assert "proposed" in case
+        assert set(case) == {"proposed", "fsmc_do1", "fc_do2"}
         for entry in case.values():
             assert set(entry) == {"E_x", "E_y", "E_theta", "energy"}
             for err in ("E_x", "E_y", "E_theta"):
@@ -44,6 +45,21 @@ def test_metrics_json_shape(out):
 def test_tables_show_article_values_beside_ours(out):
     text = (out / "table2.md").read_text()
     assert "| E_x | Proposed controller |" in text and "| 1.665 |" in text and "29.79" in text
+    for label, published in (("FSMC+Do1", "| 2.603 |"), ("FC+Do2", "| 1.972 |")):
+        assert f"| E_y | {label} |" in text and published in text
+
+
+def test_ablation_covers_every_pair(out):
+    import csv
+
+    rows = list(csv.DictReader((out / "ablation.csv").open()))
+    pairs = {(r["case"], r["variant"]) for r in rows}
+    assert len(pairs) == 2 * 4 * 4
+    assert ("case2", "fc+none") in pairs and ("case1", "fsmc_bl+do2") in pairs
+    assert all(r["status"] == "ok" for r in rows)
+    claims = (out / "claims.md").read_text()
+    assert claims.count("| holds |") + claims.count("| partly |") + claims.count(
+        "| does not hold |") == 11
 
 
 def test_regression_values(out):

@@ -1,7 +1,8 @@
 """Command-line interface: parses, builds configurations and calls the library; nothing more.
 
 Exit status: 0 success; 2 bad input (one-line message naming file, key and allowed values);
-3 a run diverged (what it computed up to then is still written).
+3 a run diverged or its controller became singular (what it computed up to then is still
+written).
 """
 
 from __future__ import annotations

@@ -16,9 +16,9 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from etsmc.controllers import CONTROLLERS, ProposedController
+from etsmc.controllers import CONTROLLERS, FCController, FSMCController, ProposedController
 from etsmc.metrics import MetricsParams
-from etsmc.observers import OBSERVERS, AdaptiveObserver, NullObserver
+from etsmc.observers import OBSERVERS, AdaptiveObserver, Do1Observer, Do2Observer, NullObserver
 from etsmc.params import Positive
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
@@ -92,8 +92,10 @@ class DisturbanceSpec(_Model):
         return Signal.from_channels([self.d1.channel(), self.d2.channel()])
 
 
-ObserverSpec = Annotated[Union[AdaptiveObserver, NullObserver], Field(discriminator="kind")]
-ControllerSpec = Annotated[Union[ProposedController], Field(discriminator="kind")]
+ObserverSpec = Annotated[Union[AdaptiveObserver, Do1Observer, Do2Observer, NullObserver],
+                         Field(discriminator="kind")]
+ControllerSpec = Annotated[Union[ProposedController, FSMCController, FCController],
+                           Field(discriminator="kind")]
 TriggerSpec = Annotated[Union[EveryStep, Periodic], Field(discriminator="kind")]
 
 

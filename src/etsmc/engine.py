@@ -8,8 +8,9 @@ Order of operations at each instant ``t_k = k dt`` (``k = 0 .. N``):
 4. **compute**: on an event the controller computes a new command ``V`` from the sent values;
    otherwise the last command is held (zero-order hold);
 5. **log** every quantity of :class:`etsmc.result.Result` at ``t_k``;
-6. **check** for divergence (non-finite values or ``|E_x|``, ``|E_y|`` above ``max_error``): stop and
-   keep what was computed;
+6. **check** for divergence (non-finite values or ``|E_x|``, ``|E_y|`` above ``max_error``) and for
+   a singular controller (a non-finite command from finite inputs): stop and keep what was
+   computed (status ``"diverged"`` or ``"singular"``);
 7. **integrate** the plant over ``[t_k, t_k + dt)`` with ``V`` held (Euler or RK4) and **advance**
    the observer by one forward-Euler step.
 
@@ -25,7 +26,7 @@ import numpy as np
 
 from etsmc.integrators import Tableau, rk_step
 from etsmc.plant import posture_error
-from etsmc.result import STATUS_DIVERGED, STATUS_OK, Result
+from etsmc.result import STATUS_DIVERGED, STATUS_OK, STATUS_SINGULAR, Result
 from etsmc.signals import Signal
 
 
@@ -79,8 +80,15 @@ def run(loop: Loop, config: dict | None = None) -> Result:
         else:
             event, w = trig.check(pt, w, t, E, d_hat, E_sent, d_sent)
         if event:
-            V, x = ctrl.compute(pc, x, t, t - t_last if k else dt, E, ref, d_hat)
+            V, x = ctrl.compute(pc, x, t, t - t_last, E, ref, d_hat)
             E_sent, d_sent, t_last = E, d_hat, t
+            if not np.all(np.isfinite(V)) and np.all(np.isfinite(E)) and np.all(np.isfinite(d_hat)):
+                log["q"][k], log["E"][k], log["d"][k] = q, E, dist.value(t)
+                status = STATUS_SINGULAR
+                message = (f"controller {ctrl.name!r} returned a non-finite command at "
+                           f"t = {t:.6g} s from finite inputs (input matrix singular)")
+                last = k + 1
+                break
         log["q"][k], log["E"][k], log["V"][k] = q, E, V
         log["s"][k] = ctrl.surface(pc, x, E, ref)
         log["d"][k] = dist.value(t)

@@ -15,6 +15,9 @@ Settling time
     ``settle_band`` when that is given. ``nan`` if the error never settles. Of the usual bands
     (5 %, 2 %, 1 % of the peak) the 1 % band is the one consistent with the article's Table 2 for
     both ``E_x`` and ``E_y``; ``docs/reproduction.md`` shows every band.
+Chattering (beyond the article)
+    Total variation per second of ``v`` and ``omega`` over the steady-state window
+    (:func:`chattering`).
 Energy
     ``E_u(T) = int_0^T ||V_c(tau)|| dtau``, Eq. (4.9), Euclidean norm of ``[v, omega]`` (mixed
     units, as in the article). The command is held over each step, so the sum
@@ -70,6 +73,32 @@ def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float:
 def control_energy(V: np.ndarray, dt: float) -> float:
     """Control energy (4.9) of a zero-order-held command: ``sum_k ||V_k|| dt`` over applied steps."""
     return float(np.sum(np.linalg.norm(V[:-1], axis=1)) * dt)
+
+
+def chattering(t: np.ndarray, V: np.ndarray, start: float) -> dict[str, float]:
+    """Chattering of the command: total variation per second over ``t >= start``.
+
+    ``TV_j = sum_k |V_j(t_{k+1}) - V_j(t_k)| / (t_end - start)`` for ``v`` and ``omega`` (m/s^2 and
+    rad/s^2). A smooth command tracking the circle has a TV of the order of its own slope; a
+    command that switches every step has a TV of the order of ``2 amplitude / dt``.
+    """
+    mask = t >= start - 1e-12
+    if np.count_nonzero(mask) < 2:
+        return {"tv_v": math.nan, "tv_omega": math.nan}
+    span = float(t[mask][-1] - t[mask][0])
+    tv = np.sum(np.abs(np.diff(V[mask], axis=0)), axis=0) / span
+    return {"tv_v": float(tv[0]), "tv_omega": float(tv[1])}
+
+
+def estimation_metrics(t: np.ndarray, d: np.ndarray, d_hat: np.ndarray, start: float) -> dict:
+    """Observer accuracy over ``t >= start``: max ``|d_i - d_hat_i|`` and the estimate's total
+    variation per second (its chattering), per channel."""
+    mask = t >= start - 1e-12
+    err = np.max(np.abs(d[mask] - d_hat[mask]), axis=0)
+    span = float(t[mask][-1] - t[mask][0]) if np.count_nonzero(mask) > 1 else math.nan
+    tv = np.sum(np.abs(np.diff(d_hat[mask], axis=0)), axis=0) / span
+    return {"est_err_1": float(err[0]), "est_err_2": float(err[1]),
+            "tv_dhat_1": float(tv[0]), "tv_dhat_2": float(tv[1])}
 
 
 def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict[str, float]:

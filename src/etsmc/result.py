@@ -31,6 +31,7 @@ ARRAYS = {
 
 STATUS_OK = "ok"
 STATUS_DIVERGED = "diverged"
+STATUS_SINGULAR = "singular"
 
 
 @dataclass

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from etsmc.controllers.fc import FCController
+from etsmc.controllers.fsmc import FSMCController
 from etsmc.controllers.proposed import ProposedController
 
-CONTROLLERS = {cls.name: cls for cls in (ProposedController,)}
+CONTROLLERS = {cls.name: cls for cls in (ProposedController, FSMCController, FCController)}

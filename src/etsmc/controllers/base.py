@@ -15,8 +15,10 @@ passed in and returned by the engine. Implementers provide:
     The command ``V`` (shape ``(2,)``) and the new state, from the time ``t`` (the sampling instant ``t_k`` under event
     triggering), the error ``E`` (shape ``(3,)``), the reference row ``ref`` (shape ``(7,)``,
     :data:`etsmc.reference.REF_COLUMNS`) and the disturbance estimate ``d_hat`` (shape ``(2,)``).
-    ``dt`` is the time since the previous call (the engine step for every-step triggering); a
-    controller with an integrator advances it by ``dt`` with forward Euler.
+    ``dt`` is the time since the previous call (0 at the first call, the engine step under
+    every-step triggering); a controller with an integrator advances it over that interval with
+    the value it held (forward Euler). A controller whose input matrix is singular returns a
+    non-finite command; the engine then stops with status ``"singular"``.
 """
 
 from __future__ import annotations

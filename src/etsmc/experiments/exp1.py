@@ -14,21 +14,38 @@ from pathlib import Path
 from etsmc import plots
 from etsmc.config import Scenario, load_scenario
 from etsmc.experiments import article_values
-from etsmc.experiments.tables import comparison_rows, write_tables
-from etsmc.metrics import tracking_metrics
+from etsmc.experiments.claims import claim_check
+from etsmc.experiments.tables import LABELS, comparison_rows, write_ablation, write_tables
+from etsmc.metrics import chattering, estimation_metrics, tracking_metrics
 from etsmc.result import Result, write_text_atomic
 from etsmc.simulate import simulate
 
 CASES = {"case1": "exp1_case1", "case2": "exp1_case2"}
-CONTROLLERS: dict[str, dict] = {"proposed": {}}
-"""Controller label -> scenario overrides (``Scenario.replace`` keywords)."""
+CONTROLLERS: dict[str, dict] = {
+    "proposed": {},
+    "fsmc_do1": {"controller": {"kind": "fsmc"}, "observer": {"kind": "do1"}},
+    "fc_do2": {"controller": {"kind": "fc"}, "observer": {"kind": "do2"}},
+}
+"""The article's three schemes: label -> scenario overrides (``Scenario.replace`` keywords).
+The proposed controller uses the shipped scenario; FSMC keeps the literal ``sign`` of (4.1)-(4.3)
+and FC is (4.5) as printed (their gains from Section 4.1)."""
+
+ABLATION_CONTROLLERS: dict[str, dict] = {
+    "proposed": {},
+    "fsmc": {"kind": "fsmc"},
+    "fsmc_bl": {"kind": "fsmc", "switching": "boundary_layer", "switching_width": 0.05},
+    "fc": {"kind": "fc"},
+}
+"""Controllers of the ablation; ``fsmc_bl`` is FSMC with the same boundary layer as the proposed
+controller (so that the two sliding-mode designs are compared under the same smoothing)."""
+ABLATION_OBSERVERS = ("adaptive", "do1", "do2", "none")
 
 FIGURE_NUMBERS = {"case1": {"position": 4, "errors": 6, "sliding": 8, "inputs": 10,
                             "estimation": 12},
                   "case2": {"position": 5, "errors": 7, "sliding": 9, "inputs": 11,
                             "estimation": 13}}
 CAPTIONS = {"position": "Robot position", "errors": "Posture tracking error",
-            "sliding": "Sliding variable", "inputs": "Control input",
+            "sliding": "Sliding variable (FC: its outputs E_x, E_theta)", "inputs": "Control input",
             "estimation": "Disturbance estimation error"}
 FIGURES = {"position": plots.figure_position, "errors": plots.figure_errors,
            "sliding": plots.figure_sliding, "inputs": plots.figure_inputs,
@@ -59,6 +76,18 @@ def run_case(case: str, controllers: dict[str, dict] | None = None) -> dict[str,
     return out
 
 
+def ablation_variants() -> dict[str, dict]:
+    """Every ablation controller with every observer: ``"ctrl+obs"`` -> overrides."""
+    out = {}
+    for c_label, ctrl in ABLATION_CONTROLLERS.items():
+        for obs in ABLATION_OBSERVERS:
+            overrides = {"observer": {"kind": obs}}
+            if ctrl:
+                overrides["controller"] = ctrl
+            out[f"{c_label}+{obs}"] = overrides
+    return out
+
+
 def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
     """Write ``out/exp1/``: metrics.json, table2/3 (.md, .csv), runs.json, results, figures."""
     directory = Path(out) / "exp1"
@@ -66,8 +95,17 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
     published = article_values()["exp1"]
     metrics: dict = {}
     runs: dict = {}
+    ablation: dict = {}
     for case, table in (("case1", "table2"), ("case2", "table3")):
-        runs_case = run_case(case)
+        grid = run_case(case, ablation_variants())
+        ablation[case] = {label: {**tracking_metrics(res, sc.metrics),
+                                  **chattering(res.t, res.V, sc.metrics.steady_start),
+                                  **estimation_metrics(res.t, res.d, res.d_hat,
+                                                       sc.metrics.steady_start),
+                                  "status": res.status}
+                          for label, (sc, res) in grid.items()}
+        runs_case = {"proposed": grid["proposed+adaptive"], "fsmc_do1": grid["fsmc+do1"],
+                     "fc_do2": grid["fc+do2"]}
         metrics[case] = {label: tracking_metrics(res, sc.metrics)
                          for label, (sc, res) in runs_case.items()}
         runs[case] = {label: {"status": res.status, "message": res.message}
@@ -81,13 +119,15 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
         write_tables(comparison_rows(metrics[case], published[case]), directory, table,
                      f"Table {number}. Tracking performance in {case.replace('case', 'Case ')} "
                      "(ours beside the article's)", metric_notes(sc0))
-        results = {label: res for label, (_, res) in runs_case.items()}
+        results = {LABELS[label]: res for label, (_, res) in runs_case.items()}
         for key, fig_fn in FIGURES.items():
             n = FIGURE_NUMBERS[case][key]
             title = f"Figure {n}. {CAPTIONS[key]} in {case.replace('case', 'Case ')}"
             plots.save(fig_fn(results, title), directory / f"figure{n:02d}_{key}_{case}.png")
         plots.save(plots.figure_gains(results, f"Adaptive gains r(t) in {case}"),
                    directory / f"gains_{case}.png")
+    write_ablation(ablation, directory)
+    write_text_atomic(directory / "claims.md", claim_check(metrics, ablation))
     plots.save(plots.figure_psi(), directory / "figure01_psi.png")
     plots.save(plots.figure_psi(derivative=True), directory / "figure02_psi_derivative.png")
     write_text_atomic(directory / "metrics.json", json.dumps(metrics, indent=2) + "\n")

@@ -67,3 +67,42 @@ def write_tables(rows: list[dict], directory: Path, stem: str, title: str, notes
     for r in rows:
         writer.writerow({k: ("" if v is None else v) for k, v in r.items()})
     write_text_atomic(directory / f"{stem}.csv", buf.getvalue())
+
+
+ABLATION_FIELDS = ("E_x.iae", "E_x.max", "E_x.settling_time", "E_y.iae", "E_y.max",
+                   "E_y.settling_time", "E_theta.iae", "E_theta.max", "E_theta.settling_time",
+                   "energy", "tv_v", "tv_omega", "est_err_1", "est_err_2", "tv_dhat_1",
+                   "tv_dhat_2", "status")
+
+
+def _field(entry: dict, name: str):
+    node = entry
+    for key in name.split("."):
+        node = node[key]
+    return node
+
+
+def write_ablation(ablation: dict, directory: Path) -> None:
+    """``ablation.md`` / ``ablation.csv``: every controller with every observer, both cases."""
+    text = ["# Experiment 1 ablation: every controller with every observer\n\n"
+            "Same scenarios, step and metric definitions as Tables 2-3. `tv_v`, `tv_omega`: total "
+            "variation per second of the command over t >= 30 s (chattering); `est_err_i`: max "
+            "|d_i - d_hat_i| over t >= 30 s; `tv_dhat_i`: total variation per second of the "
+            "estimate (the observer's own chattering). `fsmc_bl`: FSMC "
+            "with the proposed controller's boundary layer (width 0.05) in place of `sign`.\n"]
+    rows = []
+    for case, entries in ablation.items():
+        text.append(f"\n## {case}\n\n| controller+observer | " + " | ".join(ABLATION_FIELDS)
+                    + " |\n" + "|---" * (len(ABLATION_FIELDS) + 1) + "|\n")
+        for label, entry in entries.items():
+            vals = [_field(entry, f) for f in ABLATION_FIELDS]
+            text.append(f"| {label} | " + " | ".join(v if isinstance(v, str) else fmt(v)
+                                                       for v in vals) + " |\n")
+            rows.append({"case": case, "variant": label,
+                         **{f: _field(entry, f) for f in ABLATION_FIELDS}})
+    write_text_atomic(directory / "ablation.md", "".join(text))
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text_atomic(directory / "ablation.csv", buf.getvalue())

@@ -1,0 +1,45 @@
+"""The two measured error channels used by the baseline observers Do1 and Do2.
+
+Rows ``E_x`` and ``E_theta`` of (2.4) form a fully actuated system in ``x = [E_x, E_theta]``:
+
+``x' = f_0(E) + M(E) (V + d)``, ``f_0 = [v_r cos E_theta, omega_r]``, ``M = [[-1, E_y], [0, -1]]``
+
+(``det M = 1``). An observer of this system estimates the lumped term ``Delta = M d`` and returns
+``d_hat = M^-1 Delta_hat``. ``M`` is the matrix ``B`` of (3.3) with ``b = E_y``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from etsmc._kernel import kernel
+from etsmc.functions import wrap_angle
+
+
+@kernel
+def channel_state(E: np.ndarray) -> np.ndarray:
+    """``x = [E_x, E_theta]``."""
+    out = np.empty(2)
+    out[0] = E[0]
+    out[1] = E[2]
+    return out
+
+
+@kernel
+def channel_drift(E: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``f_0(E) = [v_r cos E_theta, omega_r]``."""
+    out = np.empty(2)
+    out[0] = ref[3] * math.cos(E[2])
+    out[1] = ref[4]
+    return out
+
+
+@kernel
+def channel_error(z1: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """Observer error ``z_1 - x``, heading component wrapped to ``(-pi, pi]``."""
+    out = np.empty(2)
+    out[0] = z1[0] - E[0]
+    out[1] = wrap_angle(z1[1] - E[2])
+    return out

@@ -1,0 +1,73 @@
+"""Do1: finite-time (super-twisting) sliding-mode disturbance observer.
+
+The article cites it ([23], "finite-time disturbance observer", with chattering) without writing
+it out (NOTES item 11). We use the standard second-order sliding-mode (super-twisting)
+observer of A. Levant, "Higher-order sliding modes, differentiation and output-feedback
+control", Int. J. Control 76 (2003) 924-941, on the channels of :mod:`etsmc.observers.channels`:
+
+``z_1' = f_0 + M V + z_2 - lambda_1 sig(e)^(1/2)``, ``z_2' = -lambda_2 sign(e)``, ``e = z_1 - x``,
+
+with ``z_2 -> Delta = M d`` in finite time when ``|Delta'| <= L``, and ``d_hat = M^-1 z_2``. Its last
+layer integrates ``sign(e)``, so under a fixed step the estimate carries a saw-tooth of amplitude
+about ``lambda_2 dt``: the chattering the article reports. Gains: Levant's recommended
+``lambda_1 = 1.5 sqrt(L)``, ``lambda_2 = 1.1 L`` with ``L = 2`` (the disturbances (4.7), (4.8)
+have ``|d'| <= 0.35``; the factor covers the ``E_y d_2`` coupling in ``Delta``).
+State ``z = [z_1 (2), z_2 (2)]``, ``z_1(0) = x(0)``, ``z_2(0) = 0``; forward Euler at the step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.functions import sig, sign
+from etsmc.observers.channels import channel_drift, channel_error, channel_state
+from etsmc.params import STRICT, Positive
+from etsmc.surface import apply_b, apply_b_inverse
+
+
+@kernel
+def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray,
+                 ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``d_hat = M(E)^-1 z_2``."""
+    return apply_b_inverse(z[2:4], E[1]), np.full(2, np.nan)
+
+
+@kernel
+def do1_advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
+                V: np.ndarray, dt: float) -> np.ndarray:
+    """One forward-Euler step of the super-twisting observer."""
+    lam1, lam2 = p[0], p[1]
+    e = channel_error(z[0:2], E)
+    out = np.empty(4)
+    drive = channel_drift(E, ref) + apply_b(V, E[1]) + z[2:4]
+    for i in range(2):
+        out[i] = z[i] + dt * (drive[i] - lam1 * sig(e[i], 0.5))
+        out[2 + i] = z[2 + i] - dt * lam2 * sign(e[i])
+    return out
+
+
+@dataclass(frozen=True, config=STRICT)
+class Do1Observer:
+    """Super-twisting observer gains, ``lambda_1 = 1.5 sqrt(L)``, ``lambda_2 = 1.1 L``, ``L = 2``."""
+
+    kind: Literal["do1"] = "do1"
+    lambda1: Positive = 1.5 * math.sqrt(2.0)
+    """Gain of the ``sig(e)^(1/2)`` term."""
+    lambda2: Positive = 2.2
+    """Gain of the ``sign(e)`` layer, 1/s^2 (must exceed the bound ``L`` of ``|Delta'|``)."""
+
+    name: ClassVar[str] = "do1"
+
+    def pack(self, surface) -> np.ndarray:
+        return np.array([self.lambda1, self.lambda2])
+
+    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+        return np.concatenate([channel_state(E0), [0.0, 0.0]])
+
+    estimate = staticmethod(do1_estimate)
+    advance = staticmethod(do1_advance)

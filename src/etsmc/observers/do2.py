@@ -1,0 +1,79 @@
+"""Do2: fixed-time disturbance observer.
+
+The article cites it ([19]) without writing it out (NOTES item 11). We use the fixed-time
+observer of J. Zhou, K. Guo, X. Yu, L. Guo, L. Xie, "Fixed-time observer based safety control
+for a quadrotor UAV", IEEE Trans. Aerosp. Electron. Syst. 57 (2021), on the channels of
+:mod:`etsmc.observers.channels`:
+
+``z_1' = -k_1 (sig(e)^a + sig(e)^b) + f_0 + z_2 + M V``,
+``z_2' = -k_2 (sig(e)^(2a-1) + sig(e)^(2b-1))``, ``e = z_1 - x``, ``0.5 < a < 1 < b < 1.5``,
+
+``d_hat = M^-1 z_2``. Gains chosen here (the article gives none): ``a = 0.8``, ``b = 1.2`` (midway in
+their allowed ranges); ``k_1 = 10``, ``k_2 = 50``. For ``a = b = 1`` the error obeys
+``e'' + 2 k_1 e' + 2 k_2 e = -Delta'``: these gains make it critically damped with natural
+frequency 10 rad/s, ten times the fastest disturbance frequency of (4.7), and ``omega_n dt = 0.1``
+keeps forward Euler at 0.01 s well inside its stability region (checked in the tests by the
+settling of the estimate on a constant disturbance). State ``z = [z_1 (2), z_2 (2)]``,
+``z_1(0) = x(0)``, ``z_2(0) = 0``; forward Euler at the step.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.functions import sig
+from etsmc.observers.channels import channel_drift, channel_error, channel_state
+from etsmc.params import STRICT, Positive
+from etsmc.surface import apply_b, apply_b_inverse
+
+
+@kernel
+def do2_estimate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray,
+                 ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``d_hat = M(E)^-1 z_2``."""
+    return apply_b_inverse(z[2:4], E[1]), np.full(2, np.nan)
+
+
+@kernel
+def do2_advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
+                V: np.ndarray, dt: float) -> np.ndarray:
+    """One forward-Euler step of the fixed-time observer."""
+    k1, k2, a, b = p[0], p[1], p[2], p[3]
+    e = channel_error(z[0:2], E)
+    out = np.empty(4)
+    drive = channel_drift(E, ref) + apply_b(V, E[1]) + z[2:4]
+    for i in range(2):
+        out[i] = z[i] + dt * (drive[i] - k1 * (sig(e[i], a) + sig(e[i], b)))
+        out[2 + i] = z[2 + i] - dt * k2 * (sig(e[i], 2 * a - 1) + sig(e[i], 2 * b - 1))
+    return out
+
+
+@dataclass(frozen=True, config=STRICT)
+class Do2Observer:
+    """Fixed-time observer gains (not in the article; see the module docstring)."""
+
+    kind: Literal["do2"] = "do2"
+    k1: Positive = 10.0
+    """Gain of the first layer (1/s for a = b = 1)."""
+    k2: Positive = 50.0
+    """Gain of the second layer (1/s^2 for a = b = 1)."""
+    a: Annotated[float, Field(gt=0.5, lt=1.0)] = 0.8
+    """Exponent ``0.5 < a < 1``."""
+    b: Annotated[float, Field(gt=1.0, lt=1.5)] = 1.2
+    """Exponent ``1 < b < 1.5``."""
+
+    name: ClassVar[str] = "do2"
+
+    def pack(self, surface) -> np.ndarray:
+        return np.array([self.k1, self.k2, self.a, self.b])
+
+    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+        return np.concatenate([channel_state(E0), [0.0, 0.0]])
+
+    estimate = staticmethod(do2_estimate)
+    advance = staticmethod(do2_advance)
