@@ -67,28 +67,39 @@ def _stacked(results: dict, key: str, labels: list[str], title: str, transform=N
              zoom: tuple[float, float] | None = None):
     n = len(labels)
     fig, axes = plt.subplots(n, 1, figsize=(7, 2.2 * n), sharex=True)
+    n_res = len(results)
     for i, ax in enumerate(np.atleast_1d(axes)):
+        ys = {label: (getattr(res, key)[:, i] if transform is None else transform(res)[:, i])
+              for label, res in results.items()}
         for label, res in results.items():
-            y = getattr(res, key)[:, i] if transform is None else transform(res)[:, i]
-            ax.plot(res.t, y, label=label, **STYLE)
+            ax.plot(res.t, ys[label], label=label, zorder=_zorder(ys, label), **STYLE)
         ax.set_ylabel(labels[i])
         ax.grid(alpha=0.3)
         if zoom is not None:
             _inset(ax, results, key, i, zoom, transform)
     axes = np.atleast_1d(axes)
-    axes[0].set_title(title)
-    axes[0].legend(fontsize=8, loc="upper right")
+    axes[0].set_title(title, pad=22 if n_res > 1 else 6)
+    axes[0].legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=n_res,
+                   frameon=False)
     axes[-1].set_xlabel("t (s)")
     return fig
+
+
+def _zorder(ys: dict, label: str) -> float:
+    """Smoother curves on top: a chattering curve would otherwise hide the others."""
+    tv = {k: float(np.nansum(np.abs(np.diff(v)))) for k, v in ys.items()}
+    return 2.0 + sorted(tv.values(), reverse=True).index(tv[label])
 
 
 def _inset(ax, results, key, i, window, transform):
     sub = inset_axes(ax, width="35%", height="45%", loc="center right", borderpad=1.0)
     lo, hi = np.inf, -np.inf
+    ys = {label: (getattr(res, key)[:, i] if transform is None else transform(res)[:, i])
+          for label, res in results.items()}
     for label, res in results.items():
-        y = getattr(res, key)[:, i] if transform is None else transform(res)[:, i]
+        y = ys[label]
         m = (res.t >= window[0]) & (res.t <= window[1])
-        sub.plot(res.t[m], y[m], linewidth=0.8)
+        sub.plot(res.t[m], y[m], linewidth=0.8, zorder=_zorder(ys, label))
         if np.any(m):
             lo, hi = min(lo, np.min(y[m])), max(hi, np.max(y[m]))
     if np.isfinite(lo):
