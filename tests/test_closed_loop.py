@@ -19,21 +19,24 @@ def continuous_closed_loop(sc, t_end):
     ref_gen = reference_of(sc)
 
     def rhs(t, y):
-        q, z = y[:3], y[3:]
+        q, z = tuple(y[:3]), y[3:].copy()
         ref = ref_gen.sample(np.array([t]))[0]
         E = posture_error(q, ref)
         d_hat, _ = adaptive_estimate(po, z, t, E, ref)
         V, _ = ctrl.compute(pc, np.zeros(0), t, 0.0, E, ref, d_hat)
-        return np.concatenate([kinematics(q, V, dist.value(t)), adaptive_rate(po, z, t, E, ref, V)])
+        return np.concatenate([kinematics(q, V, tuple(dist.value(t))),
+                               adaptive_rate(po, z, t, E, ref, V)])
 
     q0 = np.array(sc.robot.initial_pose)
     ref0 = ref_gen.sample(np.array([0.0]))[0]
-    y0 = np.concatenate([q0, obs.initial_state(surf, posture_error(q0, ref0), ref0)])
+    y0 = np.concatenate([q0, obs.initial_state(surf, np.array(posture_error(tuple(q0), ref0)),
+                                                ref0)])
     t_eval = np.arange(0, t_end + 1e-9, 0.01)
     sol = solve_ivp(rhs, (0, t_end), y0, t_eval=t_eval, rtol=1e-10, atol=1e-10, method="RK45")
     assert sol.success
     ref = ref_gen.sample(t_eval)
-    return t_eval, np.array([posture_error(sol.y[:3, k], ref[k]) for k in range(len(t_eval))])
+    return t_eval, np.array([posture_error(tuple(sol.y[:3, k]), ref[k])
+                             for k in range(len(t_eval))])
 
 
 def test_engine_converges_to_continuous_loop():

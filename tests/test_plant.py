@@ -18,13 +18,13 @@ vals = st.floats(-2.0, 2.0)
 
 def test_posture_error_hand_worked():
     # Case 2 of Experiment 1: q(0) = (-1.5, -2, pi/4), q_r(0) = 0.
-    E = posture_error(np.array([-1.5, -2.0, math.pi / 4]), np.zeros(3))
+    E = posture_error((-1.5, -2.0, math.pi / 4), np.zeros(3))
     r = math.sqrt(0.5)
     assert E == pytest.approx([r * 1.5 + r * 2.0, -r * 1.5 + r * 2.0, -math.pi / 4])
 
 
 def test_heading_error_wrapped():
-    E = posture_error(np.array([0.0, 0.0, -3.0]), np.array([0.0, 0.0, 3.5]))
+    E = posture_error((0.0, 0.0, -3.0), np.array([0.0, 0.0, 3.5]))
     assert E[2] == pytest.approx(6.5 - 2 * math.pi)
 
 
@@ -32,15 +32,15 @@ def test_heading_error_wrapped():
 def test_error_dynamics_match_finite_difference(x, y, th, xr, yr, thr, v, w, d1, d2, vr, wr):
     """(2.4) is the time derivative of (2.2) along (2.1) and the reference unicycle."""
     q, qr = np.array([x, y, th]), np.array([xr, yr, thr])
-    V, d = np.array([v, w]), np.array([d1, d2])
-    qdot = kinematics(q, V, d)
+    V, d = (v, w), (d1, d2)
+    qdot = np.array(kinematics(tuple(q), V, d))
     qrdot = np.array([vr * math.cos(thr), vr * math.sin(thr), wr])
     h = 1e-6
-    Ep = posture_error(q + h * qdot, qr + h * qrdot)
-    Em = posture_error(q - h * qdot, qr - h * qrdot)
+    Ep = np.array(posture_error(tuple(q + h * qdot), qr + h * qrdot))
+    Em = np.array(posture_error(tuple(q - h * qdot), qr - h * qrdot))
     fd = (Ep - Em) / (2 * h)
     fd[2] = math.remainder(Ep[2] - Em[2], 2 * math.pi) / (2 * h)
-    Edot = error_dynamics(posture_error(q, qr), V, d, vr, wr)
+    Edot = error_dynamics(posture_error(tuple(q), qr), V, d, vr, wr)
     assert Edot == pytest.approx(fd, rel=1e-5, abs=1e-5)
 
 

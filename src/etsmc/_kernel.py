@@ -1,20 +1,25 @@
-"""Marker for per-step kernels.
+"""Marker for per-step kernels, compiled by numba when it is available.
 
 A *kernel* is a module-level function that implements one equation of the article on plain
 floats and NumPy arrays only: no dataclasses, dicts or other Python objects cross its signature.
-The reference engine calls kernels directly from Python; a compiled engine compiles the very same
-functions, so the article's math exists exactly once.
+The same function serves the reference engine (called from Python) and the compiled engine
+(called from compiled code), so the article's math exists exactly once.
 
 Rules for a kernel:
 
-- arguments and return values are floats, ints, bools, 1-D ``float64`` arrays or tuples of those;
-- it calls only other kernels and functions of :mod:`math` / :mod:`numpy` that have a compiled
-  counterpart;
+- arguments and return values are floats, ints, bools, ``float64`` arrays or tuples of those;
+- it calls only other kernels and functions of :mod:`math` / :mod:`numpy` that numba supports;
 - it never mutates its inputs: a new state is returned, never written in place.
+
+With numba installed, ``@kernel`` returns ``numba.njit(cache=True)(fn)`` (compiled lazily on
+first call, cached on disk); the plain Python function stays available as ``.py_func``. Setting
+the environment variable ``ETSMC_JIT=0`` (or numba's own ``NUMBA_DISABLE_JIT=1``) keeps every
+kernel pure Python, for debugging and for the pure-Python reference runs of the test suite.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import TypeVar
 
@@ -22,8 +27,24 @@ F = TypeVar("F", bound=Callable)
 
 KERNELS: list[Callable] = []
 
+try:  # pragma: no cover - exercised by the environment, not by a branch test
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
+
+JIT = numba is not None and os.environ.get("ETSMC_JIT", "1") != "0" and \
+    os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")
+"""True when kernels are compiled."""
+
 
 def kernel(fn: F) -> F:
-    """Register ``fn`` as a per-step kernel and return it unchanged."""
+    """Register ``fn`` as a per-step kernel; compile it lazily when :data:`JIT` is set."""
     KERNELS.append(fn)
+    if JIT:
+        return numba.njit(cache=True, error_model="numpy")(fn)
     return fn
+
+
+def python_function(fn: Callable) -> Callable:
+    """The plain Python function behind a kernel (itself when not compiled)."""
+    return getattr(fn, "py_func", fn)

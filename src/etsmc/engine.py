@@ -5,8 +5,9 @@ Order of operations at each instant ``t_k = k dt`` (``k = 0 .. N``):
 1. **measure**: the error ``E_k`` (2.2) from the pose ``q_k`` and the reference row ``ref_k``;
 2. **estimate**: the observer's ``d_hat_k`` from its state (robot side, every step);
 3. **trigger**: decide whether the sensor side sends ``(E_k, d_hat_k)``; always at ``k = 0``;
-4. **compute**: on an event the controller computes a new command ``V`` from the sent values;
-   otherwise the last command is held (zero-order hold);
+4. **compute**: on an event whose packet is not lost, the controller computes a new command
+   ``V`` from the sent values; it takes effect ``delay`` steps later (0 by default). Otherwise
+   the last command is held (zero-order hold);
 5. **log** every quantity of :class:`etsmc.result.Result` at ``t_k``;
 6. **check** for divergence (non-finite values or ``|E_x|``, ``|E_y|`` above ``max_error``) and for
    a singular controller (a non-finite command from finite inputs): stop and keep what was
@@ -15,7 +16,13 @@ Order of operations at each instant ``t_k = k dt`` (``k = 0 .. N``):
    the observer by one forward-Euler step.
 
 The engine never names a controller: it sees only the kernels of the contracts in
-``etsmc.controllers.base``, ``etsmc.observers.base`` and ``etsmc.triggers``.
+``etsmc.controllers.base``, ``etsmc.observers.base`` and ``etsmc.triggers``. The loop itself,
+:func:`run_loop`, is written once on plain arrays; the reference engine runs it in Python and
+the compiled engine (:mod:`etsmc.compiled`) compiles the very same function.
+
+Channel model (deviation D14): the sensor does not learn that a packet was lost, so the trigger's
+"last sent" values are updated on every transmission attempt; a lost packet never reaches the
+controller, whose state and command stay as they were.
 """
 
 from __future__ import annotations
@@ -24,10 +31,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from etsmc._kernel import kernel
 from etsmc.integrators import Tableau, rk_step
 from etsmc.plant import posture_error
 from etsmc.result import STATUS_DIVERGED, STATUS_OK, STATUS_SINGULAR, Result
-from etsmc.signals import Signal
+from etsmc.signals import Signal, disturbance_value
+
+CODE_OK, CODE_NONFINITE, CODE_BOUND, CODE_SINGULAR = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -50,64 +60,122 @@ class Loop:
     trigger_p: np.ndarray
     trigger_w0: np.ndarray
     max_error: float
+    delay: int = 0
+    lost: np.ndarray | None = None  # (n_steps + 1,) bool: packet of step k lost if sent
 
 
-def run(loop: Loop, config: dict | None = None) -> Result:
-    """Run the loop (see module docstring) and return the logged :class:`Result`."""
-    n = loop.n_steps + 1
-    dt = loop.dt
-    log = {name: np.full((n, m), np.nan) for name, m in
-           (("q", 3), ("E", 3), ("V", 2), ("s", 2), ("d", 2), ("d_hat", 2), ("r", 2))}
-    event_log = np.zeros(n, dtype=bool)
-    t_grid = np.arange(n) * dt
-    dist = loop.disturbance
-    ctrl, obs, trig = loop.controller, loop.observer, loop.trigger
-    pc, po, pt = loop.controller_p, loop.observer_p, loop.trigger_p
-    x, z, w = loop.controller_x0, loop.observer_z0, loop.trigger_w0
-    a, b, c = loop.tableau.a, loop.tableau.b, loop.tableau.c
-    q = loop.q0.astype(float).copy()
-    V = np.zeros(2)
-    E_sent, d_sent = np.zeros(3), np.zeros(2)
+@kernel
+def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
+             c_compute, c_surface, pc, x0, o_estimate, o_advance, po, z0, t_check, pt, w0,
+             max_error, delay, lost, q_log, E_log, V_log, s_log, d_log, dh_log, r_log, ev_log,
+             lost_log):
+    """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays.
+
+    Returns ``(code, last)``: a ``CODE_*`` status and the number of instants logged.
+    """
+    q = (q0[0], q0[1], q0[2])
+    x, z, w = x0, z0, w0
+    V = (0.0, 0.0)
+    pend = np.zeros((n + delay + 1, 2))
+    pend_flag = np.zeros(n + delay + 1, dtype=np.bool_)
+    E_sent = (0.0, 0.0, 0.0)
+    d_sent = (0.0, 0.0)
     t_last = 0.0
-    status, message, last = STATUS_OK, "", n
     for k in range(n):
-        t = t_grid[k]
-        ref = loop.ref[k]
-        E = posture_error(q, ref)
-        d_hat, r = obs.estimate(po, z, t, E, ref)
-        if k == 0:
-            event = True
-        else:
-            event, w = trig.check(pt, w, t, E, d_hat, E_sent, d_sent)
+        t = k * dt
+        r_k = ref[k]
+        E = posture_error(q, r_k)
+        d_hat, r = o_estimate(po, z, t, E, r_k)
+        event = True
+        if k > 0:
+            event, w = t_check(pt, w, t, E, d_hat, E_sent, d_sent)
+        if pend_flag[k]:
+            V = (pend[k, 0], pend[k, 1])
+        singular = False
         if event:
-            V, x = ctrl.compute(pc, x, t, t - t_last, E, ref, d_hat)
-            E_sent, d_sent, t_last = E, d_hat, t
-            if not np.all(np.isfinite(V)) and np.all(np.isfinite(E)) and np.all(np.isfinite(d_hat)):
-                log["q"][k], log["E"][k], log["d"][k] = q, E, dist.value(t)
-                status = STATUS_SINGULAR
-                message = (f"controller {ctrl.name!r} returned a non-finite command at "
-                           f"t = {t:.6g} s from finite inputs (input matrix singular)")
-                last = k + 1
-                break
-        log["q"][k], log["E"][k], log["V"][k] = q, E, V
-        log["s"][k] = ctrl.surface(pc, x, E, ref)
-        log["d"][k] = dist.value(t)
-        log["d_hat"][k], log["r"][k] = d_hat, r
-        event_log[k] = event
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(V)) and np.all(np.isfinite(d_hat))):
-            status, message, last = STATUS_DIVERGED, f"non-finite value at t = {t:.6g} s", k + 1
-            break
-        if max(abs(E[0]), abs(E[1])) > loop.max_error:
-            status = STATUS_DIVERGED
-            message = (f"|E_x| or |E_y| exceeded max_error = {loop.max_error:g} m "
-                       f"at t = {t:.6g} s")
-            last = k + 1
-            break
+            E_sent = E
+            d_sent = d_hat
+            if lost[k]:
+                lost_log[k] = True
+            else:
+                Vc, x = c_compute(pc, x, t, t - t_last, E, r_k, d_hat)
+                t_last = t
+                singular = not (np.isfinite(Vc[0]) and np.isfinite(Vc[1]))
+                if delay == 0:
+                    V = Vc
+                else:
+                    pend[k + delay, 0] = Vc[0]
+                    pend[k + delay, 1] = Vc[1]
+                    pend_flag[k + delay] = True
+        s = c_surface(pc, x, E, r_k)
+        d = disturbance_value(t, d_off, d_amp, d_freq, d_phase)
+        for i in range(3):
+            q_log[k, i] = q[i]
+            E_log[k, i] = E[i]
+        for i in range(2):
+            V_log[k, i] = V[i]
+            s_log[k, i] = s[i]
+            d_log[k, i] = d[i]
+            dh_log[k, i] = d_hat[i]
+            r_log[k, i] = r[i]
+        ev_log[k] = event
+        finite_in = (np.isfinite(E[0]) and np.isfinite(E[1]) and np.isfinite(E[2])
+                     and np.isfinite(d_hat[0]) and np.isfinite(d_hat[1]))
+        if singular and finite_in:
+            return CODE_SINGULAR, k + 1
+        if not (finite_in and np.isfinite(q[0]) and np.isfinite(q[1]) and np.isfinite(q[2])
+                and np.isfinite(V[0]) and np.isfinite(V[1])):
+            return CODE_NONFINITE, k + 1
+        if max(abs(E[0]), abs(E[1])) > max_error:
+            return CODE_BOUND, k + 1
         if k == n - 1:
             break
-        q = rk_step(q, V, t, dt, a, b, c, dist.offset, dist.amp, dist.freq, dist.phase)
-        z = obs.advance(po, z, t, E, ref, V, dt)
-    return Result(t=t_grid[:last], q=log["q"][:last], q_ref=loop.ref[:last, :3].copy(),
-                  E=log["E"][:last], V=log["V"][:last], s=log["s"][:last], d=log["d"][:last],
-                  d_hat=log["d_hat"][:last], r=log["r"][:last], event=event_log[:last], dt=dt,
-                  status=status, message=message, config=config or {})
+        q = rk_step(q, V, t, dt, ta, tb, tc, d_off, d_amp, d_freq, d_phase)
+        z = o_advance(po, z, t, E, r_k, V, dt)
+    return CODE_OK, n
+
+
+def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
+    """Run the loop with the ``"compiled"`` (default) or ``"reference"`` engine."""
+    n = loop.n_steps + 1
+    logs = {name: np.full((n, m), np.nan) for name, m in
+            (("q", 3), ("E", 3), ("V", 2), ("s", 2), ("d", 2), ("d_hat", 2), ("r", 2))}
+    event_log = np.zeros(n, dtype=np.bool_)
+    lost_log = np.zeros(n, dtype=np.bool_)
+    lost = loop.lost if loop.lost is not None else np.zeros(n, dtype=np.bool_)
+    ctrl, obs, trig = loop.controller, loop.observer, loop.trigger
+    kernels = (ctrl.compute, ctrl.surface, obs.estimate, obs.advance, trig.check)
+    fn = run_loop
+    if engine == "compiled":
+        from etsmc import compiled
+
+        if compiled.available():
+            fn = compiled.loop()
+            kernels = compiled.typed_kernels(*kernels)
+    elif engine != "reference":
+        raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
+    c_compute, c_surface, o_estimate, o_advance, t_check = kernels
+    dist, tab = loop.disturbance, loop.tableau
+    code, last = fn(n, loop.dt, loop.q0.astype(np.float64), loop.ref, dist.offset, dist.amp,
+                    dist.freq, dist.phase, tab.a, tab.b, tab.c, c_compute, c_surface,
+                    loop.controller_p, loop.controller_x0, o_estimate, o_advance, loop.observer_p,
+                    loop.observer_z0, t_check, loop.trigger_p, loop.trigger_w0,
+                    float(loop.max_error), int(loop.delay), lost, logs["q"], logs["E"],
+                    logs["V"], logs["s"], logs["d"], logs["d_hat"], logs["r"], event_log,
+                    lost_log)
+    t_fail = (last - 1) * loop.dt
+    status, message = {
+        CODE_OK: (STATUS_OK, ""),
+        CODE_NONFINITE: (STATUS_DIVERGED, f"non-finite value at t = {t_fail:.6g} s"),
+        CODE_BOUND: (STATUS_DIVERGED, f"|E_x| or |E_y| exceeded max_error = "
+                                      f"{loop.max_error:g} m at t = {t_fail:.6g} s"),
+        CODE_SINGULAR: (STATUS_SINGULAR, f"controller {ctrl.name!r} returned a non-finite "
+                                         f"command at t = {t_fail:.6g} s from finite inputs "
+                                         f"(input matrix singular)"),
+    }[int(code)]
+    t_grid = np.arange(n) * loop.dt
+    return Result(t=t_grid[:last], q=logs["q"][:last], q_ref=loop.ref[:last, :3].copy(),
+                  E=logs["E"][:last], V=logs["V"][:last], s=logs["s"][:last],
+                  d=logs["d"][:last], d_hat=logs["d_hat"][:last], r=logs["r"][:last],
+                  event=event_log[:last], lost=lost_log[:last], dt=loop.dt, status=status,
+                  message=message, config=config or {})

@@ -165,7 +165,7 @@ def sig(x: float, p: float) -> float:
 @kernel
 def wrap_angle(x: float) -> float:
     """Wrap an angle to ``(-pi, pi]``."""
-    y = math.fmod(x + math.pi, 2.0 * math.pi)
-    if y <= 0.0:
-        y += 2.0 * math.pi
+    y = (x + math.pi) % (2.0 * math.pi)  # in [0, 2 pi)
+    if y == 0.0:
+        y = 2.0 * math.pi
     return y - math.pi

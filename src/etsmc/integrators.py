@@ -14,7 +14,7 @@ import numpy as np
 
 from etsmc._kernel import kernel
 from etsmc.plant import kinematics
-from etsmc.signals import signal_value
+from etsmc.signals import disturbance_value
 
 
 @dataclass(frozen=True)
@@ -38,19 +38,30 @@ INTEGRATORS = {m.name: m for m in (EULER, RK4)}
 
 
 @kernel
-def rk_step(q: np.ndarray, V: np.ndarray, t: float, dt: float, a: np.ndarray, b: np.ndarray,
-            c: np.ndarray, d_off: np.ndarray, d_amp: np.ndarray, d_freq: np.ndarray,
-            d_phase: np.ndarray) -> np.ndarray:
-    """Pose after one step of the explicit RK method ``(a, b, c)`` with ``V`` held; shape ``(3,)``."""
+def rk_step(q, V, t: float, dt: float, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+            d_off: np.ndarray, d_amp: np.ndarray, d_freq: np.ndarray,
+            d_phase: np.ndarray) -> tuple[float, float, float]:
+    """Pose ``(x, y, theta)`` after one step of the explicit RK method ``(a, b, c)``, ``V`` held.
+
+    Stage ``i`` starts from ``q + dt sum_j a[i, j] k_j`` with the disturbance at ``t + c[i] dt``
+    (evaluated once per distinct stage time), and the step adds ``dt sum_i b[i] k_i``.
+    """
     s = b.shape[0]
-    k = np.zeros((s, 3))
+    k = np.empty((s, 3))
+    ox, oy, oth = q[0], q[1], q[2]
+    d = (0.0, 0.0)
     for i in range(s):
-        qi = q.copy()
+        xi, yi, thi = q[0], q[1], q[2]
         for j in range(i):
-            qi += dt * a[i, j] * k[j]
-        d = signal_value(t + c[i] * dt, d_off, d_amp, d_freq, d_phase)
-        k[i] = kinematics(qi, V, d)
-    out = q.copy()
-    for i in range(s):
-        out += dt * b[i] * k[i]
-    return out
+            aij = dt * a[i, j]
+            xi += aij * k[j, 0]
+            yi += aij * k[j, 1]
+            thi += aij * k[j, 2]
+        if i == 0 or c[i] != c[i - 1]:
+            d = disturbance_value(t + c[i] * dt, d_off, d_amp, d_freq, d_phase)
+        k0, k1, k2 = kinematics((xi, yi, thi), V, d)
+        k[i, 0], k[i, 1], k[i, 2] = k0, k1, k2
+        ox += dt * b[i] * k0
+        oy += dt * b[i] * k1
+        oth += dt * b[i] * k2
+    return ox, oy, oth

@@ -27,6 +27,7 @@ ARRAYS = {
     "d_hat": "disturbance estimate; shape (n, 2)",
     "r": "observer switching gains r(t) of (3.23) (nan if the observer has none); shape (n, 2)",
     "event": "True where a new sample was sent; shape (n,)",
+    "lost": "True where the sent sample was lost by the channel; shape (n,)",
 }
 
 STATUS_OK = "ok"
@@ -48,6 +49,7 @@ class Result:
     d_hat: np.ndarray
     r: np.ndarray
     event: np.ndarray
+    lost: np.ndarray
     dt: float
     status: str = STATUS_OK
     message: str = ""
@@ -81,7 +83,7 @@ class Result:
         directory = Path(directory)
         meta = json.loads((directory / f"{stem}.json").read_text())
         with np.load(directory / f"{stem}.npz") as data:
-            arrays = {name: data[name] for name in ARRAYS}
+            arrays = {name: data[name] for name in ARRAYS if name in data}
         return cls(**arrays, dt=meta["dt"], status=meta["status"], message=meta["message"],
                    config=meta["config"])
 

@@ -13,6 +13,7 @@ zero amplitude). Channel ``i`` is ``offset[i] + sum_j amp[i, j] sin(freq[i, j] t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,17 +22,33 @@ from etsmc._kernel import kernel
 
 
 @kernel
-def signal_value(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
-                 phase: np.ndarray) -> np.ndarray:
-    """Value of every channel at time ``t``; shape ``(m,)``."""
-    return offset + np.sum(amp * np.sin(freq * t + phase), axis=1)
+def channel_value(t: float, i: int, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
+                  phase: np.ndarray) -> float:
+    """Value of channel ``i`` at time ``t``."""
+    out = offset[i]
+    for j in range(amp.shape[1]):
+        if amp[i, j] != 0.0:
+            out += amp[i, j] * math.sin(freq[i, j] * t + phase[i, j])
+    return out
 
 
 @kernel
-def signal_rate(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
-                phase: np.ndarray) -> np.ndarray:
-    """Time derivative of every channel at time ``t``; shape ``(m,)``."""
-    return np.sum(amp * freq * np.cos(freq * t + phase), axis=1)
+def channel_rate(t: float, i: int, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
+                 phase: np.ndarray) -> float:
+    """Time derivative of channel ``i`` at time ``t``."""
+    out = 0.0
+    for j in range(amp.shape[1]):
+        if amp[i, j] != 0.0:
+            out += amp[i, j] * freq[i, j] * math.cos(freq[i, j] * t + phase[i, j])
+    return out
+
+
+@kernel
+def disturbance_value(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
+                      phase: np.ndarray) -> tuple[float, float]:
+    """The two-channel disturbance ``(d_1(t), d_2(t))`` of (2.4)."""
+    return (channel_value(t, 0, offset, amp, freq, phase),
+            channel_value(t, 1, offset, amp, freq, phase))
 
 
 @dataclass(frozen=True)
@@ -58,11 +75,11 @@ class Signal:
 
     def value(self, t: float) -> np.ndarray:
         """Value at a scalar time; shape ``(m,)``."""
-        return signal_value(t, self.offset, self.amp, self.freq, self.phase)
+        return self.values(np.array([float(t)]))[0]
 
     def rate(self, t: float) -> np.ndarray:
         """Derivative at a scalar time; shape ``(m,)``."""
-        return signal_rate(t, self.offset, self.amp, self.freq, self.phase)
+        return self.rates(np.array([float(t)]))[0]
 
     def values(self, t: np.ndarray) -> np.ndarray:
         """Values on a time grid; shape ``(len(t), m)``."""

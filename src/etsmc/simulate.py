@@ -34,7 +34,7 @@ def build_loop(scenario: Scenario) -> Loop:
     t = np.arange(n + 1) * sim.dt
     ref = reference_of(scenario).sample(t)
     q0 = np.array(scenario.robot.initial_pose, dtype=float)
-    E0 = posture_error(q0, ref[0])
+    E0 = np.array(posture_error(tuple(q0), ref[0]))
     surf = scenario.surface
     ctrl, obs, trig = scenario.controller, scenario.observer, scenario.trigger
     return Loop(dt=sim.dt, n_steps=n, q0=q0, ref=ref, disturbance=scenario.disturbance.signal(),
@@ -47,6 +47,10 @@ def build_loop(scenario: Scenario) -> Loop:
                 max_error=sim.max_error)
 
 
-def simulate(scenario: Scenario) -> Result:
-    """Simulate ``scenario`` with the reference engine; the result carries the full configuration."""
-    return run(build_loop(scenario), config=scenario.model_dump(mode="json"))
+def simulate(scenario: Scenario, engine: str = "compiled") -> Result:
+    """Simulate ``scenario``; the result carries the full configuration.
+
+    ``engine="compiled"`` (default; falls back to the reference engine when numba is absent or
+    disabled) or ``"reference"`` (the same loop and kernels, driven from Python).
+    """
+    return run(build_loop(scenario), config=scenario.model_dump(mode="json"), engine=engine)

@@ -4,8 +4,8 @@
 ``s' = J(E) H(E) + B(E) V + P(E) + B(E) d`` with ``B = [[-1, b], [0, -1]]`` (``det B = 1``).
 
 Surface parameters are packed as ``[lambda, xi, alpha_1, ..., alpha_5]`` (shape ``(7,)``, see
-:func:`surface_array`): ``sp[0]`` is ``lambda`` and ``sp[1:]`` the coefficient array of
-:mod:`etsmc.functions`.
+:meth:`SurfaceParams.pack`): ``sp[0]`` is ``lambda`` and ``sp[1:]`` the coefficient array of
+:mod:`etsmc.functions`. Vectors are tuples of floats.
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.functions import pi_, psi, psi_coefficients
 from etsmc.params import STRICT
+
+Vec2 = tuple[float, float]
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -41,54 +43,37 @@ class SurfaceParams:
         return np.concatenate([[self.lam], psi_coefficients(self.xi, self.alpha3)])
 
 
-def surface_array(p: SurfaceParams) -> np.ndarray:
-    """Packed surface array of ``p`` (see module docstring)."""
-    return p.pack()
+@kernel
+def sliding_variable(E, wr: float, sp: np.ndarray) -> Vec2:
+    """Sliding variable ``s``, Eq. (3.1)."""
+    return E[0] - sp[0] * wr * psi(E[1], sp[1:]), E[2]
 
 
 @kernel
-def sliding_variable(E: np.ndarray, wr: float, sp: np.ndarray) -> np.ndarray:
-    """Sliding variable ``s``, Eq. (3.1); shape ``(2,)``."""
-    s = np.empty(2)
-    s[0] = E[0] - sp[0] * wr * psi(E[1], sp[1:])
-    s[1] = E[2]
-    return s
-
-
-@kernel
-def coefficient_b(E: np.ndarray, wr: float, sp: np.ndarray) -> float:
+def coefficient_b(E, wr: float, sp: np.ndarray) -> float:
     """``b = E_y + lambda omega_r E_x Pi(E_y)``, Eq. (3.4); the (1,2) entry of ``B(E)``."""
     return E[1] + sp[0] * wr * E[0] * pi_(E[1], sp[1:])
 
 
 @kernel
-def drift(E: np.ndarray, ref: np.ndarray, sp: np.ndarray) -> np.ndarray:
-    """``J(E) H(E) + P(E)``, Eqs. (3.3)-(3.4); shape ``(2,)``.
+def drift(E, ref: np.ndarray, sp: np.ndarray) -> Vec2:
+    """``J(E) H(E) + P(E)``, Eqs. (3.3)-(3.4).
 
     ``ref`` is one row of the sampled reference (:data:`etsmc.reference.REF_COLUMNS`).
     """
     vr, wr, dwr = ref[3], ref[4], ref[6]
     lam = sp[0]
     a = -lam * wr * pi_(E[1], sp[1:])
-    out = np.empty(2)
-    out[0] = vr * math.cos(E[2]) + a * vr * math.sin(E[2]) - lam * dwr * psi(E[1], sp[1:])
-    out[1] = wr
-    return out
+    return (vr * math.cos(E[2]) + a * vr * math.sin(E[2]) - lam * dwr * psi(E[1], sp[1:]), wr)
 
 
 @kernel
-def apply_b(u: np.ndarray, b: float) -> np.ndarray:
+def apply_b(u, b: float) -> Vec2:
     """``B(E) u`` with ``B = [[-1, b], [0, -1]]``, Eq. (3.3)."""
-    out = np.empty(2)
-    out[0] = -u[0] + b * u[1]
-    out[1] = -u[1]
-    return out
+    return -u[0] + b * u[1], -u[1]
 
 
 @kernel
-def apply_b_inverse(u: np.ndarray, b: float) -> np.ndarray:
+def apply_b_inverse(u, b: float) -> Vec2:
     """``B(E)^-1 u`` with ``B^-1 = [[-1, -b], [0, -1]]`` (``det B = 1``, Remark 10)."""
-    out = np.empty(2)
-    out[0] = -u[0] - b * u[1]
-    out[1] = -u[1]
-    return out
+    return -u[0] - b * u[1], -u[1]

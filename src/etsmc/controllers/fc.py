@@ -33,38 +33,28 @@ from etsmc.params import STRICT, Positive
 
 
 @kernel
-def fc_world_error(E: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """World-frame error ``e = R(theta)^T E`` with ``theta = theta_r - E_theta``; shape ``(3,)``."""
+def fc_world_error(E, ref: np.ndarray):
+    """World-frame error ``e = R(theta)^T E`` with ``theta = theta_r - E_theta``."""
     th = ref[2] - E[2]
     c, s = math.cos(th), math.sin(th)
-    e = np.empty(3)
-    e[0] = c * E[0] - s * E[1]
-    e[1] = s * E[0] + c * E[1]
-    e[2] = E[2]
-    return e
+    return c * E[0] - s * E[1], s * E[0] + c * E[1], E[2]
 
 
 @kernel
-def fc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E: np.ndarray,
-               ref: np.ndarray, d_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def fc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.ndarray, d_hat):
     """Command of the FC, Eqs. (4.5)-(4.6), in the explicit form of the module docstring."""
     k, gam = p[0], p[1]
     e = fc_world_error(E, ref)
     th = ref[2] - E[2]
-    V = np.empty(2)
-    V[0] = ref[3] * math.cos(E[2]) + k * (math.cos(th) * sig(e[0], gam)
-                                          + math.sin(th) * sig(e[1], gam)) - d_hat[0]
-    V[1] = ref[4] + k * sig(e[2], gam) - d_hat[1]
-    return V, x
+    v = ref[3] * math.cos(E[2]) + k * (math.cos(th) * sig(e[0], gam)
+                                       + math.sin(th) * sig(e[1], gam)) - d_hat[0]
+    return (v, ref[4] + k * sig(e[2], gam) - d_hat[1]), x
 
 
 @kernel
-def fc_surface(p: np.ndarray, x: np.ndarray, E: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """The outputs FC drives, ``[E_x, E_theta]`` (FC has no sliding surface)."""
-    out = np.empty(2)
-    out[0] = E[0]
-    out[1] = E[2]
-    return out
+def fc_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
+    """The outputs FC drives, ``(E_x, E_theta)`` (FC has no sliding surface)."""
+    return E[0], E[2]
 
 
 @dataclass(frozen=True, config=STRICT)

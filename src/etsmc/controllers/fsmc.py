@@ -36,38 +36,36 @@ SwitchingName = Literal["sign", "boundary_layer", "tanh"]
 
 
 @kernel
-def fsmc_xi(E: np.ndarray, rho: float) -> np.ndarray:
-    """``xi_1`` of (4.2); shape ``(2,)``."""
-    out = np.empty(2)
-    out[0] = E[0]
-    out[1] = E[2] + rho / (abs(E[0]) + rho) * math.atan(E[1])
-    return out
+def fsmc_xi(E, rho: float):
+    """``xi_1`` of (4.2)."""
+    return E[0], E[2] + rho / (abs(E[0]) + rho) * math.atan(E[1])
 
 
 @kernel
-def fsmc_surface(p: np.ndarray, x: np.ndarray, E: np.ndarray, ref: np.ndarray) -> np.ndarray:
+def fsmc_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     """Sliding variable ``S = xi_1 + k_1 int sign(xi_1)``, Eq. (4.1)."""
-    return fsmc_xi(E, p[2]) + p[0] * x[0:2]
+    xi1, xi2 = fsmc_xi(E, p[2])
+    return xi1 + p[0] * x[0], xi2 + p[0] * x[1]
 
 
 @kernel
-def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E: np.ndarray,
-                 ref: np.ndarray, d_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.ndarray, d_hat):
     """Command of the FSMC, Eqs. (4.1)-(4.4), with the algebraic loop resolved (module doc)."""
     k1, k2, rho, code, width, exact, det_min = p[0], p[1], p[2], int(p[3]), p[4], p[5], p[6]
     Ex, Ey, Et = E[0], E[1], E[2]
     vr, wr = ref[3], ref[4]
     xn = x.copy()
-    xn[0:2] = x[0:2] + dt * x[2:4]  # int sign(xi_1), held value over the last interval
-    xi = fsmc_xi(E, rho)
-    S = xi + k1 * xn[0:2]
+    xn[0] = x[0] + dt * x[2]  # int sign(xi_1): the value held over the last interval
+    xn[1] = x[1] + dt * x[3]
+    xi1, xi2 = fsmc_xi(E, rho)
+    S1, S2 = xi1 + k1 * xn[0], xi2 + k1 * xn[1]
     den = abs(Ex) + rho
     h21 = -rho * sign(Ex) * math.atan(Ey) / (den * den)  # (4.4)
     h22 = rho / (den * (1.0 + Ey * Ey))
     f0x, f0y = vr * math.cos(Et), vr * math.sin(Et)
-    sg1, sg2 = switch(xi[0], code, width), switch(xi[1], code, width)
-    r1 = -k2 * switch(S[0], code, width) - k1 * sg1
-    r2 = -k2 * switch(S[1], code, width) - k1 * sg2
+    sg1, sg2 = switch(xi1, code, width), switch(xi2, code, width)
+    r1 = -k2 * switch(S1, code, width) - k1 * sg1
+    r2 = -k2 * switch(S2, code, width) - k1 * sg2
     if exact > 0.5:
         # H F_0 and H G' (module docstring); rows of (4.3) solved for [v, omega].
         r1 -= f0x
@@ -80,17 +78,15 @@ def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E: np.ndarra
         r2 -= h21 * fx + h22 * fy + wr
         a11, a12, a21, a22 = -1.0, 0.0, -h21, -1.0  # HG of (4.4)
     det = a11 * a22 - a12 * a21
-    V = np.empty(2)
     if abs(det) < det_min:
-        V[0] = np.nan
-        V[1] = np.nan
+        v, w = np.nan, np.nan
     else:
-        V[0] = (a22 * r1 - a12 * r2) / det - d_hat[0]
-        V[1] = (-a21 * r1 + a11 * r2) / det - d_hat[1]
+        v = (a22 * r1 - a12 * r2) / det - d_hat[0]
+        w = (-a21 * r1 + a11 * r2) / det - d_hat[1]
     xn[2] = sg1
     xn[3] = sg2
-    xn[4] = V[1]
-    return V, xn
+    xn[4] = w
+    return (v, w), xn
 
 
 @dataclass(frozen=True, config=STRICT)

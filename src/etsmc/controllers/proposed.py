@@ -26,25 +26,23 @@ SwitchingName = Literal["sign", "boundary_layer", "tanh"]
 
 
 @kernel
-def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E: np.ndarray,
-                     ref: np.ndarray,
-                     d_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.ndarray,
+                     d_hat):
     """Command of the finite-time SMC, Eq. (3.29), on the surface (3.1)."""
     sp = p[:NP]
-    beta = p[NP:NP + 2]
     k, ks, lam_s = p[NP + 2], p[NP + 3], p[NP + 4]
     code, width = int(p[NP + 5]), p[NP + 6]
-    s = sliding_variable(E, ref[4], sp)
-    norm_s = math.sqrt(s[0] * s[0] + s[1] * s[1])
-    u = drift(E, ref, sp) + k * s + ks * ks * s / (ks * norm_s + math.exp(-lam_s * t))
-    for i in range(2):
-        u[i] += beta[i] * switch(s[i], code, width)
-    V = -apply_b_inverse(u, coefficient_b(E, ref[4], sp)) - d_hat
-    return V, x
+    s1, s2 = sliding_variable(E, ref[4], sp)
+    g1, g2 = drift(E, ref, sp)
+    smooth = ks * ks / (ks * math.sqrt(s1 * s1 + s2 * s2) + math.exp(-lam_s * t))
+    u1 = g1 + p[NP] * switch(s1, code, width) + k * s1 + smooth * s1
+    u2 = g2 + p[NP + 1] * switch(s2, code, width) + k * s2 + smooth * s2
+    v1, v2 = apply_b_inverse((u1, u2), coefficient_b(E, ref[4], sp))
+    return (-v1 - d_hat[0], -v2 - d_hat[1]), x
 
 
 @kernel
-def proposed_surface(p: np.ndarray, x: np.ndarray, E: np.ndarray, ref: np.ndarray) -> np.ndarray:
+def proposed_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     """Sliding variable of the proposed controller, Eq. (3.1)."""
     return sliding_variable(E, ref[4], p[:NP])
 

@@ -37,61 +37,71 @@ NP = 7  # length of the packed surface array at the head of p
 
 
 @kernel
-def _observer_terms(p: np.ndarray, z: np.ndarray, E: np.ndarray, ref: np.ndarray):
-    """Shared terms of (3.6): ``(e, phi_1, phi_2, r, Delta_hat, b)``."""
+def _observer_terms(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray):
+    """Shared terms of (3.6): ``(phi_1, phi_2, r, Delta_hat, b)``, each a pair but ``b``."""
     sp = p[:NP]
-    k1, k2 = p[NP:NP + 2], p[NP + 2:NP + 4]
-    r0 = p[NP + 6:NP + 8]
+    c = sp[1:]
     sat_k, sat_iota = p[NP + 14], p[NP + 15]
-    s = sliding_variable(E, ref[4], sp)
-    e = np.empty(2)
-    e[0] = s[0] - z[0]
-    e[1] = wrap_angle(s[1] - z[1])
-    sigma = e + z[2:4]  # (3.6): sigma = e + int kappa_1 phi_1
-    r = r0 + z[6:8]  # (3.23): r = r_0 + rho
-    phi1 = np.empty(2)
-    phi2 = np.empty(2)
-    for i in range(2):
-        phi1[i] = psi(e[i], sp[1:])
-        phi2[i] = sat(sigma[i], sat_k, sat_iota)  # phi_2 = phi_3 = sat(sigma)
-    delta_hat = k1 * phi1 + k2 * phi2 + r * phi2  # (3.6)
-    b = coefficient_b(E, ref[4], sp)
-    return e, phi1, phi2, r, delta_hat, b
+    s1, s2 = sliding_variable(E, ref[4], sp)
+    e1 = s1 - z[0]
+    e2 = wrap_angle(s2 - z[1])
+    sg1, sg2 = e1 + z[2], e2 + z[3]  # (3.6): sigma = e + int kappa_1 phi_1
+    r1, r2 = p[NP + 6] + z[6], p[NP + 7] + z[7]  # (3.23): r = r_0 + rho
+    f11, f12 = psi(e1, c), psi(e2, c)  # phi_1 = Psi(e)
+    f21, f22 = sat(sg1, sat_k, sat_iota), sat(sg2, sat_k, sat_iota)  # phi_2 = phi_3 = sat(sigma)
+    dh1 = p[NP] * f11 + p[NP + 2] * f21 + r1 * f21  # (3.6): kappa_1 phi_1 + kappa_2 phi_2 + r phi_3
+    dh2 = p[NP + 1] * f12 + p[NP + 3] * f22 + r2 * f22
+    return (f11, f12), (f21, f22), (r1, r2), (dh1, dh2), coefficient_b(E, ref[4], sp)
 
 
 @kernel
-def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray,
-                      ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray):
     """Disturbance estimate ``d_hat = B^-1(E) Delta_hat``, Eq. (3.6), and gains ``r(t)`` (3.23)."""
-    _, _, _, r, delta_hat, b = _observer_terms(p, z, E, ref)
+    _, _, r, delta_hat, b = _observer_terms(p, z, E, ref)
     return apply_b_inverse(delta_hat, b), r
 
 
 @kernel
-def adaptive_rate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
-                  V: np.ndarray) -> np.ndarray:
-    """Time derivative of the state: (3.6), the filter (3.22) and the adaptive law (3.23)."""
+def _adaptive_rates(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray, V):
+    """Rates of ``(s_hat, I, u_eq, rho)``: (3.6), the filter (3.22), the adaptive law (3.23)."""
     sp = p[:NP]
-    k1, k2 = p[NP:NP + 2], p[NP + 2:NP + 4]
-    mu1, mu2, mu3, eps = p[NP + 4:NP + 6], p[NP + 8:NP + 10], p[NP + 10:NP + 12], p[NP + 12:NP + 14]
-    e, phi1, phi2, r, delta_hat, b = _observer_terms(p, z, E, ref)
-    s_hat_rate = drift(E, ref, sp) + apply_b(V, b) + delta_hat  # (3.6), first line
-    rate = np.empty(8)
-    rate[0:2] = s_hat_rate
-    rate[2:4] = k1 * phi1  # d/dt int kappa_1 phi_1
-    for i in range(2):
-        u_eq = z[4 + i]
-        rate[4 + i] = mu1[i] * psi(-k2[i] * phi2[i] - r[i] * phi2[i] - u_eq, sp[1:])  # (3.22)
-        zeta = r[i] - abs(u_eq) / mu3[i] - eps[i]  # (3.23)
-        rate[6 + i] = -mu2[i] * psi(zeta, sp[1:])  # (3.23)
-    return rate
+    c = sp[1:]
+    phi1, phi2, r, delta_hat, b = _observer_terms(p, z, E, ref)
+    dr1, dr2 = drift(E, ref, sp)
+    bv1, bv2 = apply_b(V, b)
+    s_hat = (dr1 + bv1 + delta_hat[0], dr2 + bv2 + delta_hat[1])  # (3.6), first line
+    integ = (p[NP] * phi1[0], p[NP + 1] * phi1[1])  # d/dt int kappa_1 phi_1
+    # (3.22): u_eq' = mu_1 Psi(-kappa_2 phi_2 - r phi_3 - u_eq)
+    ueq = (p[NP + 4] * psi(-p[NP + 2] * phi2[0] - r[0] * phi2[0] - z[4], c),
+           p[NP + 5] * psi(-p[NP + 3] * phi2[1] - r[1] * phi2[1] - z[5], c))
+    # (3.23): rho' = -mu_2 Psi(zeta), zeta = r - |u_eq| / mu_3 - epsilon
+    rho = (-p[NP + 8] * psi(r[0] - abs(z[4]) / p[NP + 10] - p[NP + 12], c),
+           -p[NP + 9] * psi(r[1] - abs(z[5]) / p[NP + 11] - p[NP + 13], c))
+    return s_hat, integ, ueq, rho
 
 
 @kernel
-def adaptive_advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
-                     V: np.ndarray, dt: float) -> np.ndarray:
-    """One forward-Euler step of :func:`adaptive_rate`."""
-    return z + dt * adaptive_rate(p, z, t, E, ref, V)
+def adaptive_rate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V) -> np.ndarray:
+    """Time derivative of the state ``z`` (shape ``(8,)``)."""
+    s_hat, integ, ueq, rho = _adaptive_rates(p, z, E, ref, V)
+    out = np.empty(8)
+    for i in range(2):
+        out[i], out[2 + i], out[4 + i], out[6 + i] = s_hat[i], integ[i], ueq[i], rho[i]
+    return out
+
+
+@kernel
+def adaptive_advance(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V,
+                     dt: float) -> np.ndarray:
+    """One forward-Euler step of (3.6), (3.22), (3.23)."""
+    s_hat, integ, ueq, rho = _adaptive_rates(p, z, E, ref, V)
+    out = np.empty(8)
+    for i in range(2):
+        out[i] = z[i] + dt * s_hat[i]
+        out[2 + i] = z[2 + i] + dt * integ[i]
+        out[4 + i] = z[4 + i] + dt * ueq[i]
+        out[6 + i] = z[6 + i] + dt * rho[i]
+    return out
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -139,10 +149,10 @@ class AdaptiveObserver:
                                self.mu2, self.mu3, self.epsilon, [self.sat_k, self.sat_iota]])
 
     def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        s0 = sliding_variable(E0, ref0[4], surface.pack())
+        s0 = sliding_variable(tuple(E0), ref0[4], surface.pack())
         if self.s_hat0 == "zero":
-            s0 = np.zeros(2)
-        return np.concatenate([s0, [0.0, 0.0], self.u_eq0, self.rho0])
+            s0 = (0.0, 0.0)
+        return np.array([*s0, 0.0, 0.0, *self.u_eq0, *self.rho0], dtype=np.float64)
 
     estimate = staticmethod(adaptive_estimate)
     advance = staticmethod(adaptive_advance)

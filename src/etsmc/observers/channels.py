@@ -19,27 +19,12 @@ from etsmc.functions import wrap_angle
 
 
 @kernel
-def channel_state(E: np.ndarray) -> np.ndarray:
-    """``x = [E_x, E_theta]``."""
-    out = np.empty(2)
-    out[0] = E[0]
-    out[1] = E[2]
-    return out
+def channel_drift(E, ref: np.ndarray) -> tuple[float, float]:
+    """``f_0(E) = (v_r cos E_theta, omega_r)``."""
+    return ref[3] * math.cos(E[2]), ref[4]
 
 
 @kernel
-def channel_drift(E: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """``f_0(E) = [v_r cos E_theta, omega_r]``."""
-    out = np.empty(2)
-    out[0] = ref[3] * math.cos(E[2])
-    out[1] = ref[4]
-    return out
-
-
-@kernel
-def channel_error(z1: np.ndarray, E: np.ndarray) -> np.ndarray:
-    """Observer error ``z_1 - x``, heading component wrapped to ``(-pi, pi]``."""
-    out = np.empty(2)
-    out[0] = z1[0] - E[0]
-    out[1] = wrap_angle(z1[1] - E[2])
-    return out
+def channel_error(z: np.ndarray, E) -> tuple[float, float]:
+    """Observer error ``z_1 - x`` with ``x = (E_x, E_theta)``, heading component wrapped."""
+    return z[0] - E[0], wrap_angle(z[1] - E[2])

@@ -25,28 +25,28 @@ from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
 from etsmc.functions import sig, sign
-from etsmc.observers.channels import channel_drift, channel_error, channel_state
+from etsmc.observers.channels import channel_drift, channel_error
 from etsmc.params import STRICT, Positive
 from etsmc.surface import apply_b, apply_b_inverse
 
 
 @kernel
-def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray,
-                 ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``d_hat = M(E)^-1 z_2``."""
-    return apply_b_inverse(z[2:4], E[1]), np.full(2, np.nan)
+def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray):
+    """``d_hat = M(E)^-1 z_2``; no adaptive gains (``nan``)."""
+    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan)
 
 
 @kernel
-def do1_advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
-                V: np.ndarray, dt: float) -> np.ndarray:
+def do1_advance(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V,
+                   dt: float) -> np.ndarray:
     """One forward-Euler step of the super-twisting observer."""
     lam1, lam2 = p[0], p[1]
-    e = channel_error(z[0:2], E)
+    e = channel_error(z, E)
+    f0 = channel_drift(E, ref)
+    mv = apply_b(V, E[1])
     out = np.empty(4)
-    drive = channel_drift(E, ref) + apply_b(V, E[1]) + z[2:4]
     for i in range(2):
-        out[i] = z[i] + dt * (drive[i] - lam1 * sig(e[i], 0.5))
+        out[i] = z[i] + dt * (f0[i] + mv[i] + z[2 + i] - lam1 * sig(e[i], 0.5))
         out[2 + i] = z[2 + i] - dt * lam2 * sign(e[i])
     return out
 
@@ -67,7 +67,7 @@ class Do1Observer:
         return np.array([self.lambda1, self.lambda2])
 
     def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        return np.concatenate([channel_state(E0), [0.0, 0.0]])
+        return np.array([E0[0], E0[2], 0.0, 0.0], dtype=np.float64)
 
     estimate = staticmethod(do1_estimate)
     advance = staticmethod(do1_advance)

@@ -12,15 +12,16 @@ from etsmc.params import STRICT
 
 
 @kernel
-def _estimate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray,
-              ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return np.zeros(2), np.full(2, np.nan)
+def null_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray):
+    """``d_hat = 0``; no gains (``nan``)."""
+    return (0.0, 0.0), (np.nan, np.nan)
 
 
 @kernel
-def _advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
-             V: np.ndarray, dt: float) -> np.ndarray:
-    return z.copy()
+def null_advance(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V,
+                 dt: float) -> np.ndarray:
+    """No state: returned as is."""
+    return z
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -36,5 +37,5 @@ class NullObserver:
     def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
         return np.zeros(0)
 
-    estimate = staticmethod(_estimate)
-    advance = staticmethod(_advance)
+    estimate = staticmethod(null_estimate)
+    advance = staticmethod(null_advance)

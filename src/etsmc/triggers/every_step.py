@@ -12,8 +12,8 @@ from etsmc.params import STRICT
 
 
 @kernel
-def every_step_check(p: np.ndarray, w: np.ndarray, t: float, E: np.ndarray, d_hat: np.ndarray,
-                     E_sent: np.ndarray, d_sent: np.ndarray) -> tuple[bool, np.ndarray]:
+def every_step_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent,
+                     d_sent) -> tuple[bool, np.ndarray]:
     """Always an event."""
     return True, w
 

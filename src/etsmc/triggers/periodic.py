@@ -12,8 +12,8 @@ from etsmc.params import STRICT, Positive
 
 
 @kernel
-def periodic_check(p: np.ndarray, w: np.ndarray, t: float, E: np.ndarray, d_hat: np.ndarray,
-                   E_sent: np.ndarray, d_sent: np.ndarray) -> tuple[bool, np.ndarray]:
+def periodic_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent,
+                   d_sent) -> tuple[bool, np.ndarray]:
     """Event every ``p[0]`` steps; ``w[0]`` counts steps since the last event."""
     count = w[0] + 1.0
     out = w.copy()
