@@ -86,12 +86,13 @@ def test_observer_contract(name):
 @pytest.mark.parametrize("name", sorted(TRIGGERS))
 def test_trigger_contract(name):
     trig = TRIGGERS[name]()
-    p, w = trig.pack(0.01), trig.initial_state()
+    p, w = trig.pack(0.01, SURF), trig.initial_state()
+    assert p.dtype == np.float64 and w.dtype == np.float64
     unchanged = frozen(p, w)
-    event, w1 = trig.check(p, w, 0.1, E, (0.0, 0.0), E, (0.0, 0.0))
+    event, w1 = trig.check(p, w, 0.1, E, (0.0, 0.0), E, (0.0, 0.0), REF)
     assert isinstance(bool(event), bool) and w1.shape == w.shape
     assert unchanged()
-    roles_agree(4, trig.check, p, w, 0.1, E, (0.0, 0.0), E, (0.0, 0.0))
+    roles_agree(4, trig.check, p, w, 0.1, E, (0.0, 0.0), E, (0.0, 0.0), REF)
 
 
 def test_every_registered_kind_is_a_scenario_choice():

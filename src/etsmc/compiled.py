@@ -27,7 +27,7 @@ if JIT:
     CONTROLLER_SURFACE = T2(A1, A1, T3, A1)
     OBSERVER_ESTIMATE = types.Tuple((T2, T2))(A1, A1, float64, T3, A1)
     OBSERVER_ADVANCE = A1(A1, A1, float64, T3, A1, T2, float64)
-    TRIGGER_CHECK = types.Tuple((boolean, A1))(A1, A1, float64, T3, T2, T3, T2)
+    TRIGGER_CHECK = types.Tuple((boolean, A1))(A1, A1, float64, T3, T2, T3, T2, A1)
     ROLES = (CONTROLLER_COMPUTE, CONTROLLER_SURFACE, OBSERVER_ESTIMATE, OBSERVER_ADVANCE,
              TRIGGER_CHECK)
     LOOP = types.UniTuple(int64, 2)(

@@ -16,13 +16,16 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from etsmc.controllers import CONTROLLERS, FCController, FSMCController, ProposedController
+from etsmc.controllers import (
+    CONTROLLERS, FCController, FSMCController, NathController, ProposedController,
+    ProposedETController,
+)
 from etsmc.metrics import MetricsParams
 from etsmc.observers import OBSERVERS, AdaptiveObserver, Do1Observer, Do2Observer, NullObserver
 from etsmc.params import Positive
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
-from etsmc.triggers import TRIGGERS, EveryStep, Periodic
+from etsmc.triggers import TRIGGERS, ArticleTrigger, EveryStep, NathTrigger, Periodic
 
 
 class ScenarioError(ValueError):
@@ -94,9 +97,22 @@ class DisturbanceSpec(_Model):
 
 ObserverSpec = Annotated[Union[AdaptiveObserver, Do1Observer, Do2Observer, NullObserver],
                          Field(discriminator="kind")]
-ControllerSpec = Annotated[Union[ProposedController, FSMCController, FCController],
+ControllerSpec = Annotated[Union[ProposedController, ProposedETController, FSMCController,
+                                 FCController, NathController],
                            Field(discriminator="kind")]
-TriggerSpec = Annotated[Union[EveryStep, Periodic], Field(discriminator="kind")]
+TriggerSpec = Annotated[Union[EveryStep, Periodic, ArticleTrigger, NathTrigger],
+                        Field(discriminator="kind")]
+
+
+class ChannelSpec(_Model):
+    """The sensor-to-controller link (beyond the article): packet loss and a fixed delay."""
+
+    loss: float = Field(0.0, ge=0.0, le=1.0)
+    """Probability that a sent sample is lost (independent per transmission)."""
+    delay_steps: int = Field(0, ge=0)
+    """Steps between an event and the moment its command takes effect."""
+    seed: int = Field(0, ge=0)
+    """Seed of the loss process (``numpy.random.default_rng``)."""
 
 
 DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step"}
@@ -115,6 +131,7 @@ class Scenario(_Model):
     observer: ObserverSpec = AdaptiveObserver()
     controller: ControllerSpec = ProposedController()
     trigger: TriggerSpec = EveryStep()
+    channel: ChannelSpec = ChannelSpec()
     metrics: MetricsParams = MetricsParams()
 
     @model_validator(mode="before")

@@ -88,7 +88,7 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
         d_hat, r = o_estimate(po, z, t, E, r_k)
         event = True
         if k > 0:
-            event, w = t_check(pt, w, t, E, d_hat, E_sent, d_sent)
+            event, w = t_check(pt, w, t, E, d_hat, E_sent, d_sent, r_k)
         if pend_flag[k]:
             V = (pend[k, 0], pend[k, 1])
         singular = False

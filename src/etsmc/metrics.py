@@ -101,6 +101,16 @@ def estimation_metrics(t: np.ndarray, d: np.ndarray, d_hat: np.ndarray, start: f
             "tv_dhat_1": float(tv[0]), "tv_dhat_2": float(tv[1])}
 
 
+def event_metrics(result) -> dict:
+    """Transmissions of a run: event count (the sample at ``t = 0`` included), inter-event
+    intervals (min, mean, max; ``nan`` with fewer than two events) and lost packets."""
+    times = result.t[result.event]
+    gaps = np.diff(times)
+    stats = ({"min": float(gaps.min()), "mean": float(gaps.mean()), "max": float(gaps.max())}
+             if len(gaps) else {"min": math.nan, "mean": math.nan, "max": math.nan})
+    return {"events": int(len(times)), "inter_event": stats, "lost": int(np.sum(result.lost))}
+
+
 def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict[str, float]:
     """``{"iae", "max", "settling_time"}`` of one error signal."""
     band = params.settle_band if params.settle_band is not None else (

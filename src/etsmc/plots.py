@@ -134,3 +134,49 @@ def figure_estimation_error(results: dict, title: str):
 def figure_gains(results: dict, title: str):
     """Adaptive gains ``r(t)`` of (3.23)."""
     return _stacked(results, "r", ["r_1", "r_2"], title)
+
+
+def figure_intervals(results: dict, title: str):
+    """Inter-event intervals against the event time (Figure 18)."""
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    for label, res in results.items():
+        times = res.t[res.event]
+        ax.plot(times[1:], np.diff(times), ".", ms=2.5, label=label)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("t_{k+1} - t_k (s)")
+    ax.set_yscale("log")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def figure_event_count(results: dict, title: str):
+    """Cumulative number of events against time (Figure 19)."""
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    for label, res in results.items():
+        ax.step(res.t, np.cumsum(res.event), where="post", label=label, **STYLE)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("events")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def figure_tradeoff(rows: list[dict], title: str):
+    """Transmissions against steady-state position error, one curve per scheme."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    names = {"proposed_et": "proposed ET (3.43)-(3.44)", "nath_et": "Nath (reconstruction)",
+             "periodic": "periodic sampling, proposed controller"}
+    for scheme, style in (("proposed_et", "-o"), ("periodic", "--s"), ("nath_et", "-^")):
+        pts = sorted((r["events"], r["position_error"]) for r in rows
+                     if r["scheme"] == scheme and r["status"] == "ok")
+        if pts:
+            ax.loglog(*zip(*pts), style, ms=4, label=names[scheme])
+    ax.set_xlabel("transmissions in 60 s")
+    ax.set_ylabel("steady-state position error (m)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    return fig

@@ -37,14 +37,25 @@ def build_loop(scenario: Scenario) -> Loop:
     E0 = np.array(posture_error(tuple(q0), ref[0]))
     surf = scenario.surface
     ctrl, obs, trig = scenario.controller, scenario.observer, scenario.trigger
+    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     return Loop(dt=sim.dt, n_steps=n, q0=q0, ref=ref, disturbance=scenario.disturbance.signal(),
                 tableau=INTEGRATORS[sim.integrator],
-                controller=ctrl, controller_p=ctrl.pack(surf),
-                controller_x0=ctrl.initial_state(surf, E0, ref[0]),
-                observer=obs, observer_p=obs.pack(surf),
-                observer_z0=obs.initial_state(surf, E0, ref[0]),
-                trigger=trig, trigger_p=trig.pack(sim.dt), trigger_w0=trig.initial_state(),
-                max_error=sim.max_error)
+                controller=ctrl, controller_p=f64(ctrl.pack(surf)),
+                controller_x0=f64(ctrl.initial_state(surf, E0, ref[0])),
+                observer=obs, observer_p=f64(obs.pack(surf)),
+                observer_z0=f64(obs.initial_state(surf, E0, ref[0])),
+                trigger=trig, trigger_p=f64(trig.pack(sim.dt, surf)),
+                trigger_w0=f64(trig.initial_state()),
+                max_error=sim.max_error, delay=scenario.channel.delay_steps,
+                lost=lost_mask(scenario, n + 1))
+
+
+def lost_mask(scenario: Scenario, n: int) -> np.ndarray:
+    """Which of the ``n`` instants would lose a sample sent then (seeded, reproducible)."""
+    ch = scenario.channel
+    if ch.loss == 0.0:
+        return np.zeros(n, dtype=np.bool_)
+    return np.random.default_rng(ch.seed).random(n) < ch.loss
 
 
 def simulate(scenario: Scenario, engine: str = "compiled") -> Result:

@@ -76,3 +76,64 @@ def controller_settling(surface: SurfaceParams, beta: tuple[float, float], k: fl
     V4 = 0.5 * Ey0 * Ey0
     T_rs = (6.0 * V4 ** (1.0 / 6.0) / 2.0 ** (5.0 / 6.0) + 1.0 / a1) / (surface.lam * g * g)
     return ControllerBound(K1, K2, T_rc, T_rs, applies)
+
+
+@dataclass(frozen=True)
+class ETGainBounds:
+    """Lower bounds of (3.45) and whether given gains meet them."""
+
+    beta1_min: float
+    """Bound on ``beta_1(E_x_k)`` at the given ``|E_x_k|``."""
+    beta2_min: float
+    beta3_min: float
+    satisfied: dict
+    """``{"beta1": bool, "beta2": bool, "beta3": bool}`` for the gains passed in."""
+
+
+def et_gain_bounds(surface: SurfaceParams, *, v_m: float, omega_m: float, omega_dot_m: float,
+                   x_m: float, y_m: float, k_s: float, delta: float, gamma1: float,
+                   gamma2: float, ex_k: float, beta1: float, beta2: float,
+                   beta3: float) -> ETGainBounds:
+    """The gain conditions (3.45) of Theorem 4, evaluated, and the given gains checked.
+
+    ``beta_2 >= 2 k_s + delta + gamma_2``;
+    ``beta_3 >= 2 k_s + gamma_1 + (y_m + 2 lambda omega_m alpha_3 x_m / xi) gamma_2``;
+    ``beta_1(E_x_k) >= {v_m (1 + 2 sqrt(1 + L^2)) + (omega_m + k_s + beta_2) (xi^2 / (2 lambda omega_m
+    alpha_3) + (2 lambda omega_m alpha_3 / xi)(1 + |E_x_k| / xi)) + xi omega_dot_m / omega_m + gamma_1
+    + y_m + 2 lambda omega_m alpha_3 x_m / xi} delta + beta_3`` with ``L = 2 lambda omega_m alpha_3 / xi^2``.
+    The ``beta_2`` inside the bound of ``beta_1`` is the gain passed in.
+    """
+    lam, a3, xi = surface.lam, surface.alpha3, surface.xi
+    L = 2.0 * lam * omega_m * a3 / xi**2
+    m = 2.0 * lam * omega_m * a3 / xi
+    beta2_min = 2.0 * k_s + delta + gamma2
+    beta3_min = 2.0 * k_s + gamma1 + (y_m + m * x_m) * gamma2
+    braces = (v_m * (1.0 + 2.0 * math.sqrt(1.0 + L * L))
+              + (omega_m + k_s + beta2) * (xi**2 / (2.0 * lam * omega_m * a3)
+                                           + m * (1.0 + abs(ex_k) / xi))
+              + xi * omega_dot_m / omega_m + gamma1 + y_m + m * x_m)
+    beta1_min = braces * delta + beta3
+    return ETGainBounds(beta1_min, beta2_min, beta3_min,
+                        {"beta1": beta1 >= beta1_min, "beta2": beta2 >= beta2_min,
+                         "beta3": beta3 >= beta3_min})
+
+
+def inter_event_bound(result, surface: SurfaceParams, delta: float, omega_m: float,
+                      after: float = 0.0) -> dict:
+    """Theorem 5's lower bound ``Delta T >= delta / Gamma`` (3.49) evaluated on a run.
+
+    ``Gamma`` is taken as the largest value over ``t >= after`` of
+    ``|E_x'| + w |E_y'| + |E_theta'| + |d_hat_1'| + |d_hat_2'|`` (3.51), rates by first differences
+    of the logged samples, with the weight ``w = 2 lambda omega_m alpha_3 / xi^2`` of (3.43) (the
+    article's (3.50) drops ``omega_m`` from this weight; we keep (3.43)'s so that the bound
+    matches the triggered quantity).
+    """
+    w = 2.0 * surface.lam * omega_m * surface.alpha3 / surface.xi**2
+    dt = result.dt
+    mask = result.t[1:] >= after
+    rates = np.abs(np.diff(result.E, axis=0)) / dt
+    rates[:, 2] = np.abs(np.angle(np.exp(1j * np.diff(result.E[:, 2])))) / dt
+    drates = np.abs(np.diff(result.d_hat, axis=0)) / dt
+    total = rates[:, 0] + w * rates[:, 1] + rates[:, 2] + drates[:, 0] + drates[:, 1]
+    gamma = float(np.max(total[mask]))
+    return {"Gamma": gamma, "bound": delta / gamma}

@@ -28,14 +28,20 @@ SwitchingName = Literal["sign", "boundary_layer", "tanh"]
 @kernel
 def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.ndarray,
                      d_hat):
-    """Command of the finite-time SMC, Eq. (3.29), on the surface (3.1)."""
+    """Command of the finite-time SMC, Eq. (3.29), on the surface (3.1).
+
+    Under event triggering the engine calls it at the events only, with the sent ``E``, ``d_hat``
+    and ``t = t_k``: it is then the event-triggered law (3.42) (with ``beta_1 = |E_x| + beta_3``
+    when ``p[NP + 7] = 1``, see :class:`etsmc.controllers.proposed_et.ProposedETController`).
+    """
     sp = p[:NP]
     k, ks, lam_s = p[NP + 2], p[NP + 3], p[NP + 4]
     code, width = int(p[NP + 5]), p[NP + 6]
     s1, s2 = sliding_variable(E, ref[4], sp)
     g1, g2 = drift(E, ref, sp)
     smooth = ks * ks / (ks * math.sqrt(s1 * s1 + s2 * s2) + math.exp(-lam_s * t))
-    u1 = g1 + p[NP] * switch(s1, code, width) + k * s1 + smooth * s1
+    beta1 = p[NP] + p[NP + 7] * abs(E[0])  # (3.42): beta_1 = |E_x| + beta_3; (3.29): p[NP + 7] = 0
+    u1 = g1 + beta1 * switch(s1, code, width) + k * s1 + smooth * s1
     u2 = g2 + p[NP + 1] * switch(s2, code, width) + k * s2 + smooth * s2
     v1, v2 = apply_b_inverse((u1, u2), coefficient_b(E, ref[4], sp))
     return (-v1 - d_hat[0], -v2 - d_hat[1]), x
@@ -45,6 +51,15 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
 def proposed_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     """Sliding variable of the proposed controller, Eq. (3.1)."""
     return sliding_variable(E, ref[4], p[:NP])
+
+
+def pack_proposed(surface: SurfaceParams, beta, k, k_s, lambda_s, switching, width,
+                  ex_gain) -> np.ndarray:
+    """Packed gains of :func:`proposed_compute`:
+    ``[surface(7), beta_1, beta_2, k, k_s, lambda_s, switching code, width, ex_gain]``."""
+    return np.concatenate([surface.pack(), beta, [k, k_s, lambda_s,
+                                                  float(SWITCHING_CODES[switching]), width,
+                                                  ex_gain]])
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -73,10 +88,9 @@ class ProposedController:
     name: ClassVar[str] = "proposed"
 
     def pack(self, surface: SurfaceParams) -> np.ndarray:
-        """``[surface(7), beta(2), k, k_s, lambda_s, switching code, width]`` (14,)."""
-        return np.concatenate([surface.pack(), self.beta,
-                               [self.k, self.k_s, self.lambda_s,
-                                float(SWITCHING_CODES[self.switching]), self.switching_width]])
+        """``[surface(7), beta(2), k, k_s, lambda_s, switching code, width, 0]`` (15,)."""
+        return pack_proposed(surface, self.beta, self.k, self.k_s, self.lambda_s, self.switching,
+                             self.switching_width, 0.0)
 
     def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
         return np.zeros(0)

@@ -12,5 +12,5 @@ def article_values() -> dict:
                          .read_text())
 
 
-EXPERIMENTS = ("exp1",)
+EXPERIMENTS = ("exp1", "exp2")
 """Experiments implemented so far, in the order ``etsmc reproduce`` runs them."""

@@ -1,18 +1,21 @@
 """Triggers: the rule that decides when the sensor side sends a new sample.
 
 Contract (same pattern as controllers and observers): a trigger holds only its parameters, packed
-by ``pack(dt)``; its memory ``w`` (1-D ``float64``) starts at ``initial_state()``. The kernel
+by ``pack(dt, surface)``; its memory ``w`` (1-D ``float64``) starts at ``initial_state()``. The kernel
 
-``check(p, w, t, E, d_hat, E_sent, d_sent) -> (event, w_new)``
+``check(p, w, t, E, d_hat, E_sent, d_sent, ref) -> (event, w_new)``
 
-says whether a new sample is sent at time ``t`` given the current error ``E`` and estimate
-``d_hat`` and the last values sent. The engine always samples at ``t = 0``; between events it holds
+says whether a new sample is sent at time ``t`` given the current error ``E`` (3-tuple), the
+estimate ``d_hat`` (2-tuple), the last values sent and the reference row ``ref`` (the sensor side
+computes ``E`` and so knows the reference). The engine always samples at ``t = 0``; between events it holds
 the last command (zero-order hold).
 """
 
 from __future__ import annotations
 
+from etsmc.triggers.article import ArticleTrigger
 from etsmc.triggers.every_step import EveryStep
+from etsmc.triggers.nath import NathTrigger
 from etsmc.triggers.periodic import Periodic
 
-TRIGGERS = {cls.name: cls for cls in (EveryStep, Periodic)}
+TRIGGERS = {cls.name: cls for cls in (EveryStep, Periodic, ArticleTrigger, NathTrigger)}

@@ -13,7 +13,7 @@ from etsmc.params import STRICT
 
 @kernel
 def every_step_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent,
-                     d_sent) -> tuple[bool, np.ndarray]:
+                     d_sent, ref: np.ndarray) -> tuple[bool, np.ndarray]:
     """Always an event."""
     return True, w
 
@@ -25,7 +25,7 @@ class EveryStep:
     kind: Literal["every_step"] = "every_step"
     name: ClassVar[str] = "every_step"
 
-    def pack(self, dt: float) -> np.ndarray:
+    def pack(self, dt: float, surface=None) -> np.ndarray:
         return np.zeros(0)
 
     def initial_state(self) -> np.ndarray:

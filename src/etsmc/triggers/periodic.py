@@ -13,7 +13,7 @@ from etsmc.params import STRICT, Positive
 
 @kernel
 def periodic_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent,
-                   d_sent) -> tuple[bool, np.ndarray]:
+                   d_sent, ref: np.ndarray) -> tuple[bool, np.ndarray]:
     """Event every ``p[0]`` steps; ``w[0]`` counts steps since the last event."""
     count = w[0] + 1.0
     out = w.copy()
@@ -33,8 +33,8 @@ class Periodic:
     """Sampling period, s; rounded to a whole number (>= 1) of engine steps."""
     name: ClassVar[str] = "periodic"
 
-    def pack(self, dt: float) -> np.ndarray:
-        return np.array([max(1.0, round(self.period / dt))])
+    def pack(self, dt: float, surface=None) -> np.ndarray:
+        return np.array([max(1.0, round(self.period / dt))], dtype=np.float64)
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(1)

@@ -1,0 +1,58 @@
+"""The proposed event-triggered sliding-mode controller, Eq. (3.42).
+
+``V_c = -B^-1(E_k) (J(E_k) H(E_k) + beta_k sign(s_k) + theta_k + k s_k + P(E_k)) - d_k``,
+``theta_k = k_s^2 s_k / (k_s ||s_k|| + exp(-lambda_s t_k))``, ``beta_k = diag(|E_x_k| + beta_3, beta_2)``,
+
+where the subscript ``k`` marks the values sent at the event ``t_k``. This is (3.29) evaluated
+on sampled values with an error-dependent ``beta_1``: it uses the very same kernel,
+:func:`etsmc.controllers.proposed.proposed_compute`; the engine calls it only at events and holds
+its command in between. Defaults are Experiment 2's gains (``beta_2 = 2``, ``beta_3 = 3``) and
+Table 1's ``k``, ``k_s``, ``lambda_s``. Whether gains satisfy (3.45) is reported by
+:func:`etsmc.theory.et_gain_bounds`.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
+from etsmc.controllers.proposed import SwitchingName, pack_proposed, proposed_compute, proposed_surface
+from etsmc.params import STRICT, Positive
+from etsmc.surface import SurfaceParams
+
+
+@dataclass(frozen=True, config=STRICT)
+class ProposedETController:
+    """Gains of (3.42); defaults from Experiment 2 and Table 1."""
+
+    kind: Literal["proposed_et"] = "proposed_et"
+    beta2: Positive = 2.0
+    """``beta_2`` of (3.42) (Experiment 2: 2)."""
+    beta3: Positive = 3.0
+    """``beta_3`` in ``beta_1 = |E_x| + beta_3`` (Experiment 2: 3)."""
+    k: Positive = 1.0
+    """Linear gain ``k``, 1/s (Table 1)."""
+    k_s: Positive = 2.0
+    """Gain ``k_s`` (Table 1)."""
+    lambda_s: Annotated[float, Field(ge=0.0)] = 0.05
+    """Decay rate ``lambda_s`` of the ``exp(-lambda_s t_k)`` term, 1/s (Table 1)."""
+    switching: SwitchingName = "boundary_layer"
+    """Switching function replacing ``sign(s_k)`` (deviation D2)."""
+    switching_width: Positive = 0.05
+    """Boundary-layer width."""
+
+    name: ClassVar[str] = "proposed_et"
+
+    def pack(self, surface: SurfaceParams) -> np.ndarray:
+        """Same layout as :class:`~etsmc.controllers.proposed.ProposedController`, ``ex_gain = 1``."""
+        return pack_proposed(surface, (self.beta3, self.beta2), self.k, self.k_s, self.lambda_s,
+                             self.switching, self.switching_width, 1.0)
+
+    def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+        return np.zeros(0)
+
+    surface = staticmethod(proposed_surface)
+    compute = staticmethod(proposed_compute)

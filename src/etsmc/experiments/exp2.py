@@ -1,0 +1,240 @@
+"""Experiment 2 (Section 4.2): event-triggered control, Figures 14-19, and beyond the article a
+threshold sweep against periodic sampling and a channel-fault study.
+
+Data: the shipped scenarios ``exp2_proposed_et`` and ``exp2_nath`` (Nath et al. reconstructed).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from etsmc import plots
+from etsmc.config import Scenario, load_scenario
+from etsmc.experiments import article_values
+from etsmc.experiments.tables import fmt
+from etsmc.metrics import event_metrics
+from etsmc.result import Result, write_text_atomic
+from etsmc.simulate import simulate
+from etsmc.theory import et_gain_bounds, inter_event_bound
+
+LABELS = {"proposed_et": "Proposed ET (3.42)-(3.44)", "nath_et": "Nath et al. (reconstruction)"}
+SWEEP = tuple(float(x) for x in np.round(np.logspace(np.log10(0.002), np.log10(0.2), 11), 6))
+"""Thresholds of the trade-off study: 11 values over two decades."""
+LOSSES = (0.0, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9)
+DELAYS = (0, 1, 2, 5, 10, 25, 50, 100)
+
+
+def steady_window(sc: Scenario, res: Result) -> np.ndarray:
+    return res.t >= sc.metrics.steady_start - 1e-12
+
+
+def et_metrics(sc: Scenario, res: Result) -> dict:
+    """One entry of ``exp2/metrics.json`` (shape fixed by the issue)."""
+    late = steady_window(sc, res)
+    ev = event_metrics(res)
+    return {"max_abs_error": {name: float(np.max(np.abs(res.E[late, i])))
+                              for i, name in enumerate(("E_x", "E_y", "E_theta"))},
+            "max_input": {"v": float(np.max(np.abs(res.V[:, 0]))),
+                          "omega": float(np.max(np.abs(res.V[:, 1])))},
+            "events": ev["events"], "inter_event": ev["inter_event"]}
+
+
+def position_error(sc: Scenario, res: Result) -> float:
+    """Steady-state position error ``max_{t >= steady_start} sqrt(E_x^2 + E_y^2)``."""
+    late = steady_window(sc, res)
+    return float(np.max(np.hypot(res.E[late, 0], res.E[late, 1])))
+
+
+def sweep(log: Callable[[str], None]) -> list[dict]:
+    """Transmissions against steady-state error: both ET rules over :data:`SWEEP`, and periodic
+    sampling of the proposed controller at each proposed-ET run's average rate."""
+    rows = []
+    base_p, base_n = load_scenario("exp2_proposed_et"), load_scenario("exp2_nath")
+    for thr in SWEEP:
+        for label, sc in (("proposed_et", base_p.replace(**{"trigger.delta": thr})),
+                          ("nath_et", base_n.replace(**{"trigger.rho": thr}))):
+            res = simulate(sc)
+            ev = event_metrics(res)
+            rows.append({"scheme": label, "threshold": thr, "events": ev["events"],
+                         "position_error": position_error(sc, res),
+                         "E_theta_error": float(np.max(np.abs(res.E[steady_window(sc, res), 2]))),
+                         "status": res.status})
+            if label == "proposed_et":
+                period = sc.simulation.duration / max(ev["events"] - 1, 1)
+                sp = sc.replace(trigger={"kind": "periodic", "period": period})
+                rp = simulate(sp)
+                rows.append({"scheme": "periodic", "threshold": period,
+                             "events": event_metrics(rp)["events"],
+                             "position_error": position_error(sp, rp),
+                             "E_theta_error": float(np.max(np.abs(rp.E[steady_window(sp, rp), 2]))),
+                             "status": rp.status})
+        log(f"  sweep threshold {thr:g}: done")
+    return rows
+
+
+def sweep_verdict(rows: list[dict]) -> str:
+    """Compare event triggering with periodic sampling at equal transmissions."""
+    et = [r for r in rows if r["scheme"] == "proposed_et"]
+    per = [r for r in rows if r["scheme"] == "periodic"]
+    won = [a["events"] for a, b in zip(et, per) if a["position_error"] < b["position_error"]]
+    lost = [a["events"] for a, b in zip(et, per) if a["position_error"] >= b["position_error"]]
+    ratio = [b["position_error"] / a["position_error"] for a, b in zip(et, per)]
+    text = (f"At equal average transmission rates, the proposed event-triggered rule has the "
+            f"smaller steady-state position error in {len(won)} of {len(et)} sweep points "
+            f"(periodic / event-triggered error ratio from {min(ratio):.2g} to {max(ratio):.2g}).")
+    if won:
+        text += f" Event triggering wins at {min(won)}-{max(won)} transmissions."
+    if lost:
+        text += f" Periodic sampling is as good or better at {', '.join(map(str, sorted(lost)))}."
+    return text
+
+
+def channel_study(log) -> list[dict]:
+    """The proposed ET loop under packet loss and under a fixed delay (beyond the article)."""
+    base = load_scenario("exp2_proposed_et")
+    rows = []
+    for loss in LOSSES:
+        sc = base.replace(**{"channel.loss": loss, "channel.seed": 1})
+        res = simulate(sc)
+        ev = event_metrics(res)
+        rows.append({"loss": loss, "delay_steps": 0, "events": ev["events"], "lost": ev["lost"],
+                     "position_error": position_error(sc, res) if res.ok else float("nan"),
+                     "status": res.status})
+    for delay in DELAYS[1:]:
+        sc = base.replace(**{"channel.delay_steps": delay})
+        res = simulate(sc)
+        ev = event_metrics(res)
+        rows.append({"loss": 0.0, "delay_steps": delay, "events": ev["events"], "lost": 0,
+                     "position_error": position_error(sc, res) if res.ok else float("nan"),
+                     "status": res.status})
+    log("  channel study: done")
+    return rows
+
+
+def _csv(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def _md(rows: list[dict]) -> str:
+    keys = list(rows[0])
+    return ("| " + " | ".join(keys) + " |\n" + "|---" * len(keys) + "|\n"
+            + "".join("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in r.values())
+                      + " |\n" for r in rows))
+
+
+def gain_check(sc: Scenario, res: Result) -> dict:
+    """(3.45) evaluated with the bounds seen on the run (after 10 s) and Theorem 1's gammas."""
+    from etsmc.theory import b_bound, observer_error_bound
+
+    late = res.t >= 10.0
+    x_m, y_m = (float(v) for v in np.max(np.abs(res.E[late, :2]), axis=0))
+    omega_m = sc.trigger.omega_m
+    gam = observer_error_bound(sc.surface, sc.observer, b_bound(sc.surface, omega_m, x_m, y_m))
+    c = sc.controller
+    b = et_gain_bounds(sc.surface, v_m=0.7, omega_m=omega_m, omega_dot_m=0.0, x_m=x_m, y_m=y_m,
+                       k_s=c.k_s, delta=sc.trigger.delta, gamma1=float(gam[0]),
+                       gamma2=float(gam[1]), ex_k=0.0, beta1=c.beta3, beta2=c.beta2,
+                       beta3=c.beta3)
+    return {"x_m": x_m, "y_m": y_m, "gamma": [float(g) for g in gam],
+            "beta1_min_at_Ex0": b.beta1_min, "beta2_min": b.beta2_min, "beta3_min": b.beta3_min,
+            "satisfied": {k: bool(v) for k, v in b.satisfied.items()}}
+
+
+def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
+    """Write ``out/exp2/``: metrics.json, table, Figures 14-19, trade-off and channel studies."""
+    directory = Path(out) / "exp2"
+    directory.mkdir(parents=True, exist_ok=True)
+    published = article_values()["exp2"]
+    sc_p, sc_n = load_scenario("exp2_proposed_et"), load_scenario("exp2_nath")
+    res_p, res_n = simulate(sc_p), simulate(sc_n)
+    sc_c = sc_p.replace(trigger={"kind": "every_step"})
+    res_c = simulate(sc_c)
+    for label, res in (("proposed_et", res_p), ("nath_et", res_n), ("continuous", res_c)):
+        res.save(directory / "results", label)
+        if not res.ok:
+            log(f"warning: exp2 {label}: {res.status}: {res.message}")
+    metrics = {"proposed_et": et_metrics(sc_p, res_p), "nath_et": et_metrics(sc_n, res_n),
+               "continuous": {"events": event_metrics(res_c)["events"]}}
+    write_text_atomic(directory / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    zeno = inter_event_bound(res_p, sc_p.surface, sc_p.trigger.delta, sc_p.trigger.omega_m)
+    extra = {"inter_event_bound_3_49": zeno, "gain_conditions_3_45": gain_check(sc_p, res_p),
+             "continuous_max_abs_error": et_metrics(sc_c, res_c)["max_abs_error"],
+             "lost": {"proposed_et": int(res_p.lost.sum()), "nath_et": int(res_n.lost.sum())}}
+    write_text_atomic(directory / "analysis.json", json.dumps(extra, indent=2) + "\n")
+    write_text_atomic(directory / "table.md", table(metrics, published, zeno, sc_p))
+
+    results = {LABELS["proposed_et"]: res_p, LABELS["nath_et"]: res_n}
+    plots.save(plots.figure_position(results, "Figure 14. Robot position"),
+               directory / "figure14_position.png")
+    plots.save(plots.figure_errors(results, "Figure 15. Robot posture tracking error"),
+               directory / "figure15_errors.png")
+    plots.save(plots.figure_sliding(results, "Figure 16. Sliding variable (Nath: reconstructed "
+                                             "surface)"), directory / "figure16_sliding.png")
+    plots.save(plots.figure_inputs(results, "Figure 17. Control input"),
+               directory / "figure17_inputs.png")
+    plots.save(plots.figure_intervals(results, "Figure 18. Time between two triggering "
+                                               "executions"), directory / "figure18_intervals.png")
+    plots.save(plots.figure_event_count(results, "Figure 19. Triggered times"),
+               directory / "figure19_events.png")
+
+    rows = sweep(log)
+    write_text_atomic(directory / "tradeoff.csv", _csv(rows))
+    verdict = sweep_verdict(rows)
+    write_text_atomic(directory / "tradeoff.md", "# Transmissions against steady-state error\n\n"
+                      f"Thresholds: {', '.join(f'{v:g}' for v in SWEEP)} (delta for the proposed "
+                      "rule, rho for Nath's); periodic sampling of the proposed controller at each "
+                      "proposed-ET run's average rate. Position error: max sqrt(E_x^2 + E_y^2) over "
+                      f"t >= {sc_p.metrics.steady_start:g} s.\n\n{verdict}\n\n" + _md(rows))
+    plots.save(plots.figure_tradeoff(rows, "Transmissions against steady-state error"),
+               directory / "tradeoff.png")
+    ch = channel_study(log)
+    write_text_atomic(directory / "channel.csv", _csv(ch))
+    write_text_atomic(directory / "channel.md", "# Proposed ET loop under channel faults\n\n"
+                      "Packet loss (independent, seed 1) and a fixed delay in steps of 0.002 s. "
+                      "Position error as in the trade-off study; nan when the run diverged.\n\n"
+                      + _md(ch))
+    log(f"exp2: wrote {directory}")
+    return metrics
+
+
+def table(metrics: dict, published: dict, zeno: dict, sc: Scenario) -> str:
+    """Markdown table of Experiment 2, ours beside the article's."""
+    p, n = metrics["proposed_et"], metrics["nath_et"]
+    ap, an = published["proposed_et"], published["nath_et"]
+    lines = ["# Experiment 2: event-triggered control (ours beside the article's)\n",
+             f"Step {sc.simulation.dt:g} s, threshold delta = {sc.trigger.delta:g}; max abs error "
+             f"over t >= {sc.metrics.steady_start:g} s; max input over the whole run; events "
+             "include the sample at t = 0. Nath et al. is our reconstruction (the article does "
+             "not give it).\n",
+             "| Quantity | Proposed ET (ours) | (article) | Nath et al., reconstruction (ours) | "
+             "(article) |", "|---|---|---|---|---|"]
+    for err in ("E_x", "E_y", "E_theta"):
+        lines.append(f"| max abs {err} | {fmt(p['max_abs_error'][err])} | "
+                     f"{fmt(ap['max_abs_error'][err])} | {fmt(n['max_abs_error'][err])} | "
+                     f"{fmt(an['max_abs_error'][err])} |")
+    lines.append(f"| max v (m/s) | {fmt(p['max_input']['v'])} | {fmt(ap['max_input']['v'])} | "
+                 f"{fmt(n['max_input']['v'])} | - |")
+    lines.append(f"| max omega (rad/s) | {fmt(p['max_input']['omega'])} | "
+                 f"{fmt(ap['max_input']['omega'])} | {fmt(n['max_input']['omega'])} | - |")
+    lines.append(f"| events | {p['events']} | {ap['events']} | {n['events']} | {an['events']} |")
+    for key in ("min", "mean", "max"):
+        lines.append(f"| inter-event {key} (s) | {fmt(p['inter_event'][key])} | "
+                     f"{fmt(ap['inter_event_max']) if key == 'max' else '-'} | "
+                     f"{fmt(n['inter_event'][key])} | "
+                     f"{fmt(an['inter_event_max']) if key == 'max' else '-'} |")
+    lines.append(f"| continuous transmissions | {metrics['continuous']['events']} | "
+                 f"{published['continuous']['events']} | | |")
+    lines.append(f"\nLower bound (3.49) on the inter-event time, evaluated on the run: "
+                 f"delta / Gamma = {fmt(zeno['bound'])} s (Gamma = {fmt(zeno['Gamma'])}); "
+                 f"smallest observed interval {fmt(p['inter_event']['min'])} s.\n")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,65 @@
+"""The article's event-triggering rule, Eqs. (3.43)-(3.44).
+
+Measurement error (3.43):
+``eta = |E_x - E_x_k| + (2 lambda omega_m alpha_3 / xi^2) |E_y - E_y_k| + |E_theta - E_theta_k|
++ |d_hat_1 - d_1_k| + |d_hat_2 - d_2_k|``, with ``(E_k, d_k)`` the values sent at the last event.
+No event while ``eta <= delta`` (3.44); an event (a new transmission) as soon as ``eta > delta``.
+
+The weight of ``|E_y - E_y_k|`` is the Lipschitz constant of ``lambda omega_m Psi`` from (A.5)
+times ``1/xi`` as printed in (3.43); ``omega_m`` is the bound of Assumption 1 (a parameter:
+Experiment 2 gives ``omega_max = 0.6``). The heading difference is wrapped to ``(-pi, pi]``.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.functions import wrap_angle
+from etsmc.params import STRICT, Positive
+
+
+@kernel
+def measurement_error(p: np.ndarray, E, d_hat, E_sent, d_sent) -> float:
+    """``eta(t)`` of (3.43); ``p[1]`` is the weight ``2 lambda omega_m alpha_3 / xi^2``."""
+    return (abs(E[0] - E_sent[0]) + p[1] * abs(E[1] - E_sent[1])
+            + abs(wrap_angle(E[2] - E_sent[2])) + abs(d_hat[0] - d_sent[0])
+            + abs(d_hat[1] - d_sent[1]))
+
+
+@kernel
+def article_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent, d_sent,
+                  ref: np.ndarray) -> tuple[bool, np.ndarray]:
+    """Event when ``eta(t) > delta``, Eq. (3.44); ``p = [delta, weight]``."""
+    return measurement_error(p, E, d_hat, E_sent, d_sent) > p[0], w
+
+
+@dataclass(frozen=True, config=STRICT)
+class ArticleTrigger:
+    """Threshold rule (3.43)-(3.44); defaults from Experiment 2."""
+
+    kind: Literal["article"] = "article"
+    delta: Positive = 0.02
+    """Threshold ``delta`` of (3.44) (Experiment 2: 0.02)."""
+    omega_m: Positive = 0.6
+    """Bound ``omega_m`` on ``|omega_r|`` in the weight of (3.43), rad/s (Experiment 2: 0.6)."""
+
+    name: ClassVar[str] = "article"
+
+    def weight(self, surface) -> float:
+        """``2 lambda omega_m alpha_3 / xi^2`` of (3.43)."""
+        return 2.0 * surface.lam * self.omega_m * surface.alpha3 / surface.xi**2
+
+    def pack(self, dt: float, surface=None) -> np.ndarray:
+        """``[delta, weight]``."""
+        from etsmc.surface import SurfaceParams
+
+        return np.array([self.delta, self.weight(surface or SurfaceParams())])
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(0)
+
+    check = staticmethod(article_check)
