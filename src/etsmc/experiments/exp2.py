@@ -203,8 +203,53 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
                       "Packet loss (independent, seed 1) and a fixed delay in steps of 0.002 s. "
                       "Position error as in the trade-off study; nan when the run diverged.\n\n"
                       + _md(ch))
+    write_text_atomic(directory / "claims.md", claim_check(metrics, extra))
     log(f"exp2: wrote {directory}")
     return metrics
+
+
+def claim_check(metrics: dict, extra: dict) -> str:
+    """Each claim of Section 4.2 tested on our numbers (Nath et al. as reconstructed)."""
+    p, n = metrics["proposed_et"], metrics["nath_et"]
+    errs = ("E_x", "E_y", "E_theta")
+    ratio = {e: n["max_abs_error"][e] / p["max_abs_error"][e] for e in errs}
+    gains = extra["gain_conditions_3_45"]
+
+    def verdict(flags):
+        return "holds" if all(flags) else ("partly" if any(flags) else "does not hold")
+
+    rows = [
+        ("Higher tracking accuracy than Nath et al. (max abs errors)",
+         verdict([ratio[e] > 1 for e in errs]),
+         ", ".join(f"{e}: {fmt(p['max_abs_error'][e])} vs {fmt(n['max_abs_error'][e])} "
+                   f"({ratio[e]:.2g}x)" for e in errs)),
+        ("Nath et al. triggers less often", verdict([n["events"] < p["events"]]),
+         f"{p['events']} vs {n['events']} events"),
+        ("Nath et al. has the longer maximum inter-event interval",
+         verdict([n["inter_event"]["max"] > p["inter_event"]["max"]]),
+         f"{fmt(p['inter_event']['max'])} vs {fmt(n['inter_event']['max'])} s"),
+        ("Smaller maximum control inputs than Nath et al.",
+         verdict([p["max_input"][k] < n["max_input"][k] for k in ("v", "omega")]),
+         f"v {fmt(p['max_input']['v'])} vs {fmt(n['max_input']['v'])} m/s, omega "
+         f"{fmt(p['max_input']['omega'])} vs {fmt(n['max_input']['omega'])} rad/s"),
+        ("Fewer transmissions than continuous control, at a larger steady-state error",
+         verdict([p["events"] < metrics["continuous"]["events"],
+                  p["max_abs_error"]["E_x"] > extra["continuous_max_abs_error"]["E_x"]]),
+         f"{p['events']} vs {metrics['continuous']['events']} transmissions; max E_x "
+         f"{fmt(p['max_abs_error']['E_x'])} vs {fmt(extra['continuous_max_abs_error']['E_x'])}"),
+        ("No Zeno behaviour (Theorem 5): smallest interval >= one step and >= (3.49)",
+         verdict([p["inter_event"]["min"] > 0,
+                  p["inter_event"]["min"] >= extra["inter_event_bound_3_49"]["bound"]]),
+         f"smallest {fmt(p['inter_event']['min'])} s, bound delta/Gamma "
+         f"{fmt(extra['inter_event_bound_3_49']['bound'])} s"),
+        ("The chosen gains satisfy (3.45)", verdict(list(gains["satisfied"].values())),
+         f"beta_1 = 3 + abs(E_x) vs >= {fmt(gains['beta1_min_at_Ex0'])} at E_x = 0; beta_2 = 2 vs "
+         f">= {fmt(gains['beta2_min'])}; beta_3 = 3 vs >= {fmt(gains['beta3_min'])}"),
+    ]
+    head = ("# Experiment 2: claim check\n\nNumbers are ours, proposed ET vs Nath et al. "
+            "(reconstruction); a claim about Nath et al. can only be as good as the "
+            "reconstruction.\n\n| Claim (Section 4.2) | Verdict | Our numbers |\n|---|---|---|\n")
+    return head + "".join(f"| {a} | {b} | {c} |\n" for a, b, c in rows)
 
 
 def table(metrics: dict, published: dict, zeno: dict, sc: Scenario) -> str:
