@@ -25,6 +25,13 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
     x, y, th = q0[0], q0[1], q0[2]
     z = z0.copy()
     nsin = amp.shape[1]
+    phis = np.empty(2)
+    sats = np.empty(2)
+    rr = np.empty(2)
+    dh = np.empty(2)
+    kx = np.empty(4)
+    ky = np.empty(4)
+    kt = np.empty(4)
     for kk in range(n):
         t = kk * dt
         xr, yr, thr, vr, wr, dwr = ref[kk, 0], ref[kk, 1], ref[kk, 2], ref[kk, 3], ref[kk, 4], ref[kk, 6]
@@ -48,12 +55,8 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
         b = Ey + lam * wr * Ex * piy
         g1 = vr * math.cos(Et) - lam * wr * piy * vr * math.sin(Et) - lam * dwr * psiy
         g2 = wr
-        # observer terms
+        # observer terms (the scratch arrays are allocated once, outside the loop)
         e = (s1 - z[0], s2 - z[1])
-        phis = np.empty(2)
-        sats = np.empty(2)
-        rr = np.empty(2)
-        dh = np.empty(2)
         for i in range(2):
             ei = e[i]
             ae = abs(ei)
@@ -120,9 +123,6 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
                     z[6 + i] += -dt * mu2[i] * sv * fv
         z[0], z[1] = zn0, zn1
         # RK4 plant
-        kx = np.empty(4)
-        ky = np.empty(4)
-        kt = np.empty(4)
         for st in range(4):
             cst = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
             ast = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)

@@ -74,13 +74,19 @@ def test_observer_contract(name):
     z = obs.initial_state(SURF, np.array(E), REF)
     assert p.dtype == np.float64 and z.dtype == np.float64 and z.ndim == 1
     unchanged = frozen(p, z, REF)
-    d_hat, r = obs.estimate(p, z, 0.5, E, REF)
+    d_hat, r, z_pre = obs.estimate(p, z, 0.5, E, REF, 0.01)
     assert pair(d_hat) and pair(r) and np.all(np.isfinite(d_hat))
-    z1 = obs.advance(p, z, 0.5, E, REF, (0.7, 0.6), 0.01)
+    assert z_pre.shape == z.shape
+    unchanged_pre = frozen(z_pre)
+    z1 = obs.commit(p, z_pre, (0.7, 0.6), 0.01)
     assert z1.shape == z.shape and np.all(np.isfinite(z1))
-    assert unchanged()
-    roles_agree(2, obs.estimate, p, z, 0.5, E, REF)
-    roles_agree(3, obs.advance, p, z, 0.5, E, REF, (0.7, 0.6), 0.01)
+    assert unchanged() and unchanged_pre()
+    # The command enters linearly: two commits differ by dt times the input term.
+    z2 = obs.commit(p, z_pre, (1.7, 0.6), 0.01)
+    unit = obs.commit(p, z_pre, (1.0, 0.0), 0.01) - obs.commit(p, z_pre, (0.0, 0.0), 0.01)
+    assert np.allclose(z2 - z1, unit, rtol=1e-9, atol=1e-15)
+    roles_agree(2, obs.estimate, p, z, 0.5, E, REF, 0.01)
+    roles_agree(3, obs.commit, p, z_pre, (0.7, 0.6), 0.01)
 
 
 @pytest.mark.parametrize("name", sorted(TRIGGERS))

@@ -41,7 +41,7 @@ def kernel(fn: F) -> F:
     """Register ``fn`` as a per-step kernel; compile it lazily when :data:`JIT` is set."""
     KERNELS.append(fn)
     if JIT:
-        return numba.njit(cache=True, error_model="numpy")(fn)
+        return numba.njit(cache=True, error_model="numpy", inline="always")(fn)
     return fn
 
 

@@ -1,7 +1,7 @@
 """The compiled engine: :func:`etsmc.engine.run_loop` compiled once by numba.
 
 The component kernels of the contracts (controller ``compute`` / ``surface``, observer
-``estimate`` / ``advance``, trigger ``check``) have one signature per role, so they are passed
+``estimate`` / ``commit``, trigger ``check``) have one signature per role, so they are passed
 to the compiled loop as first-class function values of that signature: the loop is compiled
 once (and cached on disk) for every controller / observer / trigger combination, and each
 component kernel once per role. Typed versions are made from the very same Python functions as
@@ -25,15 +25,15 @@ if JIT:
     T3 = types.UniTuple(float64, 3)
     CONTROLLER_COMPUTE = types.Tuple((T2, A1))(A1, A1, float64, float64, T3, A1, T2)
     CONTROLLER_SURFACE = T2(A1, A1, T3, A1)
-    OBSERVER_ESTIMATE = types.Tuple((T2, T2))(A1, A1, float64, T3, A1)
-    OBSERVER_ADVANCE = A1(A1, A1, float64, T3, A1, T2, float64)
+    OBSERVER_ESTIMATE = types.Tuple((T2, T2, A1))(A1, A1, float64, T3, A1, float64)
+    OBSERVER_COMMIT = A1(A1, A1, T2, float64)
     TRIGGER_CHECK = types.Tuple((boolean, A1))(A1, A1, float64, T3, T2, T3, T2, A1)
-    ROLES = (CONTROLLER_COMPUTE, CONTROLLER_SURFACE, OBSERVER_ESTIMATE, OBSERVER_ADVANCE,
+    ROLES = (CONTROLLER_COMPUTE, CONTROLLER_SURFACE, OBSERVER_ESTIMATE, OBSERVER_COMMIT,
              TRIGGER_CHECK)
     LOOP = types.UniTuple(int64, 2)(
         int64, float64, A1, A2, A1, A2, A2, A2, A2, A1, A1,
         types.FunctionType(CONTROLLER_COMPUTE), types.FunctionType(CONTROLLER_SURFACE), A1, A1,
-        types.FunctionType(OBSERVER_ESTIMATE), types.FunctionType(OBSERVER_ADVANCE), A1, A1,
+        types.FunctionType(OBSERVER_ESTIMATE), types.FunctionType(OBSERVER_COMMIT), A1, A1,
         types.FunctionType(TRIGGER_CHECK), A1, A1,
         float64, int64, B1, A2, A2, A2, A2, A2, A2, A2, B1, B1)
 
@@ -49,10 +49,10 @@ def typed(fn, role: int):
     return numba.njit(ROLES[role], cache=True, error_model="numpy")(python_function(fn))
 
 
-def typed_kernels(c_compute, c_surface, o_estimate, o_advance, t_check) -> tuple:
+def typed_kernels(c_compute, c_surface, o_estimate, o_commit, t_check) -> tuple:
     """Typed first-class versions of one combination's kernels."""
     return tuple(typed(fn, i) for i, fn in
-                 enumerate((c_compute, c_surface, o_estimate, o_advance, t_check)))
+                 enumerate((c_compute, c_surface, o_estimate, o_commit, t_check)))
 
 
 @cache

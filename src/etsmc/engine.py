@@ -13,7 +13,8 @@ Order of operations at each instant ``t_k = k dt`` (``k = 0 .. N``):
    a singular controller (a non-finite command from finite inputs): stop and keep what was
    computed (status ``"diverged"`` or ``"singular"``);
 7. **integrate** the plant over ``[t_k, t_k + dt)`` with ``V`` held (Euler or RK4) and **advance**
-   the observer by one forward-Euler step.
+   the observer by one forward-Euler step (prepared by ``estimate`` in 2, completed with ``V`` by
+   ``commit``).
 
 The engine never names a controller: it sees only the kernels of the contracts in
 ``etsmc.controllers.base``, ``etsmc.observers.base`` and ``etsmc.triggers``. The loop itself,
@@ -32,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from etsmc._kernel import kernel
-from etsmc.integrators import Tableau, rk_step
+from etsmc.integrators import Tableau, rk_step_d0
 from etsmc.plant import posture_error
 from etsmc.result import STATUS_DIVERGED, STATUS_OK, STATUS_SINGULAR, Result
 from etsmc.signals import Signal, disturbance_value
@@ -66,7 +67,7 @@ class Loop:
 
 @kernel
 def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
-             c_compute, c_surface, pc, x0, o_estimate, o_advance, po, z0, t_check, pt, w0,
+             c_compute, c_surface, pc, x0, o_estimate, o_commit, po, z0, t_check, pt, w0,
              max_error, delay, lost, q_log, E_log, V_log, s_log, d_log, dh_log, r_log, ev_log,
              lost_log):
     """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays.
@@ -85,7 +86,7 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
         t = k * dt
         r_k = ref[k]
         E = posture_error(q, r_k)
-        d_hat, r = o_estimate(po, z, t, E, r_k)
+        d_hat, r, z_pre = o_estimate(po, z, t, E, r_k, dt)
         event = True
         if k > 0:
             event, w = t_check(pt, w, t, E, d_hat, E_sent, d_sent, r_k)
@@ -130,8 +131,8 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
             return CODE_BOUND, k + 1
         if k == n - 1:
             break
-        q = rk_step(q, V, t, dt, ta, tb, tc, d_off, d_amp, d_freq, d_phase)
-        z = o_advance(po, z, t, E, r_k, V, dt)
+        q = rk_step_d0(q, V, t, dt, ta, tb, tc, d_off, d_amp, d_freq, d_phase, d)
+        z = o_commit(po, z_pre, V, dt)
     return CODE_OK, n
 
 
@@ -144,7 +145,7 @@ def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Res
     lost_log = np.zeros(n, dtype=np.bool_)
     lost = loop.lost if loop.lost is not None else np.zeros(n, dtype=np.bool_)
     ctrl, obs, trig = loop.controller, loop.observer, loop.trigger
-    kernels = (ctrl.compute, ctrl.surface, obs.estimate, obs.advance, trig.check)
+    kernels = (ctrl.compute, ctrl.surface, obs.estimate, obs.commit, trig.check)
     fn = run_loop
     if engine == "compiled":
         from etsmc import compiled
@@ -154,11 +155,11 @@ def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Res
             kernels = compiled.typed_kernels(*kernels)
     elif engine != "reference":
         raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
-    c_compute, c_surface, o_estimate, o_advance, t_check = kernels
+    c_compute, c_surface, o_estimate, o_commit, t_check = kernels
     dist, tab = loop.disturbance, loop.tableau
     code, last = fn(n, loop.dt, loop.q0.astype(np.float64), loop.ref, dist.offset, dist.amp,
                     dist.freq, dist.phase, tab.a, tab.b, tab.c, c_compute, c_surface,
-                    loop.controller_p, loop.controller_x0, o_estimate, o_advance, loop.observer_p,
+                    loop.controller_p, loop.controller_x0, o_estimate, o_commit, loop.observer_p,
                     loop.observer_z0, t_check, loop.trigger_p, loop.trigger_w0,
                     float(loop.max_error), int(loop.delay), lost, logs["q"], logs["E"],
                     logs["V"], logs["s"], logs["d"], logs["d_hat"], logs["r"], event_log,

@@ -46,10 +46,19 @@ def rk_step(q, V, t: float, dt: float, a: np.ndarray, b: np.ndarray, c: np.ndarr
     Stage ``i`` starts from ``q + dt sum_j a[i, j] k_j`` with the disturbance at ``t + c[i] dt``
     (evaluated once per distinct stage time), and the step adds ``dt sum_i b[i] k_i``.
     """
+    return rk_step_d0(q, V, t, dt, a, b, c, d_off, d_amp, d_freq, d_phase,
+                      disturbance_value(t, d_off, d_amp, d_freq, d_phase))
+
+
+@kernel
+def rk_step_d0(q, V, t: float, dt: float, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+               d_off: np.ndarray, d_amp: np.ndarray, d_freq: np.ndarray, d_phase: np.ndarray,
+               d0) -> tuple[float, float, float]:
+    """:func:`rk_step` given the disturbance ``d0 = d(t)`` already evaluated (``c[0] = 0``)."""
     s = b.shape[0]
     k = np.empty((s, 3))
     ox, oy, oth = q[0], q[1], q[2]
-    d = (0.0, 0.0)
+    d = d0
     for i in range(s):
         xi, yi, thi = q[0], q[1], q[2]
         for j in range(i):
@@ -57,7 +66,7 @@ def rk_step(q, V, t: float, dt: float, a: np.ndarray, b: np.ndarray, c: np.ndarr
             xi += aij * k[j, 0]
             yi += aij * k[j, 1]
             thi += aij * k[j, 2]
-        if i == 0 or c[i] != c[i - 1]:
+        if i > 0 and c[i] != c[i - 1]:
             d = disturbance_value(t + c[i] * dt, d_off, d_amp, d_freq, d_phase)
         k0, k1, k2 = kinematics((xi, yi, thi), V, d)
         k[i, 0], k[i, 1], k[i, 2] = k0, k1, k2

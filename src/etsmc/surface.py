@@ -68,6 +68,19 @@ def drift(E, ref: np.ndarray, sp: np.ndarray) -> Vec2:
 
 
 @kernel
+def surface_terms(E, ref: np.ndarray, sp: np.ndarray):
+    """``(s_1, s_2, b, g_1, g_2)``: (3.1), (3.4) and ``g = J H + P`` (3.3) with ``Psi(E_y)``,
+    ``Pi(E_y)``, ``cos E_theta`` and ``sin E_theta`` evaluated once (the same expressions as
+    :func:`sliding_variable`, :func:`coefficient_b` and :func:`drift`)."""
+    vr, wr, dwr = ref[3], ref[4], ref[6]
+    lam = sp[0]
+    psi_y = psi(E[1], sp[1:])
+    pi_y = pi_(E[1], sp[1:])
+    g1 = vr * math.cos(E[2]) - lam * wr * pi_y * vr * math.sin(E[2]) - lam * dwr * psi_y
+    return E[0] - lam * wr * psi_y, E[2], E[1] + lam * wr * E[0] * pi_y, g1, wr
+
+
+@kernel
 def apply_b(u, b: float) -> Vec2:
     """``B(E) u`` with ``B = [[-1, b], [0, -1]]``, Eq. (3.3)."""
     return -u[0] + b * u[1], -u[1]

@@ -18,7 +18,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.functions import SWITCHING_CODES, switch
 from etsmc.params import STRICT, Pair, Positive
-from etsmc.surface import SurfaceParams, apply_b_inverse, coefficient_b, drift, sliding_variable
+from etsmc.surface import SurfaceParams, apply_b_inverse, sliding_variable, surface_terms
 
 NP = 7  # length of the packed surface array at the head of p
 
@@ -37,13 +37,12 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
     sp = p[:NP]
     k, ks, lam_s = p[NP + 2], p[NP + 3], p[NP + 4]
     code, width = int(p[NP + 5]), p[NP + 6]
-    s1, s2 = sliding_variable(E, ref[4], sp)
-    g1, g2 = drift(E, ref, sp)
+    s1, s2, b, g1, g2 = surface_terms(E, ref, sp)
     smooth = ks * ks / (ks * math.sqrt(s1 * s1 + s2 * s2) + math.exp(-lam_s * t))
     beta1 = p[NP] + p[NP + 7] * abs(E[0])  # (3.42): beta_1 = |E_x| + beta_3; (3.29): p[NP + 7] = 0
     u1 = g1 + beta1 * switch(s1, code, width) + k * s1 + smooth * s1
     u2 = g2 + p[NP + 1] * switch(s2, code, width) + k * s2 + smooth * s2
-    v1, v2 = apply_b_inverse((u1, u2), coefficient_b(E, ref[4], sp))
+    v1, v2 = apply_b_inverse((u1, u2), b)
     return (-v1 - d_hat[0], -v2 - d_hat[1]), x
 
 

@@ -1,11 +1,12 @@
 """The article's adaptive sliding-mode disturbance observer, Eqs. (3.6), (3.22), (3.23).
 
-State ``z`` (shape ``(8,)``)::
+State ``z`` (shape ``(9,)``)::
 
-    z = [s_hat_1, s_hat_2, I_1, I_2, u_eq_1, u_eq_2, rho_1, rho_2]
+    z = [s_hat_1, s_hat_2, I_1, I_2, u_eq_1, u_eq_2, rho_1, rho_2, b]
 
 with ``I = int_0^t kappa_1 phi_1 dtau`` the integral inside ``sigma`` of (3.6), ``u_eq`` the
-filtered equivalent control of (3.22) and ``rho`` the adaptive part of ``r = r_0 + rho`` (3.23).
+filtered equivalent control of (3.22), ``rho`` the adaptive part of ``r = r_0 + rho`` (3.23) and
+``b`` (3.4) at the last estimate, kept for the input term of the step (observer contract).
 
 Initial conditions (not given by the article, NOTES item 9, deviation D5): by default
 ``s_hat(0) = s(0)`` (so ``e(0) = 0``; ``s_hat0 = "zero"`` starts from ``e(0) = s(0)`` instead),
@@ -30,7 +31,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.functions import psi, sat, wrap_angle
 from etsmc.params import STRICT, NonNegative, Pair, Positive
-from etsmc.surface import SurfaceParams, apply_b, apply_b_inverse, coefficient_b, drift, sliding_variable
+from etsmc.surface import SurfaceParams, apply_b, apply_b_inverse, sliding_variable, surface_terms
 
 UnitPair = tuple[Annotated[float, Field(gt=0.0, lt=1.0)], Annotated[float, Field(gt=0.0, lt=1.0)]]
 NP = 7  # length of the packed surface array at the head of p
@@ -38,11 +39,12 @@ NP = 7  # length of the packed surface array at the head of p
 
 @kernel
 def _observer_terms(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray):
-    """Shared terms of (3.6): ``(phi_1, phi_2, r, Delta_hat, b)``, each a pair but ``b``."""
+    """Shared terms of (3.6): ``(phi_1, phi_2, r, Delta_hat, b, g)``, pairs but ``b``; ``g`` is
+    ``J H + P`` of (3.3)."""
     sp = p[:NP]
     c = sp[1:]
     sat_k, sat_iota = p[NP + 14], p[NP + 15]
-    s1, s2 = sliding_variable(E, ref[4], sp)
+    s1, s2, b, g1, g2 = surface_terms(E, ref, sp)
     e1 = s1 - z[0]
     e2 = wrap_angle(s2 - z[1])
     sg1, sg2 = e1 + z[2], e2 + z[3]  # (3.6): sigma = e + int kappa_1 phi_1
@@ -51,25 +53,14 @@ def _observer_terms(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray):
     f21, f22 = sat(sg1, sat_k, sat_iota), sat(sg2, sat_k, sat_iota)  # phi_2 = phi_3 = sat(sigma)
     dh1 = p[NP] * f11 + p[NP + 2] * f21 + r1 * f21  # (3.6): kappa_1 phi_1 + kappa_2 phi_2 + r phi_3
     dh2 = p[NP + 1] * f12 + p[NP + 3] * f22 + r2 * f22
-    return (f11, f12), (f21, f22), (r1, r2), (dh1, dh2), coefficient_b(E, ref[4], sp)
+    return (f11, f12), (f21, f22), (r1, r2), (dh1, dh2), b, (g1, g2)
 
 
 @kernel
-def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray):
-    """Disturbance estimate ``d_hat = B^-1(E) Delta_hat``, Eq. (3.6), and gains ``r(t)`` (3.23)."""
-    _, _, r, delta_hat, b = _observer_terms(p, z, E, ref)
-    return apply_b_inverse(delta_hat, b), r
-
-
-@kernel
-def _adaptive_rates(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray, V):
-    """Rates of ``(s_hat, I, u_eq, rho)``: (3.6), the filter (3.22), the adaptive law (3.23)."""
-    sp = p[:NP]
-    c = sp[1:]
-    phi1, phi2, r, delta_hat, b = _observer_terms(p, z, E, ref)
-    dr1, dr2 = drift(E, ref, sp)
-    bv1, bv2 = apply_b(V, b)
-    s_hat = (dr1 + bv1 + delta_hat[0], dr2 + bv2 + delta_hat[1])  # (3.6), first line
+def _rates_without_input(p: np.ndarray, z: np.ndarray, terms, c: np.ndarray):
+    """Rates of ``(s_hat, I, u_eq, rho)`` of (3.6), (3.22), (3.23), less the ``B(E) V`` term."""
+    phi1, phi2, r, delta_hat, b, g = terms
+    s_hat = (g[0] + delta_hat[0], g[1] + delta_hat[1])  # (3.6), first line, without B(E) V
     integ = (p[NP] * phi1[0], p[NP + 1] * phi1[1])  # d/dt int kappa_1 phi_1
     # (3.22): u_eq' = mu_1 Psi(-kappa_2 phi_2 - r phi_3 - u_eq)
     ueq = (p[NP + 4] * psi(-p[NP + 2] * phi2[0] - r[0] * phi2[0] - z[4], c),
@@ -82,25 +73,39 @@ def _adaptive_rates(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray, V):
 
 @kernel
 def adaptive_rate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V) -> np.ndarray:
-    """Time derivative of the state ``z`` (shape ``(8,)``)."""
-    s_hat, integ, ueq, rho = _adaptive_rates(p, z, E, ref, V)
+    """Time derivative of the observer's state ``z[:8]`` (the continuous-time observer)."""
+    terms = _observer_terms(p, z, E, ref)
+    s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, p[1:NP])
+    bv = apply_b(V, terms[4])
     out = np.empty(8)
     for i in range(2):
-        out[i], out[2 + i], out[4 + i], out[6 + i] = s_hat[i], integ[i], ueq[i], rho[i]
+        out[i], out[2 + i], out[4 + i], out[6 + i] = s_hat[i] + bv[i], integ[i], ueq[i], rho[i]
     return out
 
 
 @kernel
-def adaptive_advance(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V,
-                     dt: float) -> np.ndarray:
-    """One forward-Euler step of (3.6), (3.22), (3.23)."""
-    s_hat, integ, ueq, rho = _adaptive_rates(p, z, E, ref, V)
-    out = np.empty(8)
+def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float):
+    """Estimate ``d_hat = B^-1(E) Delta_hat`` (3.6) and gains ``r`` (3.23) at ``t``, and the
+    forward-Euler step of (3.6), (3.22), (3.23) without its ``B(E) V`` term (``b`` in ``z[8]``)."""
+    terms = _observer_terms(p, z, E, ref)
+    s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, p[1:NP])
+    out = np.empty(9)
     for i in range(2):
         out[i] = z[i] + dt * s_hat[i]
         out[2 + i] = z[2 + i] + dt * integ[i]
         out[4 + i] = z[4 + i] + dt * ueq[i]
         out[6 + i] = z[6 + i] + dt * rho[i]
+    out[8] = terms[4]
+    return apply_b_inverse(terms[3], terms[4]), terms[2], out
+
+
+@kernel
+def adaptive_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
+    """Add the input term ``dt B(E) V`` of (3.6) to the prepared step."""
+    bv = apply_b(V, z[8])
+    out = z.copy()
+    out[0] += dt * bv[0]
+    out[1] += dt * bv[1]
     return out
 
 
@@ -152,7 +157,7 @@ class AdaptiveObserver:
         s0 = sliding_variable(tuple(E0), ref0[4], surface.pack())
         if self.s_hat0 == "zero":
             s0 = (0.0, 0.0)
-        return np.array([*s0, 0.0, 0.0, *self.u_eq0, *self.rho0], dtype=np.float64)
+        return np.array([*s0, 0.0, 0.0, *self.u_eq0, *self.rho0, 0.0], dtype=np.float64)
 
     estimate = staticmethod(adaptive_estimate)
-    advance = staticmethod(adaptive_advance)
+    commit = staticmethod(adaptive_commit)

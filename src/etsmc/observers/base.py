@@ -10,15 +10,19 @@ in and gets back. Implementers provide:
 ``initial_state(surface, E0, ref0) -> z0``
     The state at ``t = 0`` from the first measurement ``E0`` (shape ``(3,)``) and reference row
     ``ref0`` (shape ``(7,)``).
-``estimate(p, z, t, E, ref) -> (d_hat, r)``  (kernel, static)
-    The estimate ``d_hat`` (shape ``(2,)``) available at time ``t`` and the observer's switching
-    gains ``r`` (shape ``(2,)``; ``nan`` for observers without adaptive gains).
-``advance(p, z, t, E, ref, V, dt) -> z_new``  (kernel, static)
-    The state one step later, given the command ``V`` held over ``[t, t + dt)``.
+``estimate(p, z, t, E, ref, dt) -> (d_hat, r, z_pre)``  (kernel, static)
+    The estimate ``d_hat`` (2-tuple) available at time ``t`` from the error ``E`` (3-tuple) and
+    the reference row ``ref``, the observer's switching gains ``r`` (2-tuple; ``nan`` for
+    observers without adaptive gains), and ``z_pre``: the state one step of ``dt`` later, except
+    for the term of its dynamics that is linear in the command (what that term needs is stored
+    in ``z_pre``).
+``commit(p, z_pre, V, dt) -> z_next``  (kernel, static)
+    Adds the command's term, for the command ``V`` held over ``[t, t + dt)``.
 
-The engine calls ``estimate`` before the controller (so the controller can compensate with
-``d_hat``) and ``advance`` after it. Observers run on the robot side at every step, whatever the
-trigger decides.
+The split lets the engine call ``estimate`` before the controller (which compensates with
+``d_hat``) without computing the observer's terms twice: every observer here models the
+input-affine plant, so its rate is ``f(z, E) + G(E) V``. Observers run on the robot side at
+every step, whatever the trigger decides.
 """
 
 from __future__ import annotations
@@ -38,9 +42,8 @@ class Observer(Protocol):
     def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray: ...
 
     @staticmethod
-    def estimate(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray,
-                 ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+    def estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray,
+                 dt: float) -> tuple: ...
 
     @staticmethod
-    def advance(p: np.ndarray, z: np.ndarray, t: float, E: np.ndarray, ref: np.ndarray,
-                V: np.ndarray, dt: float) -> np.ndarray: ...
+    def commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray: ...

@@ -12,7 +12,8 @@ layer integrates ``sign(e)``, so under a fixed step the estimate carries a saw-t
 about ``lambda_2 dt``: the chattering the article reports. Gains: Levant's recommended
 ``lambda_1 = 1.5 sqrt(L)``, ``lambda_2 = 1.1 L`` with ``L = 2`` (the disturbances (4.7), (4.8)
 have ``|d'| <= 0.35``; the factor covers the ``E_y d_2`` coupling in ``Delta``).
-State ``z = [z_1 (2), z_2 (2)]``, ``z_1(0) = x(0)``, ``z_2(0) = 0``; forward Euler at the step.
+State ``z = [z_1 (2), z_2 (2), E_y]`` (``E_y`` kept for the input term), ``z_1(0) = x(0)``,
+``z_2(0) = 0``; forward Euler at the step.
 """
 
 from __future__ import annotations
@@ -31,23 +32,27 @@ from etsmc.surface import apply_b, apply_b_inverse
 
 
 @kernel
-def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray):
-    """``d_hat = M(E)^-1 z_2``; no adaptive gains (``nan``)."""
-    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan)
-
-
-@kernel
-def do1_advance(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V,
-                   dt: float) -> np.ndarray:
-    """One forward-Euler step of the super-twisting observer."""
+def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float):
+    """``d_hat = M(E)^-1 z_2`` (no adaptive gains: ``nan``) and the forward-Euler step of the
+    super-twisting observer without its ``M V`` term (``E_y``, the entry of ``M``, in ``z[4]``)."""
     lam1, lam2 = p[0], p[1]
     e = channel_error(z, E)
     f0 = channel_drift(E, ref)
-    mv = apply_b(V, E[1])
-    out = np.empty(4)
+    out = np.empty(5)
     for i in range(2):
-        out[i] = z[i] + dt * (f0[i] + mv[i] + z[2 + i] - lam1 * sig(e[i], 0.5))
+        out[i] = z[i] + dt * (f0[i] + z[2 + i] - lam1 * sig(e[i], 0.5))
         out[2 + i] = z[2 + i] - dt * lam2 * sign(e[i])
+    out[4] = E[1]
+    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan), out
+
+
+@kernel
+def do1_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
+    """Add the input term ``dt M(E) V`` to the prepared step."""
+    mv = apply_b(V, z[4])
+    out = z.copy()
+    out[0] += dt * mv[0]
+    out[1] += dt * mv[1]
     return out
 
 
@@ -67,7 +72,7 @@ class Do1Observer:
         return np.array([self.lambda1, self.lambda2])
 
     def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        return np.array([E0[0], E0[2], 0.0, 0.0], dtype=np.float64)
+        return np.array([E0[0], E0[2], 0.0, 0.0, E0[1]], dtype=np.float64)
 
     estimate = staticmethod(do1_estimate)
-    advance = staticmethod(do1_advance)
+    commit = staticmethod(do1_commit)

@@ -33,23 +33,27 @@ from etsmc.surface import apply_b, apply_b_inverse
 
 
 @kernel
-def do2_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray):
-    """``d_hat = M(E)^-1 z_2``; no adaptive gains (``nan``)."""
-    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan)
-
-
-@kernel
-def do2_advance(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V,
-                   dt: float) -> np.ndarray:
-    """One forward-Euler step of the fixed-time observer."""
+def do2_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float):
+    """``d_hat = M(E)^-1 z_2`` (no adaptive gains: ``nan``) and the forward-Euler step of the
+    fixed-time observer without its ``M V`` term (``E_y``, the entry of ``M``, in ``z[4]``)."""
     k1, k2, a, b = p[0], p[1], p[2], p[3]
     e = channel_error(z, E)
     f0 = channel_drift(E, ref)
-    mv = apply_b(V, E[1])
-    out = np.empty(4)
+    out = np.empty(5)
     for i in range(2):
-        out[i] = z[i] + dt * (f0[i] + mv[i] + z[2 + i] - k1 * (sig(e[i], a) + sig(e[i], b)))
+        out[i] = z[i] + dt * (f0[i] + z[2 + i] - k1 * (sig(e[i], a) + sig(e[i], b)))
         out[2 + i] = z[2 + i] - dt * k2 * (sig(e[i], 2 * a - 1) + sig(e[i], 2 * b - 1))
+    out[4] = E[1]
+    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan), out
+
+
+@kernel
+def do2_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
+    """Add the input term ``dt M(E) V`` to the prepared step."""
+    mv = apply_b(V, z[4])
+    out = z.copy()
+    out[0] += dt * mv[0]
+    out[1] += dt * mv[1]
     return out
 
 
@@ -73,7 +77,7 @@ class Do2Observer:
         return np.array([self.k1, self.k2, self.a, self.b])
 
     def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        return np.array([E0[0], E0[2], 0.0, 0.0], dtype=np.float64)
+        return np.array([E0[0], E0[2], 0.0, 0.0, E0[1]], dtype=np.float64)
 
     estimate = staticmethod(do2_estimate)
-    advance = staticmethod(do2_advance)
+    commit = staticmethod(do2_commit)

@@ -12,14 +12,13 @@ from etsmc.params import STRICT
 
 
 @kernel
-def null_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray):
-    """``d_hat = 0``; no gains (``nan``)."""
-    return (0.0, 0.0), (np.nan, np.nan)
+def null_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float):
+    """``d_hat = 0``; no gains (``nan``); no state."""
+    return (0.0, 0.0), (np.nan, np.nan), z
 
 
 @kernel
-def null_advance(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V,
-                 dt: float) -> np.ndarray:
+def null_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
     """No state: returned as is."""
     return z
 
@@ -38,4 +37,4 @@ class NullObserver:
         return np.zeros(0)
 
     estimate = staticmethod(null_estimate)
-    advance = staticmethod(null_advance)
+    commit = staticmethod(null_commit)
