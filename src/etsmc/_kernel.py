@@ -37,12 +37,22 @@ JIT = numba is not None and os.environ.get("ETSMC_JIT", "1") != "0" and \
 """True when kernels are compiled."""
 
 
-def kernel(fn: F) -> F:
-    """Register ``fn`` as a per-step kernel; compile it lazily when :data:`JIT` is set."""
-    KERNELS.append(fn)
-    if JIT:
-        return numba.njit(cache=True, error_model="numpy", inline="always")(fn)
-    return fn
+def kernel(fn: F | None = None, *, inline: bool = True):
+    """Register ``fn`` as a per-step kernel; compile it lazily when :data:`JIT` is set.
+
+    Kernels are inlined into their compiled callers (numba does not inline across separately
+    compiled functions otherwise, and the call overhead of the many small kernels dominated the
+    step time). ``inline=False`` is for loops that receive other kernels as arguments
+    (:func:`etsmc.engine.run_loop`), which numba cannot inline.
+    """
+    def wrap(f):
+        KERNELS.append(f)
+        if JIT:
+            return numba.njit(cache=True, error_model="numpy",
+                              inline="always" if inline else "never")(f)
+        return f
+
+    return wrap(fn) if fn is not None else wrap
 
 
 def python_function(fn: Callable) -> Callable:

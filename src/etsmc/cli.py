@@ -89,6 +89,43 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
 
 
 @app.command()
+def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [montecarlo] section.")],
+               runs: Annotated[int, typer.Option("--runs", "-n", help="Number of runs.")] = 1000,
+               seed: Annotated[int, typer.Option("--seed", "-s", help="Seed of the study.")] = 0,
+               out: Annotated[Path, typer.Option("--out", "-o")] = Path("out/montecarlo"),
+               workers: Annotated[int | None, typer.Option(help="Local worker processes "
+                                                           "(default: all cores).")] = None,
+               scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address "
+                                                             "(tcp://host:port).")] = None,
+               resume: Annotated[bool, typer.Option("--resume", help="Finish an interrupted "
+                                                    "study in OUT.")] = False,
+               chunk_size: Annotated[int, typer.Option(help="Runs per chunk (the unit of "
+                                                       "work and of saving).")] = 250,
+               progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True) -> None:
+    """Monte Carlo study: RUNS runs of SCENARIO with the inputs its [montecarlo] section varies."""
+    from etsmc.montecarlo import MonteCarloError, run_montecarlo
+
+    try:
+        sc = load_scenario(scenario)
+    except ScenarioError as exc:
+        fail(str(exc))
+    if chunk_size < 1:
+        fail(f"--chunk-size must be >= 1, got {chunk_size}")
+    if workers is not None and workers < 1:
+        fail(f"--workers must be >= 1, got {workers}")
+    _check_writable(out)
+    t0 = time.perf_counter()
+    try:
+        summary = run_montecarlo(sc, runs, seed, out, workers=workers, scheduler=scheduler,
+                                 resume=resume, chunk_size=chunk_size, progress=progress,
+                                 log=typer.echo)
+    except MonteCarloError as exc:
+        fail(str(exc))
+    typer.echo(f"{sc.name}: {summary['runs']} runs in {time.perf_counter() - t0:.1f} s -> {out}")
+    typer.echo(f"  success rate {100 * summary['success_rate']:.2f} % ({summary['criterion']})")
+
+
+@app.command()
 def scenarios() -> None:
     """List the scenarios shipped with etsmc."""
     for name in shipped_scenarios():

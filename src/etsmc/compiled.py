@@ -35,7 +35,7 @@ if JIT:
         types.FunctionType(CONTROLLER_COMPUTE), types.FunctionType(CONTROLLER_SURFACE), A1, A1,
         types.FunctionType(OBSERVER_ESTIMATE), types.FunctionType(OBSERVER_COMMIT), A1, A1,
         types.FunctionType(TRIGGER_CHECK), A1, A1,
-        float64, int64, B1, A2, A2, A2, A2, A2, A2, A2, B1, B1)
+        float64, int64, B1, A2, A2, A2, A2, A2, A2, A2, B1, B1, boolean)
 
 
 def available() -> bool:

@@ -115,6 +115,47 @@ class ChannelSpec(_Model):
     """Seed of the loss process (``numpy.random.default_rng``)."""
 
 
+class Variation(_Model):
+    """One varied input of a Monte Carlo study.
+
+    ``key`` is a dotted path into the scenario (``"disturbance.d1.sinusoids.0.amplitude"``,
+    ``"controller.k"``, ``"robot.initial_pose.2"``). ``dist`` draws a number: ``uniform`` on
+    ``[low, high]``, ``normal(mean, std)``, ``loguniform`` on ``[low, high]``; ``mode`` applies it:
+    ``set`` (the value), ``scale`` (nominal times the draw) or ``offset`` (nominal plus the draw).
+    ``dist = "disc_pose"`` (``key = "robot.initial_pose"``) places the robot uniformly in a disc of
+    ``radius`` around the reference's initial position with a heading uniform on
+    ``[low, high]`` (rad).
+    """
+
+    key: str
+    dist: Literal["uniform", "normal", "loguniform", "disc_pose"] = "uniform"
+    mode: Literal["set", "scale", "offset"] = "set"
+    low: float = 0.0
+    high: float = 1.0
+    mean: float = 0.0
+    std: float = Field(1.0, ge=0.0)
+    radius: float = Field(1.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.dist in ("uniform", "loguniform", "disc_pose") and not self.low <= self.high:
+            raise ValueError(f"low = {self.low} must not exceed high = {self.high}")
+        if self.dist == "loguniform" and not self.low > 0.0:
+            raise ValueError(f"loguniform needs low > 0, got {self.low}")
+        if self.dist == "disc_pose" and self.key != "robot.initial_pose":
+            raise ValueError("disc_pose applies to key = 'robot.initial_pose' only")
+        return self
+
+
+class MonteCarloSpec(_Model):
+    """What a Monte Carlo study varies, and what counts as a success."""
+
+    vary: list[Variation] = Field(default_factory=list)
+    max_position_error: Positive = 0.01
+    """Success: the run finished (status ok) and ``max sqrt(E_x^2 + E_y^2)`` over
+    ``t >= metrics.steady_start`` is below this, m."""
+
+
 DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step"}
 
 
@@ -133,6 +174,7 @@ class Scenario(_Model):
     trigger: TriggerSpec = EveryStep()
     channel: ChannelSpec = ChannelSpec()
     metrics: MetricsParams = MetricsParams()
+    montecarlo: MonteCarloSpec = MonteCarloSpec()
 
     @model_validator(mode="before")
     @classmethod

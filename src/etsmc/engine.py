@@ -65,12 +65,13 @@ class Loop:
     lost: np.ndarray | None = None  # (n_steps + 1,) bool: packet of step k lost if sent
 
 
-@kernel
+@kernel(inline=False)
 def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
              c_compute, c_surface, pc, x0, o_estimate, o_commit, po, z0, t_check, pt, w0,
              max_error, delay, lost, q_log, E_log, V_log, s_log, d_log, dh_log, r_log, ev_log,
-             lost_log):
-    """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays.
+             lost_log, log_surface):
+    """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays
+    (``s_log`` only when ``log_surface``: Monte Carlo runs do not need it).
 
     Returns ``(code, last)``: a ``CODE_*`` status and the number of instants logged.
     """
@@ -82,6 +83,7 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
     E_sent = (0.0, 0.0, 0.0)
     d_sent = (0.0, 0.0)
     t_last = 0.0
+    k_scratch = np.empty((tb.shape[0], 3))
     for k in range(n):
         t = k * dt
         r_k = ref[k]
@@ -108,14 +110,16 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
                     pend[k + delay, 0] = Vc[0]
                     pend[k + delay, 1] = Vc[1]
                     pend_flag[k + delay] = True
-        s = c_surface(pc, x, E, r_k)
         d = disturbance_value(t, d_off, d_amp, d_freq, d_phase)
         for i in range(3):
             q_log[k, i] = q[i]
             E_log[k, i] = E[i]
+        if log_surface:
+            s = c_surface(pc, x, E, r_k)
+            s_log[k, 0] = s[0]
+            s_log[k, 1] = s[1]
         for i in range(2):
             V_log[k, i] = V[i]
-            s_log[k, i] = s[i]
             d_log[k, i] = d[i]
             dh_log[k, i] = d_hat[i]
             r_log[k, i] = r[i]
@@ -131,7 +135,7 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
             return CODE_BOUND, k + 1
         if k == n - 1:
             break
-        q = rk_step_d0(q, V, t, dt, ta, tb, tc, d_off, d_amp, d_freq, d_phase, d)
+        q = rk_step_d0(q, V, t, dt, ta, tb, tc, d_off, d_amp, d_freq, d_phase, d, k_scratch)
         z = o_commit(po, z_pre, V, dt)
     return CODE_OK, n
 
@@ -163,7 +167,7 @@ def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Res
                     loop.observer_z0, t_check, loop.trigger_p, loop.trigger_w0,
                     float(loop.max_error), int(loop.delay), lost, logs["q"], logs["E"],
                     logs["V"], logs["s"], logs["d"], logs["d_hat"], logs["r"], event_log,
-                    lost_log)
+                    lost_log, True)
     t_fail = (last - 1) * loop.dt
     status, message = {
         CODE_OK: (STATUS_OK, ""),

@@ -47,16 +47,20 @@ def rk_step(q, V, t: float, dt: float, a: np.ndarray, b: np.ndarray, c: np.ndarr
     (evaluated once per distinct stage time), and the step adds ``dt sum_i b[i] k_i``.
     """
     return rk_step_d0(q, V, t, dt, a, b, c, d_off, d_amp, d_freq, d_phase,
-                      disturbance_value(t, d_off, d_amp, d_freq, d_phase))
+                      disturbance_value(t, d_off, d_amp, d_freq, d_phase),
+                      np.empty((b.shape[0], 3)))
 
 
 @kernel
 def rk_step_d0(q, V, t: float, dt: float, a: np.ndarray, b: np.ndarray, c: np.ndarray,
                d_off: np.ndarray, d_amp: np.ndarray, d_freq: np.ndarray, d_phase: np.ndarray,
-               d0) -> tuple[float, float, float]:
-    """:func:`rk_step` given the disturbance ``d0 = d(t)`` already evaluated (``c[0] = 0``)."""
+               d0, k: np.ndarray) -> tuple[float, float, float]:
+    """:func:`rk_step` given the disturbance ``d0 = d(t)`` already evaluated (``c[0] = 0``).
+
+    ``k`` (shape ``(stages, 3)``) is scratch space for the stage derivatives, overwritten; the
+    engine allocates it once per run instead of once per step.
+    """
     s = b.shape[0]
-    k = np.empty((s, 3))
     ox, oy, oth = q[0], q[1], q[2]
     d = d0
     for i in range(s):

@@ -33,6 +33,7 @@ import numpy as np
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 
+from etsmc._kernel import kernel
 from etsmc.params import STRICT
 
 ERROR_NAMES = ("E_x", "E_y", "E_theta")
@@ -50,29 +51,84 @@ class MetricsParams:
     """Start of the steady-state window for MAX, s."""
 
 
+@kernel
+def iae_k(dt: float, e: np.ndarray) -> float:
+    """Integral of ``|e|`` on a uniform grid of step ``dt``, trapezoidal rule."""
+    n = e.shape[0]
+    if n < 2:
+        return 0.0
+    acc = 0.5 * (abs(e[0]) + abs(e[n - 1]))
+    for i in range(1, n - 1):
+        acc += abs(e[i])
+    return acc * dt
+
+
+@kernel
+def max_steady_k(dt: float, e: np.ndarray, start: float) -> float:
+    """Maximum of ``|e|`` over ``t = k dt >= start``; ``nan`` if the run ended before ``start``."""
+    out = -1.0
+    for i in range(e.shape[0]):
+        if i * dt >= start - 1e-12 and abs(e[i]) > out:
+            out = abs(e[i])
+    return out if out >= 0.0 else np.nan
+
+
+@kernel
+def settling_time_k(dt: float, e: np.ndarray, band: float) -> float:
+    """First ``t = k dt`` after which ``|e| <= band`` for every later sample; ``nan`` if never."""
+    n = e.shape[0]
+    last = -1
+    for i in range(n):
+        if abs(e[i]) > band:
+            last = i
+    if last + 1 >= n:
+        return np.nan
+    return (last + 1) * dt
+
+
+@kernel
+def peak_k(e: np.ndarray) -> float:
+    """``max |e|``."""
+    out = 0.0
+    for i in range(e.shape[0]):
+        out = max(out, abs(e[i]))
+    return out
+
+
+@kernel
+def energy_k(dt: float, V: np.ndarray) -> float:
+    """Control energy (4.9) of a zero-order-held command: ``sum_k ||V_k|| dt`` over the applied
+    steps (every logged step but the last)."""
+    acc = 0.0
+    for i in range(V.shape[0] - 1):
+        acc += math.sqrt(V[i, 0] * V[i, 0] + V[i, 1] * V[i, 1])
+    return acc * dt
+
+
+def _uniform_dt(t: np.ndarray) -> float:
+    return float(t[1] - t[0]) if len(t) > 1 else 1.0
+
+
 def iae(t: np.ndarray, e: np.ndarray) -> float:
-    """Integral of the absolute error, trapezoidal rule."""
-    return float(np.trapezoid(np.abs(e), t))
+    """Integral of the absolute error, trapezoidal rule (uniform grid)."""
+    return float(iae_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64)))
 
 
 def max_steady(t: np.ndarray, e: np.ndarray, start: float) -> float:
     """Maximum absolute error over ``t >= start`` (``nan`` if the run ended before ``start``)."""
-    mask = t >= start - 1e-12
-    return float(np.max(np.abs(e[mask]))) if np.any(mask) else math.nan
+    return float(max_steady_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64),
+                              float(start)))
 
 
 def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float:
     """First time after which ``|e| <= band`` holds for all later samples; ``nan`` if never."""
-    outside = np.nonzero(np.abs(e) > band)[0]
-    if len(outside) == 0:
-        return float(t[0])
-    last = outside[-1]
-    return float(t[last + 1]) if last + 1 < len(t) else math.nan
+    return float(settling_time_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64),
+                                 float(band)))
 
 
 def control_energy(V: np.ndarray, dt: float) -> float:
     """Control energy (4.9) of a zero-order-held command: ``sum_k ||V_k|| dt`` over applied steps."""
-    return float(np.sum(np.linalg.norm(V[:-1], axis=1)) * dt)
+    return float(energy_k(float(dt), np.ascontiguousarray(V, dtype=np.float64)))
 
 
 def chattering(t: np.ndarray, V: np.ndarray, start: float) -> dict[str, float]:
@@ -114,7 +170,7 @@ def event_metrics(result) -> dict:
 def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict[str, float]:
     """``{"iae", "max", "settling_time"}`` of one error signal."""
     band = params.settle_band if params.settle_band is not None else (
-        params.settle_fraction * float(np.max(np.abs(e))))
+        params.settle_fraction * float(peak_k(np.ascontiguousarray(e, dtype=np.float64))))
     return {"iae": iae(t, e), "max": max_steady(t, e, params.steady_start),
             "settling_time": settling_time(t, e, band)}
 

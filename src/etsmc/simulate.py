@@ -27,12 +27,17 @@ def n_steps(scenario: Scenario) -> int:
     return max(1, int(round(sim.duration / sim.dt)))
 
 
-def build_loop(scenario: Scenario) -> Loop:
-    """Pack every component of ``scenario`` for :func:`etsmc.engine.run`."""
+def build_loop(scenario: Scenario, reference: np.ndarray | None = None) -> Loop:
+    """Pack every component of ``scenario`` for :func:`etsmc.engine.run`.
+
+    ``reference`` reuses an already sampled reference (same reference and grid), as Monte Carlo
+    studies do.
+    """
     sim = scenario.simulation
     n = n_steps(scenario)
-    t = np.arange(n + 1) * sim.dt
-    ref = reference_of(scenario).sample(t)
+    if reference is None:
+        reference = reference_of(scenario).sample(np.arange(n + 1) * sim.dt)
+    ref = reference
     q0 = np.array(scenario.robot.initial_pose, dtype=float)
     E0 = np.array(posture_error(tuple(q0), ref[0]))
     surf = scenario.surface

@@ -1,0 +1,430 @@
+"""Monte Carlo studies: many runs of one scenario with sampled inputs.
+
+The scenario's ``[montecarlo]`` section says what varies (:class:`etsmc.config.Variation`) and
+what counts as a success. Run ``i`` draws its inputs from ``numpy.random.default_rng([seed, i])``,
+so its numbers depend only on the seed and its index: the same on any machine, with any number
+of workers, in any chunking, interrupted or not.
+
+Runs are grouped in chunks. A chunk is simulated by one call of the compiled
+:func:`batch_metrics` (the engine's :func:`etsmc.engine.run_loop`, the same kernels, with the
+metrics computed in compiled code so that no trajectory is kept) and written to
+``DIR/chunks/chunk_NNNNN.csv`` atomically as soon as it completes; ``--resume`` skips the chunks
+already written. Chunks run in local processes (default) or on a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from etsmc._kernel import kernel
+from etsmc.config import Scenario, ScenarioError, format_validation_error
+from etsmc.engine import run_loop
+from etsmc.metrics import (
+    energy_k, iae_k, max_steady_k, peak_k, settling_time_k,
+)
+from etsmc.result import write_text_atomic
+
+OUTCOMES = ("status", "success", "position_error", "heading_error", "settling_time_x",
+            "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy", "events")
+"""Per-run outcome columns (after ``run`` and the varied inputs). ``status``: 0 ok, 1 non-finite,
+2 error bound exceeded, 3 singular controller (:mod:`etsmc.engine` codes)."""
+STATUS_NAMES = {0: "ok", 1: "diverged (non-finite)", 2: "diverged (max_error)", 3: "singular"}
+SUMMARY_KEYS = ("settling_time_x", "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy",
+                "events", "position_error")
+QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
+
+
+class MonteCarloError(ValueError):
+    """A Monte Carlo request that cannot be carried out (one-line message)."""
+
+
+# --------------------------------------------------------------------------- sampling
+
+def _get(node, keys):
+    for k in keys:
+        node = node[int(k)] if isinstance(node, (list, tuple)) else node[k]
+    return node
+
+
+def _set(node, keys, value):
+    for k in keys[:-1]:
+        node = node[int(k)] if isinstance(node, list) else node[k]
+    last = keys[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def _listify(obj):
+    if isinstance(obj, dict):
+        return {k: _listify(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_listify(v) for v in obj]
+    return obj
+
+
+def input_columns(scenario: Scenario) -> list[str]:
+    """Names of the sampled inputs, in drawing order."""
+    cols = []
+    for v in scenario.montecarlo.vary:
+        if v.dist == "disc_pose":
+            cols += [f"{v.key}.x", f"{v.key}.y", f"{v.key}.theta"]
+        else:
+            cols.append(v.key)
+    return cols
+
+
+def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, list[float]]:
+    """The scenario dictionary of run ``run`` and its sampled input values."""
+    rng = np.random.default_rng([seed, run])
+    data = json.loads(json.dumps(base))  # deep copy of plain JSON data
+    values: list[float] = []
+    for v in scenario.montecarlo.vary:
+        keys = v.key.split(".")
+        if v.dist == "disc_pose":
+            x0, y0 = base["reference"]["initial_pose"][:2]
+            r = v.radius * math.sqrt(rng.random())
+            phi = 2.0 * math.pi * rng.random()
+            pose = [x0 + r * math.cos(phi), y0 + r * math.sin(phi), rng.uniform(v.low, v.high)]
+            _set(data, keys, pose)
+            values += pose
+            continue
+        if v.dist == "uniform":
+            draw = rng.uniform(v.low, v.high)
+        elif v.dist == "normal":
+            draw = rng.normal(v.mean, v.std)
+        else:
+            draw = math.exp(rng.uniform(math.log(v.low), math.log(v.high)))
+        nominal = _get(base, keys)
+        value = draw if v.mode == "set" else (nominal * draw if v.mode == "scale"
+                                              else nominal + draw)
+        _set(data, keys, float(value))
+        values.append(float(value))
+    return data, values
+
+
+def check_variations(scenario: Scenario, source: str = "scenario") -> None:
+    """Every key must exist, be a number (or the pose) and keep the scenario valid."""
+    from pydantic import ValidationError
+
+    base = _listify(scenario.model_dump(mode="json"))
+    if not scenario.montecarlo.vary:
+        raise MonteCarloError(f"{source}: [montecarlo] has no 'vary' entries: nothing to sample")
+    for i, v in enumerate(scenario.montecarlo.vary):
+        keys = v.key.split(".")
+        if keys[0] in ("reference", "simulation", "montecarlo") or keys[-1] == "kind":
+            raise MonteCarloError(f"{source}: montecarlo.vary.{i}.key = {v.key!r}: the reference, "
+                                  "simulation grid and component kinds cannot vary")
+        try:
+            node = _get(base, keys)
+        except (KeyError, IndexError, ValueError, TypeError):
+            raise MonteCarloError(f"{source}: montecarlo.vary.{i}.key = {v.key!r}: no such key "
+                                  "in the scenario") from None
+        if v.dist != "disc_pose" and not isinstance(node, (int, float)):
+            raise MonteCarloError(f"{source}: montecarlo.vary.{i}.key = {v.key!r}: not a number")
+    for run in (0, 1):
+        data, _ = sample(scenario, base, run, 0)
+        try:
+            Scenario.model_validate(data)
+        except ValidationError as exc:
+            raise MonteCarloError(f"{source}: a sampled value is out of range: "
+                                  f"{format_validation_error(exc)}") from None
+
+
+# --------------------------------------------------------------------------- compiled batch
+
+@kernel(inline=False)
+def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc,
+                  c_compute, c_surface, pcs, x0s, o_estimate, o_commit, pos, z0s, t_check, pts,
+                  w0s, max_error, delay, losts, steady_start, settle_fraction, out):
+    """Run every row of the per-run arrays through :func:`run_loop`; write outcomes to ``out``.
+
+    ``out[r]`` follows :data:`OUTCOMES` (``success`` is filled by the caller). The logs are
+    allocated once and reused, so memory does not grow with the number of runs.
+    """
+    q_log = np.empty((n, 3))
+    E_log = np.empty((n, 3))
+    V_log = np.empty((n, 2))
+    s_log = np.empty((n, 2))
+    d_log = np.empty((n, 2))
+    dh_log = np.empty((n, 2))
+    r_log = np.empty((n, 2))
+    ev_log = np.zeros(n, dtype=np.bool_)
+    lost_log = np.zeros(n, dtype=np.bool_)
+    pos_err = np.empty(n)
+    for r in range(q0s.shape[0]):
+        ev_log[:] = False
+        lost_log[:] = False
+        code, last = run_loop(n, dt, q0s[r], ref, d_offs[r], d_amps[r], d_freqs[r], d_phases[r],
+                              ta, tb, tc, c_compute, c_surface, pcs[r], x0s[r], o_estimate,
+                              o_commit, pos[r], z0s[r], t_check, pts[r], w0s[r], max_error,
+                              delay, losts[r], q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
+                              ev_log, lost_log, False)
+        for k in range(last):
+            pos_err[k] = math.sqrt(E_log[k, 0] ** 2 + E_log[k, 1] ** 2)
+        ex = E_log[:last, 0]
+        ey = E_log[:last, 1]
+        et = E_log[:last, 2]
+        out[r, 0] = code
+        out[r, 2] = max_steady_k(dt, pos_err[:last], steady_start) if code == 0 else np.nan
+        out[r, 3] = max_steady_k(dt, et, steady_start) if code == 0 else np.nan
+        out[r, 4] = settling_time_k(dt, ex, settle_fraction * peak_k(ex)) if code == 0 else np.nan
+        out[r, 5] = settling_time_k(dt, ey, settle_fraction * peak_k(ey)) if code == 0 else np.nan
+        out[r, 6] = iae_k(dt, ex)
+        out[r, 7] = iae_k(dt, ey)
+        out[r, 8] = iae_k(dt, et)
+        out[r, 9] = energy_k(dt, V_log[:last])
+        out[r, 10] = np.sum(ev_log[:last])
+    return out
+
+
+# --------------------------------------------------------------------------- one chunk
+
+@lru_cache(maxsize=4)
+def _base(scenario_json: str):
+    from etsmc.simulate import build_loop
+
+    sc = Scenario.model_validate_json(scenario_json)
+    return sc, _listify(sc.model_dump(mode="json")), build_loop(sc)
+
+
+def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list]:
+    """Rows ``[run, *inputs, *outcomes]`` of runs ``start .. stop - 1``."""
+    from etsmc.simulate import build_loop
+
+    sc, base, loop0 = _base(scenario_json)
+    loops, inputs = [], []
+    for run in range(start, stop):
+        data, values = sample(sc, base, run, seed)
+        loops.append(build_loop(Scenario.model_validate(data), reference=loop0.ref))
+        inputs.append(values)
+    stack = lambda name: np.ascontiguousarray(np.stack([getattr(lp, name) for lp in loops]))  # noqa: E731
+    dist = lambda name: np.ascontiguousarray(  # noqa: E731
+        np.stack([getattr(lp.disturbance, name) for lp in loops]))
+    n = loop0.n_steps + 1
+    out = np.full((len(loops), len(OUTCOMES)), np.nan)
+    ctrl, obs, trig = loop0.controller, loop0.observer, loop0.trigger
+    m = sc.metrics
+    batch_metrics(n, loop0.dt, loop0.ref, stack("q0"), dist("offset"), dist("amp"), dist("freq"),
+                  dist("phase"), loop0.tableau.a, loop0.tableau.b, loop0.tableau.c,
+                  ctrl.compute, ctrl.surface, stack("controller_p"), stack("controller_x0"),
+                  obs.estimate, obs.commit, stack("observer_p"), stack("observer_z0"),
+                  trig.check, stack("trigger_p"), stack("trigger_w0"), float(loop0.max_error),
+                  int(loop0.delay), np.stack([lp.lost for lp in loops]),
+                  float(m.steady_start), float(m.settle_fraction), out)
+    out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)
+    return [[run, *vals, *row] for run, vals, row in
+            zip(range(start, stop), inputs, out.tolist())]
+
+
+# --------------------------------------------------------------------------- the study
+
+def chunks(runs: int, size: int) -> list[tuple[int, int]]:
+    return [(a, min(a + size, runs)) for a in range(0, runs, size)]
+
+
+def _chunk_path(out: Path, index: int) -> Path:
+    return out / "chunks" / f"chunk_{index:05d}.csv"
+
+
+def _write_rows(path: Path, header: list[str], rows: Iterable[list]) -> None:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow([repr(float(v)) if isinstance(v, float) else v for v in row])
+    write_text_atomic(path, buf.getvalue())
+
+
+def read_table(path: Path) -> tuple[list[str], np.ndarray]:
+    """Header and values of a runs table written by this module."""
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array([[float(v) for v in r] for r in rows[1:]]).reshape(-1, len(rows[0]))
+
+
+def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, workers: int | None = None,
+                   scheduler: str | None = None, resume: bool = False, chunk_size: int = 250,
+                   progress: bool = True, log: Callable[[str], None] = print) -> dict:
+    """Run (or finish, with ``resume``) a study; write the table, summary and figures."""
+    if runs < 1:
+        raise MonteCarloError(f"--runs must be >= 1, got {runs}")
+    if seed < 0:
+        raise MonteCarloError(f"--seed must be >= 0, got {seed}")
+    check_variations(scenario, scenario.name)
+    out = Path(out)
+    header = ["run", *input_columns(scenario), *OUTCOMES]
+    scenario_json = scenario.model_dump_json()
+    manifest = {"scenario": json.loads(scenario_json), "runs": runs, "seed": seed,
+                "chunk_size": chunk_size, "columns": header}
+    mpath = out / "manifest.json"
+    if mpath.exists():
+        old = json.loads(mpath.read_text())
+        if not resume:
+            raise MonteCarloError(f"{out}: holds a Monte Carlo study already; pass --resume to "
+                                  "finish it, or choose another --out")
+        if old != manifest:
+            raise MonteCarloError(f"{out}: --resume with a different scenario, runs, seed or "
+                                  "chunk size than the study there")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
+    todo = [(i, a, b) for i, (a, b) in enumerate(chunks(runs, chunk_size))
+            if not _chunk_path(out, i).exists()]
+    done_runs = runs - sum(b - a for _, a, b in todo)
+    if done_runs:
+        log(f"resuming: {done_runs} runs already done, {runs - done_runs} to go")
+    bar = _progress(runs, done_runs, progress)
+    try:
+        for i, rows in _execute(todo, scenario_json, seed, workers, scheduler):
+            _write_rows(_chunk_path(out, i), header, rows)
+            bar.update(len(rows))
+    finally:
+        bar.close()
+    return finish(out, scenario, header, runs, chunk_size)
+
+
+def _progress(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="run", disable=not enabled, leave=False,
+                dynamic_ncols=True)
+
+
+def _execute(todo, scenario_json, seed, workers, scheduler):
+    """Yield ``(chunk index, rows)`` as chunks complete."""
+    if not todo:
+        return
+    if scheduler:
+        try:
+            from dask.distributed import Client, as_completed as dask_completed
+        except ImportError:
+            raise MonteCarloError("--scheduler needs the Dask extra: pip install 'etsmc[dask]'") \
+                from None
+        with Client(scheduler) as client:
+            futures = {client.submit(run_chunk, scenario_json, a, b, seed, pure=False): i
+                       for i, a, b in todo}
+            for fut in dask_completed(futures):
+                yield futures[fut], fut.result()
+        return
+    workers = min(workers or os.cpu_count() or 1, len(todo))
+    if workers == 1:
+        for i, a, b in todo:
+            yield i, run_chunk(scenario_json, a, b, seed)
+        return
+    # Compile the batch kernel once here (a one-run chunk, discarded); forked workers inherit it.
+    run_chunk(scenario_json, todo[0][1], todo[0][1] + 1, seed)
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(run_chunk, scenario_json, a, b, seed): i for i, a, b in todo}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+
+def finish(out: Path, scenario: Scenario, header: list[str], runs: int, chunk_size: int) -> dict:
+    """Concatenate the chunks into ``runs.csv``; write ``summary.json`` / ``.md`` and figures."""
+    table = np.concatenate([read_table(_chunk_path(out, i))[1]
+                            for i in range(len(chunks(runs, chunk_size)))])
+    table = table[np.argsort(table[:, 0])]
+    rows = [[int(r[0]), *r[1:].tolist()] for r in table]
+    _write_rows(out / "runs.csv", header, rows)
+    summary = summarize(scenario, header, table)
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(out / "summary.md", summary_markdown(summary))
+    _figures(out, header, table, scenario)
+    return summary
+
+
+def summarize(scenario: Scenario, header: list[str], table: np.ndarray) -> dict:
+    col = {name: table[:, header.index(name)] for name in header}
+    ok = col["status"] == 0
+    inputs = header[1:header.index("status")]
+    quant = {}
+    for key in SUMMARY_KEYS:
+        vals = col[key][ok & np.isfinite(col[key])]
+        quant[key] = ({f"q{int(q * 100):02d}": float(np.quantile(vals, q)) for q in QUANTILES}
+                      | {"mean": float(vals.mean()), "finite": int(len(vals))}
+                      if len(vals) else {"finite": 0})
+    order = np.argsort(np.where(np.isfinite(col["position_error"]), col["position_error"], np.inf))
+    worst = [{"run": int(col["run"][i]), "status": STATUS_NAMES[int(col["status"][i])],
+              "position_error": float(col["position_error"][i]),
+              **{name: float(col[name][i]) for name in inputs}} for i in order[::-1][:5]]
+    return {"runs": int(len(table)), "criterion": (
+                f"status ok and max sqrt(E_x^2 + E_y^2) over t >= "
+                f"{scenario.metrics.steady_start:g} s below "
+                f"{scenario.montecarlo.max_position_error:g} m"),
+            "success_rate": float(np.mean(col["success"] == 1)),
+            "status_counts": {STATUS_NAMES[c]: int(np.sum(col["status"] == c))
+                              for c in STATUS_NAMES},
+            "quantiles": quant, "worst": worst}
+
+
+def summary_markdown(s: dict) -> str:
+    from etsmc.experiments.tables import fmt
+
+    lines = [f"# Monte Carlo summary: {s['runs']} runs\n",
+             f"Success: {s['criterion']}. **Success rate {100 * s['success_rate']:.2f} %**.\n",
+             "Status: " + ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()) + ".\n",
+             "| quantity | " + " | ".join(f"q{int(q * 100):02d}" for q in QUANTILES) + " | mean |",
+             "|---" * (len(QUANTILES) + 2) + "|"]
+    for key, q in s["quantiles"].items():
+        if q.get("finite"):
+            lines.append(f"| {key} | " + " | ".join(fmt(q[f'q{int(p * 100):02d}'])
+                                                   for p in QUANTILES) + f" | {fmt(q['mean'])} |")
+    lines.append("\nWorst runs by position error:\n")
+    keys = list(s["worst"][0]) if s["worst"] else []
+    lines.append("| " + " | ".join(keys) + " |")
+    lines.append("|---" * len(keys) + "|")
+    for w in s["worst"]:
+        lines.append("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in w.values())
+                     + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario) -> None:
+    from etsmc import plots
+
+    col = {name: table[:, header.index(name)] for name in header}
+    ok = col["status"] == 0
+    fig, axes = plots.plt.subplots(2, 2, figsize=(9, 6))
+    for ax, key in zip(axes.ravel(), ("settling_time_x", "iae_x", "energy", "position_error")):
+        vals = col[key][ok & np.isfinite(col[key])]
+        if key == "position_error" and len(vals):
+            vals = np.log10(np.maximum(vals, 1e-12))
+            key = "log10 position_error (m)"
+        ax.hist(vals, bins=50)
+        ax.set_xlabel(key)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{scenario.name}: {len(table)} runs")
+    plots.save(fig, out / "histograms.png")
+    inputs = header[1:header.index("status")]
+    n = len(inputs)
+    fig, axes = plots.plt.subplots(1, n, figsize=(3.2 * n, 3.2), squeeze=False)
+    y = np.where(np.isfinite(col["position_error"]), col["position_error"], np.nan)
+    for ax, name in zip(axes[0], inputs):
+        good = col["success"] == 1
+        ax.semilogy(col[name][good], y[good], ".", ms=2, label="success")
+        ax.semilogy(col[name][~good], np.where(np.isnan(y[~good]), np.nanmax(y) if
+                                               np.any(np.isfinite(y)) else 1.0, y[~good]),
+                    "x", ms=3, color="C3", label="failure")
+        ax.axhline(scenario.montecarlo.max_position_error, color="0.5", ls="--", lw=0.8)
+        ax.set_xlabel(name, fontsize=7)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("steady-state position error (m)")
+    axes[0][0].legend(fontsize=7)
+    plots.save(fig, out / "scatter.png")
+
+
+__all__ = ["MonteCarloError", "ScenarioError", "run_montecarlo", "run_chunk", "read_table"]
