@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from etsmc._kernel import kernel
+from etsmc._kernel import kernel, python_function
 from etsmc.integrators import Tableau, rk_step_d0
 from etsmc.plant import posture_error
 from etsmc.result import STATUS_DIVERGED, STATUS_OK, STATUS_SINGULAR, Result
@@ -141,7 +141,9 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
 
 
 def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
-    """Run the loop with the ``"compiled"`` (default) or ``"reference"`` engine."""
+    """Run the loop with the ``"compiled"`` engine (default: :mod:`etsmc.compiled`) or the
+    ``"reference"`` engine (the same loop as a Python function, calling the Python functions of
+    the component kernels; with ``ETSMC_JIT=0`` nothing at all is compiled)."""
     n = loop.n_steps + 1
     logs = {name: np.full((n, m), np.nan) for name, m in
             (("q", 3), ("E", 3), ("V", 2), ("s", 2), ("d", 2), ("d_hat", 2), ("r", 2))}
@@ -150,14 +152,16 @@ def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Res
     lost = loop.lost if loop.lost is not None else np.zeros(n, dtype=np.bool_)
     ctrl, obs, trig = loop.controller, loop.observer, loop.trigger
     kernels = (ctrl.compute, ctrl.surface, obs.estimate, obs.commit, trig.check)
-    fn = run_loop
-    if engine == "compiled":
+    fn = python_function(run_loop)
+    if engine == "reference":
+        kernels = tuple(python_function(k) for k in kernels)
+    elif engine == "compiled":
         from etsmc import compiled
 
         if compiled.available():
             fn = compiled.loop()
             kernels = compiled.typed_kernels(*kernels)
-    elif engine != "reference":
+    else:
         raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
     c_compute, c_surface, o_estimate, o_commit, t_check = kernels
     dist, tab = loop.disturbance, loop.tableau

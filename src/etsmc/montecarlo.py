@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from etsmc._kernel import kernel
+from etsmc._kernel import JIT, kernel, python_function
 from etsmc.config import Scenario, ScenarioError, format_validation_error
 from etsmc.engine import run_loop
 from etsmc.metrics import (
@@ -146,10 +146,11 @@ def check_variations(scenario: Scenario, source: str = "scenario") -> None:
 # --------------------------------------------------------------------------- compiled batch
 
 @kernel(inline=False)
-def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc,
+def batch_metrics(loop, n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc,
                   c_compute, c_surface, pcs, x0s, o_estimate, o_commit, pos, z0s, t_check, pts,
                   w0s, max_error, delay, losts, steady_start, settle_fraction, out):
-    """Run every row of the per-run arrays through :func:`run_loop`; write outcomes to ``out``.
+    """Run every row of the per-run arrays through ``loop`` (:func:`run_loop`); write outcomes to
+    ``out``.
 
     ``out[r]`` follows :data:`OUTCOMES` (``success`` is filled by the caller). The logs are
     allocated once and reused, so memory does not grow with the number of runs.
@@ -167,7 +168,7 @@ def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc
     for r in range(q0s.shape[0]):
         ev_log[:] = False
         lost_log[:] = False
-        code, last = run_loop(n, dt, q0s[r], ref, d_offs[r], d_amps[r], d_freqs[r], d_phases[r],
+        code, last = loop(n, dt, q0s[r], ref, d_offs[r], d_amps[r], d_freqs[r], d_phases[r],
                               ta, tb, tc, c_compute, c_surface, pcs[r], x0s[r], o_estimate,
                               o_commit, pos[r], z0s[r], t_check, pts[r], w0s[r], max_error,
                               delay, losts[r], q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
@@ -191,6 +192,21 @@ def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc
 
 
 # --------------------------------------------------------------------------- one chunk
+
+@lru_cache(maxsize=1)
+def _specialized():
+    """The batch kernel and the engine loop compiled for the component kernels passed in (one
+    specialisation per combination, inlined, faster than the first-class-function path). numba
+    cannot cache specialisations on dispatcher arguments across processes, so these are compiled
+    once per process, not cached on disk."""
+    if not JIT:
+        return python_function(run_loop), python_function(batch_metrics)
+    import numba
+
+    opts = dict(cache=False, error_model="numpy", inline="never")
+    return (numba.njit(**opts)(python_function(run_loop)),
+            numba.njit(**opts)(python_function(batch_metrics)))
+
 
 @lru_cache(maxsize=4)
 def _base(scenario_json: str):
@@ -217,7 +233,8 @@ def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list
     out = np.full((len(loops), len(OUTCOMES)), np.nan)
     ctrl, obs, trig = loop0.controller, loop0.observer, loop0.trigger
     m = sc.metrics
-    batch_metrics(n, loop0.dt, loop0.ref, stack("q0"), dist("offset"), dist("amp"), dist("freq"),
+    loop_fn, batch = _specialized()
+    batch(loop_fn, n, loop0.dt, loop0.ref, stack("q0"), dist("offset"), dist("amp"), dist("freq"),
                   dist("phase"), loop0.tableau.a, loop0.tableau.b, loop0.tableau.c,
                   ctrl.compute, ctrl.surface, stack("controller_p"), stack("controller_x0"),
                   obs.estimate, obs.commit, stack("observer_p"), stack("observer_z0"),
