@@ -1,0 +1,159 @@
+"""etsmc benchmarks: ``python benchmarks/run.py`` (add ``--quick`` for a shorter run).
+
+Prints, after warm-up and with logging included:
+
+- steps per second of one Experiment 1 run (the proposed controller) on the compiled engine
+  (first-class component kernels, cached on disk: what ``etsmc run`` / ``reproduce`` use) and on
+  the specialised loop (what Monte Carlo chunks use);
+- the same for the hand-fused compiled loop of ``benchmarks/ceiling.py``, and the ratios;
+- robot-steps per second of a Monte Carlo batch on every core;
+- the wall time of ``etsmc reproduce`` (every experiment, figure and table) from a cold start,
+  i.e. with an empty numba cache (compilation included), and warm.
+
+Each figure is set beside its target from the project's issues; the script never fails on a
+missed target, it reports it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+
+def timed(fn, repeat: int) -> float:
+    """Median wall time of ``fn()`` over ``repeat`` calls (after one warm-up call)."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def single_run(repeat: int) -> dict:
+    import etsmc
+    from ceiling import fused
+    from etsmc.engine import run
+    from etsmc.montecarlo import _specialized
+    from etsmc.simulate import build_loop
+
+    sc = etsmc.load_scenario("exp1_case1")
+    lp = build_loop(sc)
+    n = lp.n_steps + 1
+    res = run(lp)
+    t_engine = timed(lambda: run(lp), repeat)
+
+    loop_fn, _ = _specialized()
+    ctrl, obs, trig, d, tab = lp.controller, lp.observer, lp.trigger, lp.disturbance, lp.tableau
+
+    def logs():
+        return ([np.full((n, m), np.nan) for m in (3, 3, 2, 2, 2, 2, 2)]
+                + [np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)])
+
+    def specialised():
+        loop_fn(n, lp.dt, lp.q0, lp.ref, d.offset, d.amp, d.freq, d.phase, tab.a, tab.b, tab.c,
+                ctrl.compute, ctrl.surface, lp.controller_p, lp.controller_x0, obs.estimate,
+                obs.commit, lp.observer_p, lp.observer_z0, trig.check, lp.trigger_p,
+                lp.trigger_w0, 100.0, 0, np.zeros(n, dtype=np.bool_), *logs(), True)
+
+    t_spec = timed(specialised, repeat)
+
+    o, c, s = sc.observer, sc.controller, sc.surface
+    flogs = [np.zeros((n, m)) for m in (3, 3, 2, 2, 2, 2, 2)]
+    args = (n, lp.dt, lp.q0, lp.ref, s.pack()[1:], s.lam, c.beta[0], c.beta[1], c.k, c.k_s,
+            c.lambda_s, c.switching_width, np.array(o.kappa1), np.array(o.kappa2),
+            np.array(o.mu1), np.array(o.r0), np.array(o.mu2), np.array(o.mu3),
+            np.array(o.epsilon), o.sat_k, o.sat_iota, lp.observer_z0[:8].copy(), d.amp, d.freq,
+            d.phase, *flogs)
+    t_ceiling = timed(lambda: fused(*args), repeat)
+    agree = float(np.max(np.abs(flogs[1] - res.E)))
+    return {"steps": n, "engine": n / t_engine, "specialised": n / t_spec,
+            "ceiling": n / t_ceiling, "ceiling_max_abs_diff_E": agree,
+            "engine_ms": 1e3 * t_engine}
+
+
+def _chunk(args):
+    from etsmc.montecarlo import run_chunk
+
+    t0 = time.perf_counter()
+    rows = run_chunk(*args)
+    return len(rows), time.perf_counter() - t0
+
+
+def batch(runs_per_worker: int) -> dict:
+    import etsmc
+    from etsmc.montecarlo import run_chunk
+
+    sc = etsmc.load_scenario("mc_exp1_robustness")
+    js = sc.model_dump_json()
+    run_chunk(js, 0, 2, 0)  # compile before forking: the workers inherit the compiled kernels
+    workers = os.cpu_count() or 1
+    with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
+        list(pool.map(_chunk, [(js, 0, 2, 0)] * workers))  # warm every worker
+        t0 = time.perf_counter()
+        parts = [(js, i * runs_per_worker, (i + 1) * runs_per_worker, 0) for i in range(workers)]
+        done = list(pool.map(_chunk, parts))
+        wall = time.perf_counter() - t0
+    steps = sum(n for n, _ in done) * (int(round(sc.simulation.duration / sc.simulation.dt)) + 1)
+    return {"workers": workers, "runs": sum(n for n, _ in done), "wall_s": wall,
+            "robot_steps_per_s": steps / wall}
+
+
+def reproduce_wall(cold: bool) -> float:
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as tmp:
+        if cold:
+            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba-cache")
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "etsmc.cli", "reproduce", "--out",
+                        str(Path(tmp) / "out")], check=True, env=env, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+
+def verdict(ok: bool) -> str:
+    return "meets target" if ok else "MISSES target"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions, smaller batch")
+    ap.add_argument("--no-reproduce", action="store_true", help="skip the etsmc reproduce timing")
+    a = ap.parse_args()
+    print(f"etsmc benchmarks on {os.cpu_count()} cores, Python {sys.version.split()[0]}")
+    s = single_run(5 if a.quick else 30)
+    print(f"\none run, Experiment 1 Case 1, {s['steps']} steps, logging included:")
+    print(f"  compiled engine (first-class kernels, cached): {s['engine'] / 1e6:6.2f} M steps/s"
+          f"  ({s['engine_ms']:.2f} ms per 60 s run)  target >= 3 M: {verdict(s['engine'] >= 3e6)}")
+    print(f"  specialised loop (Monte Carlo path):            {s['specialised'] / 1e6:6.2f} M steps/s"
+          f"  target >= 3 M: {verdict(s['specialised'] >= 3e6)}")
+    print(f"  hand-fused ceiling (benchmarks/ceiling.py):     {s['ceiling'] / 1e6:6.2f} M steps/s"
+          f"  (max |E - E_engine| = {s['ceiling_max_abs_diff_E']:.1e})")
+    for key in ("engine", "specialised"):
+        r = s["ceiling"] / s[key]
+        print(f"  ceiling / {key:12s} = {r:4.2f}x  target <= 2x: {verdict(r <= 2.0)}")
+    b = batch(250 if a.quick else 1000)
+    print(f"\nbatch: {b['runs']} runs on {b['workers']} worker processes in {b['wall_s']:.2f} s: "
+          f"{b['robot_steps_per_s'] / 1e6:.2f} M robot-steps/s  target >= 8 M: "
+          f"{verdict(b['robot_steps_per_s'] >= 8e6)}")
+    if not a.no_reproduce:
+        cold, warm = reproduce_wall(True), reproduce_wall(False)
+        print(f"\netsmc reproduce (every experiment, figure, table): cold start (empty numba "
+              f"cache) {cold:.1f} s, warm {warm:.1f} s  target < 30 s cold: {verdict(cold < 30)}")
+
+
+if __name__ == "__main__":
+    main()
