@@ -126,8 +126,7 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
         for st in range(4):
             cst = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
             ast = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
-            xs = x + (dt * ast * kx[st - 1] if st > 0 else 0.0)
-            ys = y + (dt * ast * ky[st - 1] if st > 0 else 0.0)
+            # the kinematics depend on the heading only: x and y stages are not needed
             ts = th + (dt * ast * kt[st - 1] if st > 0 else 0.0)
             tt = t + cst * dt
             e1 = 0.0

@@ -78,7 +78,7 @@ def exp1_sensitivity(out: Path, log: Callable[[str], None] = print) -> Path:
     switching += [("tanh 0.05", {"controller.switching": "tanh", "controller.switching_width": 0.05})]
     steps = [(f"{integ}, dt = {dt:g} s", {"simulation.integrator": integ, "simulation.dt": dt})
              for dt in (0.01, 0.001) for integ in ("euler", "rk4")]
-    steps += [(f"sign, rk4, dt = 0.001 s", {"simulation.dt": 0.001, "controller.switching": "sign"})]
+    steps += [("sign, rk4, dt = 0.001 s", {"simulation.dt": 0.001, "controller.switching": "sign"})]
     sats = [(f"sat k = {k:g}, iota = {i:g} (slope {k / (2 * i * i):g})",
              {"observer.sat_k": k, "observer.sat_iota": i})
             for k, i in ((0.02, 0.1), (0.1, 0.1), (0.4, 0.1), (1.0, 0.1), (0.5, 0.5))]

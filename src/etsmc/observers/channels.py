@@ -16,6 +16,7 @@ import numpy as np
 
 from etsmc._kernel import kernel
 from etsmc.functions import wrap_angle
+from etsmc.surface import apply_b
 
 
 @kernel
@@ -28,3 +29,14 @@ def channel_drift(E, ref: np.ndarray) -> tuple[float, float]:
 def channel_error(z: np.ndarray, E) -> tuple[float, float]:
     """Observer error ``z_1 - x`` with ``x = (E_x, E_theta)``, heading component wrapped."""
     return z[0] - E[0], wrap_angle(z[1] - E[2])
+
+
+@kernel
+def channel_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
+    """Observer contract's ``commit`` for Do1 and Do2: add ``dt M(E) V`` to ``z_1``; ``z[4]``
+    holds the ``E_y`` of ``M`` at the estimate."""
+    mv = apply_b(V, z[4])
+    out = z.copy()
+    out[0] += dt * mv[0]
+    out[1] += dt * mv[1]
+    return out

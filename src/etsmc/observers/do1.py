@@ -26,9 +26,9 @@ from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
 from etsmc.functions import sig, sign
-from etsmc.observers.channels import channel_drift, channel_error
+from etsmc.observers.channels import channel_commit, channel_drift, channel_error
 from etsmc.params import STRICT, Positive
-from etsmc.surface import apply_b, apply_b_inverse
+from etsmc.surface import apply_b_inverse
 
 
 @kernel
@@ -44,16 +44,6 @@ def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt:
         out[2 + i] = z[2 + i] - dt * lam2 * sign(e[i])
     out[4] = E[1]
     return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan), out
-
-
-@kernel
-def do1_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
-    """Add the input term ``dt M(E) V`` to the prepared step."""
-    mv = apply_b(V, z[4])
-    out = z.copy()
-    out[0] += dt * mv[0]
-    out[1] += dt * mv[1]
-    return out
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -75,4 +65,4 @@ class Do1Observer:
         return np.array([E0[0], E0[2], 0.0, 0.0, E0[1]], dtype=np.float64)
 
     estimate = staticmethod(do1_estimate)
-    commit = staticmethod(do1_commit)
+    commit = staticmethod(channel_commit)

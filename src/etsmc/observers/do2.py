@@ -27,9 +27,9 @@ from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
 from etsmc.functions import sig
-from etsmc.observers.channels import channel_drift, channel_error
+from etsmc.observers.channels import channel_commit, channel_drift, channel_error
 from etsmc.params import STRICT, Positive
-from etsmc.surface import apply_b, apply_b_inverse
+from etsmc.surface import apply_b_inverse
 
 
 @kernel
@@ -45,16 +45,6 @@ def do2_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt:
         out[2 + i] = z[2 + i] - dt * k2 * (sig(e[i], 2 * a - 1) + sig(e[i], 2 * b - 1))
     out[4] = E[1]
     return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan), out
-
-
-@kernel
-def do2_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
-    """Add the input term ``dt M(E) V`` to the prepared step."""
-    mv = apply_b(V, z[4])
-    out = z.copy()
-    out[0] += dt * mv[0]
-    out[1] += dt * mv[1]
-    return out
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -80,4 +70,4 @@ class Do2Observer:
         return np.array([E0[0], E0[2], 0.0, 0.0, E0[1]], dtype=np.float64)
 
     estimate = staticmethod(do2_estimate)
-    commit = staticmethod(do2_commit)
+    commit = staticmethod(channel_commit)
