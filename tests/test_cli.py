@@ -25,7 +25,8 @@ def test_run_writes_result_metrics_and_figures(tmp_path):
     res = Result.load(tmp_path)
     assert res.E.shape == (6001, 3) and res.r.shape == (6001, 2)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert set(metrics) == {"E_x", "E_y", "E_theta", "energy"}
+    assert set(metrics) == {"E_x", "E_y", "E_theta", "energy", "transmissions"}
+    assert metrics["transmissions"]["events"] == 6001 == metrics["transmissions"]["continuous"]
 
 
 def test_bad_input_exit_2_one_line(tmp_path):

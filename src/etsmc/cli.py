@@ -37,7 +37,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
         figures: Annotated[bool, typer.Option(help="Write PNG figures.")] = True) -> None:
     """Simulate one scenario; write result.npz/.json, metrics.json and figures to OUT."""
     from etsmc import plots
-    from etsmc.metrics import tracking_metrics
+    from etsmc.metrics import event_metrics, tracking_metrics
     from etsmc.simulate import simulate
 
     try:
@@ -50,6 +50,9 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     elapsed = time.perf_counter() - t0
     res.save(out)
     metrics = tracking_metrics(res, sc.metrics)
+    ev = event_metrics(res)
+    metrics["transmissions"] = {**ev, "continuous": int(len(res.t)),
+                                "event_times": res.t[res.event].tolist()}
     write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     if figures:
         results = {sc.controller.name: res}
@@ -65,6 +68,9 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
         typer.echo(f"  {name:8s} IAE {m['iae']:.4g}  MAX {m['max']:.3g}  "
                    f"settling {m['settling_time']:.3g} s")
     typer.echo(f"  energy   {metrics['energy']:.4g}")
+    gaps = ev["inter_event"]
+    typer.echo(f"  events   {ev['events']} of {len(res.t)} steps, lost {ev['lost']}; inter-event "
+               f"min {gaps['min']:.3g} s, mean {gaps['mean']:.3g} s, max {gaps['max']:.3g} s")
     if not res.ok:
         fail(f"{sc.name}: run {res.status}: {res.message}; partial result written to {out}",
              EXIT_DIVERGED)
