@@ -48,7 +48,7 @@ def single_run(repeat: int) -> dict:
     import etsmc
     from ceiling import fused
     from etsmc.engine import run
-    from etsmc.montecarlo import _specialized
+    from etsmc import compiled
     from etsmc.simulate import build_loop
 
     sc = etsmc.load_scenario("exp1_case1")
@@ -57,7 +57,7 @@ def single_run(repeat: int) -> dict:
     res = run(lp)
     t_engine = timed(lambda: run(lp), repeat)
 
-    loop_fn, _ = _specialized()
+    loop_fn, _ = compiled.specialized()
     ctrl, obs, trig, d, tab = lp.controller, lp.observer, lp.trigger, lp.disturbance, lp.tableau
 
     def logs():
@@ -138,7 +138,7 @@ def main() -> None:
     print(f"\none run, Experiment 1 Case 1, {s['steps']} steps, logging included:")
     print(f"  compiled engine (first-class kernels, cached): {s['engine'] / 1e6:6.2f} M steps/s"
           f"  ({s['engine_ms']:.2f} ms per 60 s run)  target >= 3 M: {verdict(s['engine'] >= 3e6)}")
-    print(f"  specialised loop (Monte Carlo path):            {s['specialised'] / 1e6:6.2f} M steps/s"
+    print(f"  specialised engine (engine='specialized', MC):  {s['specialised'] / 1e6:6.2f} M steps/s"
           f"  target >= 3 M: {verdict(s['specialised'] >= 3e6)}")
     print(f"  hand-fused ceiling (benchmarks/ceiling.py):     {s['ceiling'] / 1e6:6.2f} M steps/s"
           f"  (max |E - E_engine| = {s['ceiling_max_abs_diff_E']:.1e})")

@@ -22,7 +22,7 @@ def continuous_closed_loop(sc, t_end):
         q, z = tuple(y[:3]), y[3:].copy()
         ref = ref_gen.sample(np.array([t]))[0]
         E = posture_error(q, ref)
-        d_hat, _, _ = adaptive_estimate(po, z, t, E, ref, 0.0)
+        d_hat, _ = adaptive_estimate(po, z, t, E, ref, 0.0, np.empty_like(z))
         V, _ = ctrl.compute(pc, np.zeros(0), t, 0.0, E, ref, d_hat)
         return np.concatenate([kinematics(q, V, tuple(dist.value(t))),
                                adaptive_rate(po, z, t, E, ref, V), [0.0]])

@@ -23,11 +23,12 @@ def test_compiled_equals_reference(name):
     sc = load_scenario(name)
     sc = sc.replace(**{"simulation.duration": min(sc.simulation.duration, 10.0)})
     ref = simulate(sc, engine="reference")
-    fast = simulate(sc, engine="compiled")
-    assert ref.status == fast.status and len(ref.t) == len(fast.t)
-    for key in ("q", "E", "V", "s", "d", "d_hat"):
-        assert rel_close(getattr(ref, key), getattr(fast, key)), key
-    assert np.array_equal(ref.event, fast.event)
+    for engine in ("compiled", "specialized"):
+        fast = simulate(sc, engine=engine)
+        assert ref.status == fast.status and len(ref.t) == len(fast.t)
+        for key in ("q", "E", "V", "s", "d", "d_hat"):
+            assert rel_close(getattr(ref, key), getattr(fast, key)), (engine, key)
+        assert np.array_equal(ref.event, fast.event)
 
 
 def test_compiled_equals_pure_python():

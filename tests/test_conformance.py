@@ -74,19 +74,33 @@ def test_observer_contract(name):
     z = obs.initial_state(SURF, np.array(E), REF)
     assert p.dtype == np.float64 and z.dtype == np.float64 and z.ndim == 1
     unchanged = frozen(p, z, REF)
-    d_hat, r, z_pre = obs.estimate(p, z, 0.5, E, REF, 0.01)
+    z_pre = np.full_like(z, np.nan)
+    d_hat, r = obs.estimate(p, z, 0.5, E, REF, 0.01, z_pre)
     assert pair(d_hat) and pair(r) and np.all(np.isfinite(d_hat))
-    assert z_pre.shape == z.shape
-    unchanged_pre = frozen(z_pre)
-    z1 = obs.commit(p, z_pre, (0.7, 0.6), 0.01)
+    assert np.all(np.isfinite(z_pre))  # every entry of the output buffer is written
+    assert unchanged()
+
+    def commit(V):
+        buf = z_pre.copy()
+        out = obs.commit(p, buf, V, 0.01)
+        assert out is buf or np.shares_memory(out, buf) or out.size == 0  # completed in place
+        return buf
+
+    z1 = commit((0.7, 0.6))
     assert z1.shape == z.shape and np.all(np.isfinite(z1))
-    assert unchanged() and unchanged_pre()
     # The command enters linearly: two commits differ by dt times the input term.
-    z2 = obs.commit(p, z_pre, (1.7, 0.6), 0.01)
-    unit = obs.commit(p, z_pre, (1.0, 0.0), 0.01) - obs.commit(p, z_pre, (0.0, 0.0), 0.01)
-    assert np.allclose(z2 - z1, unit, rtol=1e-9, atol=1e-15)
-    roles_agree(2, obs.estimate, p, z, 0.5, E, REF, 0.01)
-    roles_agree(3, obs.commit, p, z_pre, (0.7, 0.6), 0.01)
+    unit = commit((1.0, 0.0)) - commit((0.0, 0.0))
+    assert np.allclose(commit((1.7, 0.6)) - z1, unit, rtol=1e-9, atol=1e-15)
+    if compiled.available():
+        out_py, out_nb = np.zeros_like(z), np.zeros_like(z)
+        want = python_function(obs.estimate)(p, z, 0.5, E, REF, 0.01, out_py)
+        got = compiled.typed(obs.estimate, 2)(p, z, 0.5, E, REF, 0.01, out_nb)
+        assert np.allclose(flat(want), flat(got), equal_nan=True, rtol=1e-12)
+        assert np.allclose(out_py, out_nb, rtol=1e-12, atol=1e-14)
+        b_py, b_nb = z_pre.copy(), z_pre.copy()
+        python_function(obs.commit)(p, b_py, (0.7, 0.6), 0.01)
+        compiled.typed(obs.commit, 3)(p, b_nb, (0.7, 0.6), 0.01)
+        assert np.allclose(b_py, b_nb, rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("name", sorted(TRIGGERS))

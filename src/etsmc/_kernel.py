@@ -9,7 +9,8 @@ Rules for a kernel:
 
 - arguments and return values are floats, ints, bools, ``float64`` arrays or tuples of those;
 - it calls only other kernels and functions of :mod:`math` / :mod:`numpy` that numba supports;
-- it never mutates its inputs: a new state is returned, never written in place.
+- it never mutates its inputs: a new state is returned, or written into an output buffer that
+  the caller passes for that purpose (the observers' ``z_next``, the integrator's scratch).
 
 With numba installed, ``@kernel`` returns ``numba.njit(cache=True)(fn)`` (compiled lazily on
 first call, cached on disk); the plain Python function stays available as ``.py_func``. Setting

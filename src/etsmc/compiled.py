@@ -25,7 +25,7 @@ if JIT:
     T3 = types.UniTuple(float64, 3)
     CONTROLLER_COMPUTE = types.Tuple((T2, A1))(A1, A1, float64, float64, T3, A1, T2)
     CONTROLLER_SURFACE = T2(A1, A1, T3, A1)
-    OBSERVER_ESTIMATE = types.Tuple((T2, T2, A1))(A1, A1, float64, T3, A1, float64)
+    OBSERVER_ESTIMATE = types.Tuple((T2, T2))(A1, A1, float64, T3, A1, float64, A1)
     OBSERVER_COMMIT = A1(A1, A1, T2, float64)
     TRIGGER_CHECK = types.Tuple((boolean, A1))(A1, A1, float64, T3, T2, T3, T2, A1)
     ROLES = (CONTROLLER_COMPUTE, CONTROLLER_SURFACE, OBSERVER_ESTIMATE, OBSERVER_COMMIT,
@@ -61,3 +61,20 @@ def loop():
     from etsmc.engine import run_loop
 
     return numba.njit(LOOP, cache=True, error_model="numpy")(python_function(run_loop))
+
+
+@cache
+def specialized():
+    """``(run_loop, batch_metrics)`` compiled for the component kernels passed in, one
+    specialisation per controller / observer / trigger combination: the kernels are inlined,
+    which makes the loop faster than :func:`loop`, but numba cannot cache a specialisation on
+    function arguments across processes, so each process compiles the combinations it uses
+    (about 2 s each). Used by Monte Carlo chunks and by ``engine="specialized"``."""
+    from etsmc.engine import run_loop
+    from etsmc.montecarlo import batch_metrics
+
+    if not JIT:
+        return python_function(run_loop), python_function(batch_metrics)
+    opts = dict(cache=False, error_model="numpy", inline="never")
+    return (numba.njit(**opts)(python_function(run_loop)),
+            numba.njit(**opts)(python_function(batch_metrics)))

@@ -76,7 +76,9 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
     Returns ``(code, last)``: a ``CODE_*`` status and the number of instants logged.
     """
     q = (q0[0], q0[1], q0[2])
-    x, z, w = x0, z0, w0
+    x, w = x0, w0
+    z = z0.copy()
+    z_next = np.empty_like(z0)
     V = (0.0, 0.0)
     pend = np.zeros((n + delay + 1, 2))
     pend_flag = np.zeros(n + delay + 1, dtype=np.bool_)
@@ -88,7 +90,7 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
         t = k * dt
         r_k = ref[k]
         E = posture_error(q, r_k)
-        d_hat, r, z_pre = o_estimate(po, z, t, E, r_k, dt)
+        d_hat, r = o_estimate(po, z, t, E, r_k, dt, z_next)
         event = True
         if k > 0:
             event, w = t_check(pt, w, t, E, d_hat, E_sent, d_sent, r_k)
@@ -136,14 +138,17 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
         if k == n - 1:
             break
         q = rk_step_d0(q, V, t, dt, ta, tb, tc, d_off, d_amp, d_freq, d_phase, d, k_scratch)
-        z = o_commit(po, z_pre, V, dt)
+        o_commit(po, z_next, V, dt)
+        z, z_next = z_next, z  # two buffers, swapped: no state is allocated per step
     return CODE_OK, n
 
 
 def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
-    """Run the loop with the ``"compiled"`` engine (default: :mod:`etsmc.compiled`) or the
-    ``"reference"`` engine (the same loop as a Python function, calling the Python functions of
-    the component kernels; with ``ETSMC_JIT=0`` nothing at all is compiled)."""
+    """Run the loop with the ``"compiled"`` engine (default: one cached compilation for every
+    combination, :mod:`etsmc.compiled`), the ``"specialized"`` engine (compiled per combination
+    and process, faster per step, slower to start) or the ``"reference"`` engine (the same loop
+    as a Python function, calling the Python functions of the component kernels; with
+    ``ETSMC_JIT=0`` nothing at all is compiled)."""
     n = loop.n_steps + 1
     logs = {name: np.full((n, m), np.nan) for name, m in
             (("q", 3), ("E", 3), ("V", 2), ("s", 2), ("d", 2), ("d_hat", 2), ("r", 2))}
@@ -155,14 +160,16 @@ def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Res
     fn = python_function(run_loop)
     if engine == "reference":
         kernels = tuple(python_function(k) for k in kernels)
-    elif engine == "compiled":
+    elif engine in ("compiled", "specialized"):
         from etsmc import compiled
 
-        if compiled.available():
+        if compiled.available() and engine == "compiled":
             fn = compiled.loop()
             kernels = compiled.typed_kernels(*kernels)
+        elif compiled.available():
+            fn = compiled.specialized()[0]
     else:
-        raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
+        raise ValueError(f"engine must be 'compiled', 'specialized' or 'reference', got {engine!r}")
     c_compute, c_surface, o_estimate, o_commit, t_check = kernels
     dist, tab = loop.disturbance, loop.tableau
     code, last = fn(n, loop.dt, loop.q0.astype(np.float64), loop.ref, dist.offset, dist.amp,

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from etsmc._kernel import JIT, kernel, python_function
+from etsmc import compiled
+from etsmc._kernel import kernel
 from etsmc.config import Scenario, ScenarioError, format_validation_error
 from etsmc.engine import run_loop
 from etsmc.metrics import (
@@ -193,21 +194,6 @@ def batch_metrics(loop, n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, 
 
 # --------------------------------------------------------------------------- one chunk
 
-@lru_cache(maxsize=1)
-def _specialized():
-    """The batch kernel and the engine loop compiled for the component kernels passed in (one
-    specialisation per combination, inlined, faster than the first-class-function path). numba
-    cannot cache specialisations on dispatcher arguments across processes, so these are compiled
-    once per process, not cached on disk."""
-    if not JIT:
-        return python_function(run_loop), python_function(batch_metrics)
-    import numba
-
-    opts = dict(cache=False, error_model="numpy", inline="never")
-    return (numba.njit(**opts)(python_function(run_loop)),
-            numba.njit(**opts)(python_function(batch_metrics)))
-
-
 @lru_cache(maxsize=4)
 def _base(scenario_json: str):
     from etsmc.simulate import build_loop
@@ -233,7 +219,7 @@ def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list
     out = np.full((len(loops), len(OUTCOMES)), np.nan)
     ctrl, obs, trig = loop0.controller, loop0.observer, loop0.trigger
     m = sc.metrics
-    loop_fn, batch = _specialized()
+    loop_fn, batch = compiled.specialized()
     batch(loop_fn, n, loop0.dt, loop0.ref, stack("q0"), dist("offset"), dist("amp"), dist("freq"),
                   dist("phase"), loop0.tableau.a, loop0.tableau.b, loop0.tableau.c,
                   ctrl.compute, ctrl.surface, stack("controller_p"), stack("controller_x0"),

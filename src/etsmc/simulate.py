@@ -67,6 +67,8 @@ def simulate(scenario: Scenario, engine: str = "compiled") -> Result:
     """Simulate ``scenario``; the result carries the full configuration.
 
     ``engine="compiled"`` (default; falls back to the reference engine when numba is absent or
-    disabled) or ``"reference"`` (the same loop and kernels, driven from Python).
+    disabled), ``"specialized"`` (compiled for this combination: faster per step, about 2 s to
+    compile once per process) or ``"reference"`` (the same loop and kernels, driven from
+    Python).
     """
     return run(build_loop(scenario), config=scenario.model_dump(mode="json"), engine=engine)

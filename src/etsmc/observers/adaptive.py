@@ -84,29 +84,29 @@ def adaptive_rate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V)
 
 
 @kernel
-def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float):
-    """Estimate ``d_hat = B^-1(E) Delta_hat`` (3.6) and gains ``r`` (3.23) at ``t``, and the
-    forward-Euler step of (3.6), (3.22), (3.23) without its ``B(E) V`` term (``b`` in ``z[8]``)."""
+def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float,
+                      out: np.ndarray):
+    """Estimate ``d_hat = B^-1(E) Delta_hat`` (3.6) and gains ``r`` (3.23) at ``t``; write to
+    ``out`` the forward-Euler step of (3.6), (3.22), (3.23) without its ``B(E) V`` term
+    (``b`` in ``out[8]``)."""
     terms = _observer_terms(p, z, E, ref)
     s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, p[1:NP])
-    out = np.empty(9)
     for i in range(2):
         out[i] = z[i] + dt * s_hat[i]
         out[2 + i] = z[2 + i] + dt * integ[i]
         out[4 + i] = z[4 + i] + dt * ueq[i]
         out[6 + i] = z[6 + i] + dt * rho[i]
     out[8] = terms[4]
-    return apply_b_inverse(terms[3], terms[4]), terms[2], out
+    return apply_b_inverse(terms[3], terms[4]), terms[2]
 
 
 @kernel
-def adaptive_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
-    """Add the input term ``dt B(E) V`` of (3.6) to the prepared step."""
-    bv = apply_b(V, z[8])
-    out = z.copy()
-    out[0] += dt * bv[0]
-    out[1] += dt * bv[1]
-    return out
+def adaptive_commit(p: np.ndarray, z_next: np.ndarray, V, dt: float) -> np.ndarray:
+    """Complete the prepared step ``z_next`` with the input term ``dt B(E) V`` of (3.6)."""
+    bv = apply_b(V, z_next[8])
+    z_next[0] += dt * bv[0]
+    z_next[1] += dt * bv[1]
+    return z_next
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -32,11 +32,10 @@ def channel_error(z: np.ndarray, E) -> tuple[float, float]:
 
 
 @kernel
-def channel_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
-    """Observer contract's ``commit`` for Do1 and Do2: add ``dt M(E) V`` to ``z_1``; ``z[4]``
-    holds the ``E_y`` of ``M`` at the estimate."""
-    mv = apply_b(V, z[4])
-    out = z.copy()
-    out[0] += dt * mv[0]
-    out[1] += dt * mv[1]
-    return out
+def channel_commit(p: np.ndarray, z_next: np.ndarray, V, dt: float) -> np.ndarray:
+    """Observer contract's ``commit`` for Do1 and Do2: add ``dt M(E) V`` to the prepared
+    ``z_1``; ``z_next[4]`` holds the ``E_y`` of ``M`` at the estimate."""
+    mv = apply_b(V, z_next[4])
+    z_next[0] += dt * mv[0]
+    z_next[1] += dt * mv[1]
+    return z_next

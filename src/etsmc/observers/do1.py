@@ -32,18 +32,18 @@ from etsmc.surface import apply_b_inverse
 
 
 @kernel
-def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float):
-    """``d_hat = M(E)^-1 z_2`` (no adaptive gains: ``nan``) and the forward-Euler step of the
+def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float,
+                   out: np.ndarray):
+    """``d_hat = M(E)^-1 z_2`` (no adaptive gains: ``nan``) and the forward-Euler step (into ``out``) of the
     super-twisting observer without its ``M V`` term (``E_y``, the entry of ``M``, in ``z[4]``)."""
     lam1, lam2 = p[0], p[1]
     e = channel_error(z, E)
     f0 = channel_drift(E, ref)
-    out = np.empty(5)
     for i in range(2):
         out[i] = z[i] + dt * (f0[i] + z[2 + i] - lam1 * sig(e[i], 0.5))
         out[2 + i] = z[2 + i] - dt * lam2 * sign(e[i])
     out[4] = E[1]
-    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan), out
+    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan)
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -12,15 +12,16 @@ from etsmc.params import STRICT
 
 
 @kernel
-def null_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float):
+def null_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt: float,
+                  out: np.ndarray):
     """``d_hat = 0``; no gains (``nan``); no state."""
-    return (0.0, 0.0), (np.nan, np.nan), z
+    return (0.0, 0.0), (np.nan, np.nan)
 
 
 @kernel
-def null_commit(p: np.ndarray, z: np.ndarray, V, dt: float) -> np.ndarray:
-    """No state: returned as is."""
-    return z
+def null_commit(p: np.ndarray, z_next: np.ndarray, V, dt: float) -> np.ndarray:
+    """No state."""
+    return z_next
 
 
 @dataclass(frozen=True, config=STRICT)
