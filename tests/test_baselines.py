@@ -72,7 +72,7 @@ def test_fsmc_exact_loop_is_the_fixed_point_of_4_3(E):
     ctrl = FSMCController()
     p = ctrl.pack(SurfaceParams())
     ref = np.array([0, 0, 0, 0.7, 0.6, 0, 0])
-    V, _ = ctrl.compute(p, ctrl.initial_state(None, np.array(E), ref), 0.0, 0.0, E, ref,
+    V, _, _ = ctrl.compute(p, ctrl.initial_state(None, np.array(E), ref), 0.0, 0.0, E, ref,
                         (0.0, 0.0))
     # With omega equal to the computed one inside F, (4.3) returns the same command.
     assert _fsmc_483(E, ref, V, ctrl) == pytest.approx(np.zeros(2), abs=1e-12)
@@ -84,7 +84,7 @@ def test_fc_explicit_form_equals_4_5(E, theta_r):
     ctrl = FCController()
     p = ctrl.pack(None)
     ref = np.array([0, 0, theta_r, 0.7, 0.6, 0, 0])
-    V, _ = ctrl.compute(p, np.zeros(0), 0.0, 0.01, E, ref, (0.0, 0.0))
+    V, _, _ = ctrl.compute(p, np.zeros(0), 0.0, 0.01, E, ref, (0.0, 0.0))
     E = np.array(E)
     th = theta_r - E[2]
     R = np.array([[math.cos(th), math.sin(th), 0], [-math.sin(th), math.cos(th), 0], [0, 0, 1]])

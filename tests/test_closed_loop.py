@@ -23,7 +23,7 @@ def continuous_closed_loop(sc, t_end):
         ref = ref_gen.sample(np.array([t]))[0]
         E = posture_error(q, ref)
         d_hat, _ = adaptive_estimate(po, z, t, E, ref, 0.0, np.empty_like(z))
-        V, _ = ctrl.compute(pc, np.zeros(0), t, 0.0, E, ref, d_hat)
+        V, _, _ = ctrl.compute(pc, np.zeros(0), t, 0.0, E, ref, d_hat)
         return np.concatenate([kinematics(q, V, tuple(dist.value(t))),
                                adaptive_rate(po, z, t, E, ref, V), [0.0]])
 

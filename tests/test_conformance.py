@@ -56,12 +56,13 @@ def test_controller_contract(name):
     x = ctrl.initial_state(SURF, np.array(E), REF)
     assert x.dtype == np.float64 and x.ndim == 1
     unchanged = frozen(p, x, REF)
-    V, x1 = ctrl.compute(p, x, 1.0, 0.01, E, REF, D_HAT)
+    V, s_c, x1 = ctrl.compute(p, x, 1.0, 0.01, E, REF, D_HAT)
     s = ctrl.surface(p, x1, E, REF)
     assert pair(V) and pair(s) and x1.shape == x.shape
+    assert np.allclose(s_c, s, rtol=1e-14, atol=0)  # compute reports the same sliding variable
     assert np.all(np.isfinite(V)) and np.all(np.isfinite(s))
     assert unchanged()
-    V2, _ = ctrl.compute(p, x, 1.0, 0.01, E, REF, D_HAT)
+    V2, _, _ = ctrl.compute(p, x, 1.0, 0.01, E, REF, D_HAT)
     assert V == V2  # deterministic
     roles_agree(0, ctrl.compute, p, x, 1.0, 0.01, E, REF, D_HAT)
     roles_agree(1, ctrl.surface, p, x1, E, REF)

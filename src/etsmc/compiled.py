@@ -23,7 +23,7 @@ if JIT:
     B1 = boolean[:]
     T2 = types.UniTuple(float64, 2)
     T3 = types.UniTuple(float64, 3)
-    CONTROLLER_COMPUTE = types.Tuple((T2, A1))(A1, A1, float64, float64, T3, A1, T2)
+    CONTROLLER_COMPUTE = types.Tuple((T2, T2, A1))(A1, A1, float64, float64, T3, A1, T2)
     CONTROLLER_SURFACE = T2(A1, A1, T3, A1)
     OBSERVER_ESTIMATE = types.Tuple((T2, T2))(A1, A1, float64, T3, A1, float64, A1)
     OBSERVER_COMMIT = A1(A1, A1, T2, float64)

@@ -80,6 +80,7 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
     z = z0.copy()
     z_next = np.empty_like(z0)
     V = (0.0, 0.0)
+    s = (0.0, 0.0)
     pend = np.zeros((n + delay + 1, 2))
     pend_flag = np.zeros(n + delay + 1, dtype=np.bool_)
     E_sent = (0.0, 0.0, 0.0)
@@ -97,13 +98,15 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
         if pend_flag[k]:
             V = (pend[k, 0], pend[k, 1])
         singular = False
+        fresh_s = False
         if event:
             E_sent = E
             d_sent = d_hat
             if lost[k]:
                 lost_log[k] = True
             else:
-                Vc, x = c_compute(pc, x, t, t - t_last, E, r_k, d_hat)
+                Vc, s, x = c_compute(pc, x, t, t - t_last, E, r_k, d_hat)
+                fresh_s = True
                 t_last = t
                 singular = not (np.isfinite(Vc[0]) and np.isfinite(Vc[1]))
                 if delay == 0:
@@ -117,7 +120,8 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
             q_log[k, i] = q[i]
             E_log[k, i] = E[i]
         if log_surface:
-            s = c_surface(pc, x, E, r_k)
+            if not fresh_s:  # between events: the sliding variable at the current measurement
+                s = c_surface(pc, x, E, r_k)
             s_log[k, 0] = s[0]
             s_log[k, 1] = s[1]
         for i in range(2):

@@ -11,8 +11,10 @@ passed in and returned by the engine. Implementers provide:
     The controller state at ``t = 0``.
 ``surface(p, x, E, ref) -> s``  (kernel, static)
     The controller's sliding variable (shape ``(2,)``) at the current measurement, for logging.
-``compute(p, x, t, dt, E, ref, d_hat) -> (V, x_new)``  (kernel, static)
-    The command ``V`` (shape ``(2,)``) and the new state, from the time ``t`` (the sampling instant ``t_k`` under event
+``compute(p, x, t, dt, E, ref, d_hat) -> (V, s, x_new)``  (kernel, static)
+    The command ``V`` (2-tuple), the sliding variable ``s`` at the sampled measurement (2-tuple,
+    the value :func:`surface` would give, so that the engine need not compute it twice) and the
+    new state, from the time ``t`` (the sampling instant ``t_k`` under event
     triggering), the error ``E`` (shape ``(3,)``), the reference row ``ref`` (shape ``(7,)``,
     :data:`etsmc.reference.REF_COLUMNS`) and the disturbance estimate ``d_hat`` (shape ``(2,)``).
     ``dt`` is the time since the previous call (0 at the first call, the engine step under
@@ -42,4 +44,4 @@ class Controller(Protocol):
 
     @staticmethod
     def compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E: np.ndarray, ref: np.ndarray,
-                d_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+                d_hat) -> tuple: ...

@@ -48,7 +48,7 @@ def fc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.nda
     th = ref[2] - E[2]
     v = ref[3] * math.cos(E[2]) + k * (math.cos(th) * sig(e[0], gam)
                                        + math.sin(th) * sig(e[1], gam)) - d_hat[0]
-    return (v, ref[4] + k * sig(e[2], gam) - d_hat[1]), x
+    return (v, ref[4] + k * sig(e[2], gam) - d_hat[1]), (E[0], E[2]), x
 
 
 @kernel

@@ -86,7 +86,7 @@ def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.n
     xn[2] = sg1
     xn[3] = sg2
     xn[4] = w
-    return (v, w), xn
+    return (v, w), (S1, S2), xn
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -57,12 +57,12 @@ def nath_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.n
     f2 = lam * wr + dvr * math.atan(ye) + vr * vr * math.sin(te) / q
     g22 = -(lam + vr * xe / q)
     if abs(g22) < det_min:
-        return (np.nan, np.nan), x
+        return (np.nan, np.nan), (s1, s2), x
     r1 = -f1 - c1 * s1 - dm * switch(s1, code, width)
     r2 = -f2 - c2 * s2 - dm * switch(s2, code, width)
     w = r2 / g22
     v = -r1 + ye * w
-    return (v - d_hat[0], w - d_hat[1]), x
+    return (v - d_hat[0], w - d_hat[1]), (s1, s2), x
 
 
 @dataclass(frozen=True, config=STRICT)

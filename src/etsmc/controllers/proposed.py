@@ -43,7 +43,7 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
     u1 = g1 + beta1 * switch(s1, code, width) + k * s1 + smooth * s1
     u2 = g2 + p[NP + 1] * switch(s2, code, width) + k * s2 + smooth * s2
     v1, v2 = apply_b_inverse((u1, u2), b)
-    return (-v1 - d_hat[0], -v2 - d_hat[1]), x
+    return (-v1 - d_hat[0], -v2 - d_hat[1]), (s1, s2), x
 
 
 @kernel
