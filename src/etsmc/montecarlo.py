@@ -30,7 +30,6 @@ import numpy as np
 from etsmc import compiled
 from etsmc._kernel import kernel
 from etsmc.config import Scenario, ScenarioError, format_validation_error
-from etsmc.engine import run_loop
 from etsmc.metrics import (
     energy_k, iae_k, max_steady_k, peak_k, settling_time_k,
 )
