@@ -274,7 +274,8 @@ def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, worke
     mpath = out / "manifest.json"
     if mpath.exists():
         old = json.loads(mpath.read_text())
-        if not resume:
+        started = any((out / "chunks").glob("chunk_*.csv")) if (out / "chunks").exists() else False
+        if not resume and (started or old != manifest):
             raise MonteCarloError(f"{out}: holds a Monte Carlo study already; pass --resume to "
                                   "finish it, or choose another --out")
         if old != manifest:
@@ -315,7 +316,12 @@ def _execute(todo, scenario_json, seed, workers, scheduler):
         except ImportError:
             raise MonteCarloError("--scheduler needs the Dask extra: pip install 'etsmc[dask]'") \
                 from None
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler, timeout=10)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise MonteCarloError(f"cannot reach the Dask scheduler at {scheduler!r}: "
+                                  f"{str(exc).splitlines()[0]}") from None
+        with client:
             futures = {client.submit(run_chunk, scenario_json, a, b, seed, pure=False): i
                        for i, a, b in todo}
             for fut in dask_completed(futures):
