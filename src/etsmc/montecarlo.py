@@ -68,6 +68,7 @@ def _set(node, keys, value):
 
 
 def _listify(obj):
+    """A deep copy of plain data with tuples turned into lists (so that items can be set)."""
     if isinstance(obj, dict):
         return {k: _listify(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -89,7 +90,7 @@ def input_columns(scenario: Scenario) -> list[str]:
 def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, list[float]]:
     """The scenario dictionary of run ``run`` and its sampled input values."""
     rng = np.random.default_rng([seed, run])
-    data = json.loads(json.dumps(base))  # deep copy of plain JSON data
+    data = _listify(base)
     values: list[float] = []
     for v in scenario.montecarlo.vary:
         keys = v.key.split(".")
