@@ -29,7 +29,7 @@ import numpy as np
 
 from etsmc import compiled
 from etsmc._kernel import kernel
-from etsmc.config import Scenario, ScenarioError, format_validation_error
+from etsmc.config import Scenario, format_validation_error
 from etsmc.metrics import (
     energy_k, iae_k, max_steady_k, peak_k, settling_time_k,
 )
@@ -436,4 +436,4 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     plots.save(fig, out / "scatter.png")
 
 
-__all__ = ["MonteCarloError", "ScenarioError", "run_montecarlo", "run_chunk", "read_table"]
+__all__ = ["MonteCarloError", "run_montecarlo", "run_chunk", "read_table"]

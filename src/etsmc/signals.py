@@ -33,17 +33,6 @@ def channel_value(t: float, i: int, offset: np.ndarray, amp: np.ndarray, freq: n
 
 
 @kernel
-def channel_rate(t: float, i: int, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
-                 phase: np.ndarray) -> float:
-    """Time derivative of channel ``i`` at time ``t``."""
-    out = 0.0
-    for j in range(amp.shape[1]):
-        if amp[i, j] != 0.0:
-            out += amp[i, j] * freq[i, j] * math.cos(freq[i, j] * t + phase[i, j])
-    return out
-
-
-@kernel
 def disturbance_value(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
                       phase: np.ndarray) -> tuple[float, float]:
     """The two-channel disturbance ``(d_1(t), d_2(t))`` of (2.4)."""

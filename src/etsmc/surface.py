@@ -44,15 +44,35 @@ class SurfaceParams:
 
 
 @kernel
+def _s1(E, wr: float, lam: float, psi_y: float) -> float:
+    """``s_1 = E_x - lambda omega_r Psi(E_y)``, Eq. (3.1), given ``Psi(E_y)``."""
+    return E[0] - lam * wr * psi_y
+
+
+@kernel
+def _b(E, wr: float, lam: float, pi_y: float) -> float:
+    """``b = E_y + lambda omega_r E_x Pi(E_y)``, Eq. (3.4), given ``Pi(E_y)``."""
+    return E[1] + lam * wr * E[0] * pi_y
+
+
+@kernel
+def _g1(E, ref: np.ndarray, lam: float, psi_y: float, pi_y: float) -> float:
+    """First row of ``J H + P``, Eqs. (3.3)-(3.4) with ``a = -lambda omega_r Pi(E_y)``."""
+    vr, wr, dwr = ref[3], ref[4], ref[6]
+    a = -lam * wr * pi_y
+    return vr * math.cos(E[2]) + a * vr * math.sin(E[2]) - lam * dwr * psi_y
+
+
+@kernel
 def sliding_variable(E, wr: float, sp: np.ndarray) -> Vec2:
     """Sliding variable ``s``, Eq. (3.1)."""
-    return E[0] - sp[0] * wr * psi(E[1], sp[1:]), E[2]
+    return _s1(E, wr, sp[0], psi(E[1], sp[1:])), E[2]
 
 
 @kernel
 def coefficient_b(E, wr: float, sp: np.ndarray) -> float:
     """``b = E_y + lambda omega_r E_x Pi(E_y)``, Eq. (3.4); the (1,2) entry of ``B(E)``."""
-    return E[1] + sp[0] * wr * E[0] * pi_(E[1], sp[1:])
+    return _b(E, wr, sp[0], pi_(E[1], sp[1:]))
 
 
 @kernel
@@ -61,23 +81,18 @@ def drift(E, ref: np.ndarray, sp: np.ndarray) -> Vec2:
 
     ``ref`` is one row of the sampled reference (:data:`etsmc.reference.REF_COLUMNS`).
     """
-    vr, wr, dwr = ref[3], ref[4], ref[6]
-    lam = sp[0]
-    a = -lam * wr * pi_(E[1], sp[1:])
-    return (vr * math.cos(E[2]) + a * vr * math.sin(E[2]) - lam * dwr * psi(E[1], sp[1:]), wr)
+    return _g1(E, ref, sp[0], psi(E[1], sp[1:]), pi_(E[1], sp[1:])), ref[4]
 
 
 @kernel
 def surface_terms(E, ref: np.ndarray, sp: np.ndarray):
-    """``(s_1, s_2, b, g_1, g_2)``: (3.1), (3.4) and ``g = J H + P`` (3.3) with ``Psi(E_y)``,
-    ``Pi(E_y)``, ``cos E_theta`` and ``sin E_theta`` evaluated once (the same expressions as
-    :func:`sliding_variable`, :func:`coefficient_b` and :func:`drift`)."""
-    vr, wr, dwr = ref[3], ref[4], ref[6]
-    lam = sp[0]
+    """``(s_1, s_2, b, g_1, g_2)``: :func:`sliding_variable`, :func:`coefficient_b` and
+    :func:`drift` together, with ``Psi(E_y)`` and ``Pi(E_y)`` evaluated once."""
     psi_y = psi(E[1], sp[1:])
     pi_y = pi_(E[1], sp[1:])
-    g1 = vr * math.cos(E[2]) - lam * wr * pi_y * vr * math.sin(E[2]) - lam * dwr * psi_y
-    return E[0] - lam * wr * psi_y, E[2], E[1] + lam * wr * E[0] * pi_y, g1, wr
+    wr = ref[4]
+    return (_s1(E, wr, sp[0], psi_y), E[2], _b(E, wr, sp[0], pi_y),
+            _g1(E, ref, sp[0], psi_y, pi_y), wr)
 
 
 @kernel
