@@ -3,7 +3,8 @@
 Everything of one Experiment 1 run (RK4 plant with the disturbance (4.7), posture error, the
 adaptive observer (3.6)/(3.22)/(3.23), the controller (3.29) with a boundary layer, logging of
 the same arrays as the engine) written as one numba function on scalars, with no calls, no
-slices and no allocation in the loop. It is a benchmark reference only: the library never calls
+slices and no allocation in the loop. The disturbance comes, as in the engine, from the table of
+stage-time samples of :func:`etsmc.signals.sample_stages`, which the benchmark times with it. It is a benchmark reference only: the library never calls
 it, and ``benchmarks/run.py`` checks that it computes the same trajectory as the engine.
 """
 
@@ -17,14 +18,13 @@ import numpy as np
 
 @numba.njit(cache=True, fastmath=False, error_model="numpy")
 def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2, mu1, r0, mu2,
-          mu3, eps, sat_k, sat_iota, z0, amp, freq, phase, q_log, E_log, V_log, s_log, d_log,
+          mu3, eps, sat_k, sat_iota, z0, dist, q_log, E_log, V_log, s_log, d_log,
           dh_log, r_log):
     xi, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
     q1c = -(a2 / xi**2 + a5)
     q1l = a2 * (2.0 / xi + 1.0) + a4 * a5
     x, y, th = q0[0], q0[1], q0[2]
     z = z0.copy()
-    nsin = amp.shape[1]
     phis = np.empty(2)
     sats = np.empty(2)
     rr = np.empty(2)
@@ -85,11 +85,7 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
         u2 = g2 + beta2 * w2 + k * s2 + sm * s2
         v = (u1 + b * u2) - dh1
         w = u2 - dh2
-        d1 = 0.0
-        d2 = 0.0
-        for j in range(nsin):
-            d1 += amp[0, j] * math.sin(freq[0, j] * t + phase[0, j])
-            d2 += amp[1, j] * math.sin(freq[1, j] * t + phase[1, j])
+        d1, d2 = dist[kk, 0, 0], dist[kk, 0, 1]
         q_log[kk, 0], q_log[kk, 1], q_log[kk, 2] = x, y, th
         E_log[kk, 0], E_log[kk, 1], E_log[kk, 2] = Ex, Ey, Et
         V_log[kk, 0], V_log[kk, 1] = v, w
@@ -124,17 +120,11 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
         z[0], z[1] = zn0, zn1
         # RK4 plant
         for st in range(4):
-            cst = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
             ast = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
             # the kinematics depend on the heading only: x and y stages are not needed
             ts = th + (dt * ast * kt[st - 1] if st > 0 else 0.0)
-            tt = t + cst * dt
-            e1 = 0.0
-            e2 = 0.0
-            for j in range(nsin):
-                e1 += amp[0, j] * math.sin(freq[0, j] * tt + phase[0, j])
-                e2 += amp[1, j] * math.sin(freq[1, j] * tt + phase[1, j])
-            vv = v + e1
+            vv = v + dist[kk, st, 0]
+            e2 = dist[kk, st, 1]
             kx[st], ky[st], kt[st] = vv * math.cos(ts), vv * math.sin(ts), w + e2
         x += dt * (kx[0] + 2 * kx[1] + 2 * kx[2] + kx[3]) / 6
         y += dt * (ky[0] + 2 * ky[1] + 2 * ky[2] + ky[3]) / 6

@@ -2,9 +2,9 @@
 
 Prints, after warm-up and with logging included:
 
-- steps per second of one Experiment 1 run (the proposed controller) on the compiled engine
-  (first-class component kernels, cached on disk: what ``etsmc run`` / ``reproduce`` use) and on
-  the specialised loop (what Monte Carlo chunks use);
+- steps per second of one Experiment 1 run (the proposed controller) through ``etsmc.engine.run``
+  on the compiled engine (what ``etsmc run`` / ``reproduce`` use; Monte Carlo chunks run the same
+  compiled loop), result arrays included;
 - the same for the hand-fused compiled loop of ``benchmarks/ceiling.py``, and the ratios;
 - robot-steps per second of a Monte Carlo batch on every core;
 - the wall time of ``etsmc reproduce`` (every experiment, figure and table) from a cold start,
@@ -47,8 +47,7 @@ def timed(fn, repeat: int) -> float:
 def single_run(repeat: int) -> dict:
     import etsmc
     from ceiling import fused
-    from etsmc.engine import run
-    from etsmc import compiled
+    from etsmc.engine import disturbance_table, run
     from etsmc.simulate import build_loop
 
     sc = etsmc.load_scenario("exp1_case1")
@@ -57,33 +56,20 @@ def single_run(repeat: int) -> dict:
     res = run(lp)
     t_engine = timed(lambda: run(lp), repeat)
 
-    loop_fn, _ = compiled.specialized()
-    ctrl, obs, trig, d, tab = lp.controller, lp.observer, lp.trigger, lp.disturbance, lp.tableau
-
-    def logs():
-        return ([np.full((n, m), np.nan) for m in (3, 3, 2, 2, 2, 2, 2)]
-                + [np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)])
-
-    def specialised():
-        loop_fn(n, lp.dt, lp.q0, lp.ref, d.offset, d.amp, d.freq, d.phase, tab.a, tab.b, tab.c,
-                ctrl.compute, ctrl.surface, lp.controller_p, lp.controller_x0, obs.estimate,
-                obs.commit, lp.observer_p, lp.observer_z0, trig.check, lp.trigger_p,
-                lp.trigger_w0, 100.0, 0, np.zeros(n, dtype=np.bool_), *logs(), True)
-
-    t_spec = timed(specialised, repeat)
-
     o, c, s = sc.observer, sc.controller, sc.surface
     flogs = [np.zeros((n, m)) for m in (3, 3, 2, 2, 2, 2, 2)]
     args = (n, lp.dt, lp.q0, lp.ref, s.pack()[1:], s.lam, c.beta[0], c.beta[1], c.k, c.k_s,
             c.lambda_s, c.switching_width, np.array(o.kappa1), np.array(o.kappa2),
             np.array(o.mu1), np.array(o.r0), np.array(o.mu2), np.array(o.mu3),
-            np.array(o.epsilon), o.sat_k, o.sat_iota, lp.observer_z0[:8].copy(), d.amp, d.freq,
-            d.phase, *flogs)
-    t_ceiling = timed(lambda: fused(*args), repeat)
+            np.array(o.epsilon), o.sat_k, o.sat_iota, lp.observer_z0[:8].copy())
+
+    def ceiling():  # the disturbance table is part of the work, as in the engine's run()
+        fused(*args, disturbance_table(lp), *flogs)
+
+    t_ceiling = timed(ceiling, repeat)
     agree = float(np.max(np.abs(flogs[1] - res.E)))
-    return {"steps": n, "engine": n / t_engine, "specialised": n / t_spec,
-            "ceiling": n / t_ceiling, "ceiling_max_abs_diff_E": agree,
-            "engine_ms": 1e3 * t_engine}
+    return {"steps": n, "engine": n / t_engine, "ceiling": n / t_ceiling,
+            "ceiling_max_abs_diff_E": agree, "engine_ms": 1e3 * t_engine}
 
 
 def _chunk(args):
@@ -136,15 +122,12 @@ def main() -> None:
     print(f"etsmc benchmarks on {os.cpu_count()} cores, Python {sys.version.split()[0]}")
     s = single_run(5 if a.quick else 30)
     print(f"\none run, Experiment 1 Case 1, {s['steps']} steps, logging included:")
-    print(f"  compiled engine (first-class kernels, cached): {s['engine'] / 1e6:6.2f} M steps/s"
+    print(f"  compiled engine (etsmc.engine.run):         {s['engine'] / 1e6:6.2f} M steps/s"
           f"  ({s['engine_ms']:.2f} ms per 60 s run)  target >= 3 M: {verdict(s['engine'] >= 3e6)}")
-    print(f"  specialised engine (engine='specialized', MC):  {s['specialised'] / 1e6:6.2f} M steps/s"
-          f"  target >= 3 M: {verdict(s['specialised'] >= 3e6)}")
-    print(f"  hand-fused ceiling (benchmarks/ceiling.py):     {s['ceiling'] / 1e6:6.2f} M steps/s"
+    print(f"  hand-fused ceiling (benchmarks/ceiling.py): {s['ceiling'] / 1e6:6.2f} M steps/s"
           f"  (max |E - E_engine| = {s['ceiling_max_abs_diff_E']:.1e})")
-    for key in ("engine", "specialised"):
-        r = s["ceiling"] / s[key]
-        print(f"  ceiling / {key:12s} = {r:4.2f}x  target <= 2x: {verdict(r <= 2.0)}")
+    r = s["ceiling"] / s["engine"]
+    print(f"  ceiling / engine = {r:4.2f}x  target <= 2x: {verdict(r <= 2.0)}")
     b = batch(250 if a.quick else 1000)
     print(f"\nbatch: {b['runs']} runs on {b['workers']} worker processes in {b['wall_s']:.2f} s: "
           f"{b['robot_steps_per_s'] / 1e6:.2f} M robot-steps/s  target >= 8 M: "

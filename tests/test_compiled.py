@@ -8,9 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from etsmc import compiled, load_scenario, shipped_scenarios, simulate
+from etsmc import load_scenario, shipped_scenarios, simulate
+from etsmc._kernel import JIT
 
-pytestmark = pytest.mark.skipif(not compiled.available(), reason="numba not available")
+pytestmark = pytest.mark.skipif(not JIT, reason="numba not available")
 
 
 def rel_close(a, b, rtol=1e-9):
@@ -23,12 +24,11 @@ def test_compiled_equals_reference(name):
     sc = load_scenario(name)
     sc = sc.replace(**{"simulation.duration": min(sc.simulation.duration, 10.0)})
     ref = simulate(sc, engine="reference")
-    for engine in ("compiled", "specialized"):
-        fast = simulate(sc, engine=engine)
-        assert ref.status == fast.status and len(ref.t) == len(fast.t)
-        for key in ("q", "E", "V", "s", "d", "d_hat"):
-            assert rel_close(getattr(ref, key), getattr(fast, key)), (engine, key)
-        assert np.array_equal(ref.event, fast.event)
+    fast = simulate(sc, engine="compiled")
+    assert ref.status == fast.status and len(ref.t) == len(fast.t)
+    for key in ("q", "E", "V", "s", "d", "d_hat"):
+        assert rel_close(getattr(ref, key), getattr(fast, key)), key
+    assert np.array_equal(ref.event, fast.event)
 
 
 def test_compiled_equals_pure_python():

@@ -1,15 +1,16 @@
 """Conformance of every registered controller, observer and trigger with its contract.
 
 Each component's kernels are called with the contract's argument types, checked for shapes,
-purity (inputs unchanged) and determinism, and compiled for the compiled engine's signature of
-their role; the compiled kernel must return what the plain Python function returns.
+purity (inputs unchanged but the state each role owns) and determinism; through the compiled
+engine's dispatch kernels (:mod:`etsmc.dispatch`, with the component's code) they must return what
+the plain Python function returns.
 """
 
 import numpy as np
 import pytest
 
-from etsmc import compiled
-from etsmc._kernel import python_function
+from etsmc import dispatch
+from etsmc._kernel import JIT, python_function
 from etsmc.config import Scenario
 from etsmc.controllers import CONTROLLERS
 from etsmc.observers import OBSERVERS
@@ -38,14 +39,19 @@ def flat(v) -> np.ndarray:
     return np.atleast_1d(np.asarray(v, dtype=float)).ravel()
 
 
-def roles_agree(role, fn, *args):
-    """The kernel compiled for its role returns what the plain Python function returns."""
-    if not compiled.available():
+def dispatch_agrees(dispatcher, table, fn, *args, state=None):
+    """The compiled dispatch kernel at ``fn``'s code returns (and leaves in ``state``, the array
+    the kernel updates in place) what the plain Python function does."""
+    if not JIT:
         pytest.skip("numba not available")
+    code = table.index(fn)
+    copies = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
     want = flat(python_function(fn)(*args))
-    got = flat(compiled.typed(fn, role)(*args))
+    got = flat(dispatcher(code, *copies))
     assert want.shape == got.shape
     assert np.allclose(want, got, rtol=1e-12, atol=1e-14, equal_nan=True)
+    if state is not None:
+        assert np.allclose(args[state], copies[state], rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("name", sorted(CONTROLLERS))
@@ -53,19 +59,22 @@ def test_controller_contract(name):
     ctrl = CONTROLLERS[name]()
     p = ctrl.pack(SURF)
     assert p.dtype == np.float64 and p.ndim == 1
-    x = ctrl.initial_state(SURF, np.array(E), REF)
-    assert x.dtype == np.float64 and x.ndim == 1
-    unchanged = frozen(p, x, REF)
+    x0 = ctrl.initial_state(SURF, np.array(E), REF)
+    assert x0.dtype == np.float64 and x0.ndim == 1
+    x = x0.copy()
+    unchanged = frozen(p, REF)
     V, s_c, x1 = ctrl.compute(p, x, 1.0, 0.01, E, REF, D_HAT)
+    assert x1 is x  # the state is updated in place
     s = ctrl.surface(p, x1, E, REF)
-    assert pair(V) and pair(s) and x1.shape == x.shape
+    assert pair(V) and pair(s) and x1.shape == x0.shape
     assert np.allclose(s_c, s, rtol=1e-14, atol=0)  # compute reports the same sliding variable
     assert np.all(np.isfinite(V)) and np.all(np.isfinite(s))
     assert unchanged()
-    V2, _, _ = ctrl.compute(p, x, 1.0, 0.01, E, REF, D_HAT)
-    assert V == V2  # deterministic
-    roles_agree(0, ctrl.compute, p, x, 1.0, 0.01, E, REF, D_HAT)
-    roles_agree(1, ctrl.surface, p, x1, E, REF)
+    V2, _, x2 = ctrl.compute(p, x0.copy(), 1.0, 0.01, E, REF, D_HAT)
+    assert V == V2 and np.array_equal(x1, x2)  # deterministic
+    dispatch_agrees(dispatch.controller_compute, dispatch.COMPUTE, ctrl.compute, p, x0.copy(),
+                    1.0, 0.01, E, REF, D_HAT, state=1)
+    dispatch_agrees(dispatch.controller_surface, dispatch.SURFACE, ctrl.surface, p, x1, E, REF)
 
 
 @pytest.mark.parametrize("name", sorted(OBSERVERS))
@@ -92,16 +101,10 @@ def test_observer_contract(name):
     # The command enters linearly: two commits differ by dt times the input term.
     unit = commit((1.0, 0.0)) - commit((0.0, 0.0))
     assert np.allclose(commit((1.7, 0.6)) - z1, unit, rtol=1e-9, atol=1e-15)
-    if compiled.available():
-        out_py, out_nb = np.zeros_like(z), np.zeros_like(z)
-        want = python_function(obs.estimate)(p, z, 0.5, E, REF, 0.01, out_py)
-        got = compiled.typed(obs.estimate, 2)(p, z, 0.5, E, REF, 0.01, out_nb)
-        assert np.allclose(flat(want), flat(got), equal_nan=True, rtol=1e-12)
-        assert np.allclose(out_py, out_nb, rtol=1e-12, atol=1e-14)
-        b_py, b_nb = z_pre.copy(), z_pre.copy()
-        python_function(obs.commit)(p, b_py, (0.7, 0.6), 0.01)
-        compiled.typed(obs.commit, 3)(p, b_nb, (0.7, 0.6), 0.01)
-        assert np.allclose(b_py, b_nb, rtol=1e-12, atol=1e-14)
+    dispatch_agrees(dispatch.observer_estimate, dispatch.ESTIMATE, obs.estimate, p, z, 0.5, E,
+                    REF, 0.01, np.zeros_like(z), state=6)
+    dispatch_agrees(dispatch.observer_commit, dispatch.COMMIT, obs.commit, p, z_pre.copy(),
+                    (0.7, 0.6), 0.01, state=1)
 
 
 @pytest.mark.parametrize("name", sorted(TRIGGERS))
@@ -109,11 +112,23 @@ def test_trigger_contract(name):
     trig = TRIGGERS[name]()
     p, w = trig.pack(0.01, SURF), trig.initial_state()
     assert p.dtype == np.float64 and w.dtype == np.float64
-    unchanged = frozen(p, w)
-    event, w1 = trig.check(p, w, 0.1, E, (0.0, 0.0), E, (0.0, 0.0), REF)
+    unchanged = frozen(p)
+    event, w1 = trig.check(p, w.copy(), 0.1, E, (0.0, 0.0), E, (0.0, 0.0), REF)
     assert isinstance(bool(event), bool) and w1.shape == w.shape
     assert unchanged()
-    roles_agree(4, trig.check, p, w, 0.1, E, (0.0, 0.0), E, (0.0, 0.0), REF)
+    dispatch_agrees(dispatch.trigger_check, dispatch.CHECK, trig.check, p, w.copy(), 0.1, E,
+                    (0.0, 0.0), E, (0.0, 0.0), REF, state=1)
+
+
+def test_every_kernel_has_its_own_code():
+    """Each dispatch table lists distinct kernels, and every registered component's kernels are
+    in the tables (the engine can run every combination)."""
+    for table in dispatch.ROLES.values():
+        assert len(set(map(id, table))) == len(table)
+    for c in CONTROLLERS.values():
+        for o in OBSERVERS.values():
+            for t in TRIGGERS.values():
+                assert len(dispatch.codes(c, o, t)) == 5
 
 
 def test_every_registered_kind_is_a_scenario_choice():

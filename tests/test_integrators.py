@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 
 from etsmc.integrators import EULER, RK4, rk_step
 from etsmc.plant import kinematics
-from etsmc.signals import Signal
+from etsmc.signals import Signal, sample_stages
 
 DIST = Signal.from_channels([(0.1, [(0.3, 1.3, 0.2)]), (0.05, [(0.4, 0.7, 0.0)])])
 V = (0.8, 0.5)
@@ -24,9 +24,11 @@ def exact():
 def integrate(tab, n):
     dt = T / n
     q = tuple(Q0)
+    d = sample_stages(dt, tab.c, DIST.offset, DIST.amp, DIST.freq, DIST.phase,
+                      np.empty((n, len(tab.c), 2)))
+    scratch = np.empty((len(tab.b), 3))
     for k in range(n):
-        q = rk_step(q, V, k * dt, dt, tab.a, tab.b, tab.c, DIST.offset, DIST.amp, DIST.freq,
-                    DIST.phase)
+        q = rk_step(q, V, dt, tab.a, tab.b, d, k, scratch)
     return np.array(q)
 
 
@@ -37,3 +39,17 @@ def test_convergence_order(tab):
     errs = [np.linalg.norm(integrate(tab, n) - ref) for n in ns]
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert orders[-1] == pytest.approx(tab.order, abs=0.15)
+
+
+@pytest.mark.parametrize("tab", [EULER, RK4], ids=lambda t: t.name)
+def test_stage_samples_match_direct_evaluation(tab):
+    """The rotation recurrence of sample_stages equals sin() at every stage time to 1e-13 of the
+    amplitude (phases up to 200 rad, where the time grid's own rounding is of that order)."""
+    dt, n = 0.01, 3001
+    sig = Signal.from_channels([(0.1, [(0.3, 1.3, 0.2), (2.0, 7.1, -1.0)]),
+                                (-0.05, [(0.4, 0.7, 0.0)])])
+    d = sample_stages(dt, tab.c, sig.offset, sig.amp, sig.freq, sig.phase,
+                      np.empty((n, len(tab.c), 2)))
+    t = np.arange(n)[:, None] * dt + tab.c[None, :] * dt
+    want = sig.values(t.ravel()).reshape(n, len(tab.c), 2)
+    assert np.max(np.abs(d - want)) < 1e-13 * np.sum(np.abs(sig.amp))

@@ -9,8 +9,11 @@ Rules for a kernel:
 
 - arguments and return values are floats, ints, bools, ``float64`` arrays or tuples of those;
 - it calls only other kernels and functions of :mod:`math` / :mod:`numpy` that numba supports;
-- it never mutates its inputs: a new state is returned, or written into an output buffer that
-  the caller passes for that purpose (the observers' ``z_next``, the integrator's scratch).
+- it allocates no array: a component's state is an array that the engine owns and the kernel
+  updates in place (controller ``x``, trigger ``w``), and anything else it computes goes into a
+  buffer passed for that purpose (the observers' ``z_next``, the integrator's scratch); no other
+  input is ever mutated. The engine loop, which inlines every kernel, is then compiled without
+  reference counting (see :func:`kernel`).
 
 With numba installed, ``@kernel`` returns ``numba.njit(cache=True)(fn)`` (compiled lazily on
 first call, cached on disk); the plain Python function stays available as ``.py_func``. Setting
@@ -38,19 +41,25 @@ JIT = numba is not None and os.environ.get("ETSMC_JIT", "1") != "0" and \
 """True when kernels are compiled."""
 
 
-def kernel(fn: F | None = None, *, inline: bool = True):
+def kernel(fn: F | None = None, *, inline: bool = True, refcount: bool = True):
     """Register ``fn`` as a per-step kernel; compile it lazily when :data:`JIT` is set.
 
-    Kernels are inlined into their compiled callers (numba does not inline across separately
-    compiled functions otherwise, and the call overhead of the many small kernels dominated the
-    step time). ``inline=False`` is for loops that receive other kernels as arguments
-    (:func:`etsmc.engine.run_loop`), which numba cannot inline.
+    By default a kernel is inlined into its compiled callers (at numba's IR level: numba does not
+    inline across separately compiled functions otherwise). That matters for kernels that take
+    arrays: inlined into the engine loop, which is compiled without reference counting
+    (``refcount=False``, numba's ``_nrt=False``), their array arguments and views cost nothing,
+    whereas each one otherwise costs two atomic count updates (about 40 % of the step time
+    before). ``inline=False`` is for the loops themselves (:func:`etsmc.engine.run_loop`, the
+    Monte Carlo batch) and for the scalar functions of :mod:`etsmc.functions` (floats and tuples
+    only): a call to those costs a few nanoseconds, and not inlining them at each of their dozens
+    of call sites cut the engine's compilation from 19 s to 5 s at the same speed. A function
+    compiled with ``refcount=False`` must allocate nothing, nor may the kernels it inlines.
     """
     def wrap(f):
         KERNELS.append(f)
         if JIT:
             return numba.njit(cache=True, error_model="numpy",
-                              inline="always" if inline else "never")(f)
+                              inline="always" if inline else "never", _nrt=refcount)(f)
         return f
 
     return wrap(fn) if fn is not None else wrap

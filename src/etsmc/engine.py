@@ -17,9 +17,12 @@ Order of operations at each instant ``t_k = k dt`` (``k = 0 .. N``):
    ``commit``).
 
 The engine never names a controller: it sees only the kernels of the contracts in
-``etsmc.controllers.base``, ``etsmc.observers.base`` and ``etsmc.triggers``. The loop itself,
-:func:`run_loop`, is written once on plain arrays; the reference engine runs it in Python and
-the compiled engine (:mod:`etsmc.compiled`) compiles the very same function.
+``etsmc.controllers.base``, ``etsmc.observers.base`` and ``etsmc.triggers``, reached by their
+codes through :mod:`etsmc.dispatch`. The loop itself, :func:`run_loop`, is written once on plain
+arrays; the reference engine runs it in Python and the compiled engine is the very same function
+compiled by numba once for every combination (cached on disk, every kernel inlined, no reference
+counting). The disturbance is sampled at every stage time before the loop starts
+(:func:`etsmc.signals.sample_stages`), as the reference is.
 
 Channel model (deviation D14): the sensor does not learn that a packet was lost, so the trigger's
 "last sent" values are updated on every transmission attempt; a lost packet never reaches the
@@ -33,10 +36,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from etsmc._kernel import kernel, python_function
-from etsmc.integrators import Tableau, rk_step_d0
+from etsmc.dispatch import (
+    codes, controller_compute, controller_surface, observer_commit, observer_estimate,
+    trigger_check,
+)
+from etsmc.integrators import Tableau, rk_step
 from etsmc.plant import posture_error
 from etsmc.result import STATUS_DIVERGED, STATUS_OK, STATUS_SINGULAR, Result
-from etsmc.signals import Signal, disturbance_value
+from etsmc.signals import Signal, sample_stages
 
 CODE_OK, CODE_NONFINITE, CODE_BOUND, CODE_SINGULAR = 0, 1, 2, 3
 
@@ -65,36 +72,43 @@ class Loop:
     lost: np.ndarray | None = None  # (n_steps + 1,) bool: packet of step k lost if sent
 
 
-@kernel(inline=False)
-def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
-             c_compute, c_surface, pc, x0, o_estimate, o_commit, po, z0, t_check, pt, w0,
-             max_error, delay, lost, q_log, E_log, V_log, s_log, d_log, dh_log, r_log, ev_log,
-             lost_log, log_surface):
+@kernel(inline=False, refcount=False)
+def run_loop(n, dt, q0, ref, dist, ta, tb, codes, pc, x, po, z, z_next, pt, w, max_error, delay,
+             lost, pend, pend_flag, k_scratch, q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
+             ev_log, lost_log, log_surface):
     """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays
     (``s_log`` only when ``log_surface``: Monte Carlo runs do not need it).
 
+    ``dist[k, i]`` is the disturbance at the stage time ``t_k + c_i dt`` of the tableau
+    ``(ta, tb, c)`` (:func:`etsmc.signals.sample_stages`); ``codes`` holds the five kernel codes
+    of :func:`etsmc.dispatch.codes` (controller, observer and trigger kernels).
+
+    The loop allocates nothing: the states ``x`` (controller), ``z`` (observer) and ``w``
+    (trigger) hold their initial values and are updated in place, and the work arrays come from
+    the caller (:func:`work_arrays`): ``z_next`` like ``z``, ``pend`` ``(n + delay + 1, 2)`` and
+    ``pend_flag`` ``(n + delay + 1,)`` for delayed commands (``pend_flag`` all false),
+    ``k_scratch`` ``(stages, 3)``. This is what lets it be compiled without numba's reference
+    counting (``refcount=False`` of :func:`etsmc._kernel.kernel`), which made it about 1.7x
+    faster.
+
     Returns ``(code, last)``: a ``CODE_*`` status and the number of instants logged.
     """
+    cc, cs, oe, oc, tc = codes[0], codes[1], codes[2], codes[3], codes[4]
     q = (q0[0], q0[1], q0[2])
-    x, w = x0, w0
-    z = z0.copy()
-    z_next = np.empty_like(z0)
     V = (0.0, 0.0)
     s = (0.0, 0.0)
-    pend = np.zeros((n + delay + 1, 2))
-    pend_flag = np.zeros(n + delay + 1, dtype=np.bool_)
     E_sent = (0.0, 0.0, 0.0)
     d_sent = (0.0, 0.0)
     t_last = 0.0
-    k_scratch = np.empty((tb.shape[0], 3))
     for k in range(n):
         t = k * dt
-        r_k = ref[k]
+        # the reference row as a tuple: an array view would cost two atomic reference counts
+        r_k = (ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3], ref[k, 4], ref[k, 5], ref[k, 6])
         E = posture_error(q, r_k)
-        d_hat, r = o_estimate(po, z, t, E, r_k, dt, z_next)
+        d_hat, r = observer_estimate(oe, po, z, t, E, r_k, dt, z_next)
         event = True
         if k > 0:
-            event, w = t_check(pt, w, t, E, d_hat, E_sent, d_sent, r_k)
+            event, w = trigger_check(tc, pt, w, t, E, d_hat, E_sent, d_sent, r_k)
         if pend_flag[k]:
             V = (pend[k, 0], pend[k, 1])
         singular = False
@@ -105,7 +119,7 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
             if lost[k]:
                 lost_log[k] = True
             else:
-                Vc, s, x = c_compute(pc, x, t, t - t_last, E, r_k, d_hat)
+                Vc, s, x = controller_compute(cc, pc, x, t, t - t_last, E, r_k, d_hat)
                 fresh_s = True
                 t_last = t
                 singular = not (np.isfinite(Vc[0]) and np.isfinite(Vc[1]))
@@ -115,13 +129,13 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
                     pend[k + delay, 0] = Vc[0]
                     pend[k + delay, 1] = Vc[1]
                     pend_flag[k + delay] = True
-        d = disturbance_value(t, d_off, d_amp, d_freq, d_phase)
+        d = (dist[k, 0, 0], dist[k, 0, 1])
         for i in range(3):
             q_log[k, i] = q[i]
             E_log[k, i] = E[i]
         if log_surface:
             if not fresh_s:  # between events: the sliding variable at the current measurement
-                s = c_surface(pc, x, E, r_k)
+                s = controller_surface(cs, pc, x, E, r_k)
             s_log[k, 0] = s[0]
             s_log[k, 1] = s[1]
         for i in range(2):
@@ -141,48 +155,49 @@ def run_loop(n, dt, q0, ref, d_off, d_amp, d_freq, d_phase, ta, tb, tc,
             return CODE_BOUND, k + 1
         if k == n - 1:
             break
-        q = rk_step_d0(q, V, t, dt, ta, tb, tc, d_off, d_amp, d_freq, d_phase, d, k_scratch)
-        o_commit(po, z_next, V, dt)
+        q = rk_step(q, V, dt, ta, tb, dist, k, k_scratch)
+        observer_commit(oc, po, z_next, V, dt)
         z, z_next = z_next, z  # two buffers, swapped: no state is allocated per step
     return CODE_OK, n
 
 
+def work_arrays(n: int, delay: int, z0: np.ndarray, stages: int) -> tuple:
+    """``(z_next, pend, pend_flag, k_scratch)`` for :func:`run_loop` over ``n`` instants."""
+    return (np.empty_like(z0), np.zeros((n + delay + 1, 2)),
+            np.zeros(n + delay + 1, dtype=np.bool_), np.empty((stages, 3)))
+
+
+def disturbance_table(loop: Loop) -> np.ndarray:
+    """The disturbance at every stage time of the loop's grid, shape ``(n_steps + 1, stages, 2)``."""
+    d, tab = loop.disturbance, loop.tableau
+    return sample_stages(loop.dt, tab.c, d.offset, d.amp, d.freq, d.phase,
+                         np.empty((loop.n_steps + 1, len(tab.c), 2)))
+
+
 def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
-    """Run the loop with the ``"compiled"`` engine (default: one cached compilation for every
-    combination, :mod:`etsmc.compiled`), the ``"specialized"`` engine (compiled per combination
-    and process, faster per step, slower to start) or the ``"reference"`` engine (the same loop
-    as a Python function, calling the Python functions of the component kernels; with
+    """Run the loop with the ``"compiled"`` engine (default: :func:`run_loop` compiled once by
+    numba for every combination, cached on disk; the reference engine when numba is absent or
+    disabled) or the ``"reference"`` engine (the same loop as a Python function; with
     ``ETSMC_JIT=0`` nothing at all is compiled)."""
+    if engine not in ("compiled", "reference"):
+        raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
     n = loop.n_steps + 1
     logs = {name: np.full((n, m), np.nan) for name, m in
             (("q", 3), ("E", 3), ("V", 2), ("s", 2), ("d", 2), ("d_hat", 2), ("r", 2))}
     event_log = np.zeros(n, dtype=np.bool_)
     lost_log = np.zeros(n, dtype=np.bool_)
     lost = loop.lost if loop.lost is not None else np.zeros(n, dtype=np.bool_)
-    ctrl, obs, trig = loop.controller, loop.observer, loop.trigger
-    kernels = (ctrl.compute, ctrl.surface, obs.estimate, obs.commit, trig.check)
-    fn = python_function(run_loop)
-    if engine == "reference":
-        kernels = tuple(python_function(k) for k in kernels)
-    elif engine in ("compiled", "specialized"):
-        from etsmc import compiled
-
-        if compiled.available() and engine == "compiled":
-            fn = compiled.loop()
-            kernels = compiled.typed_kernels(*kernels)
-        elif compiled.available():
-            fn = compiled.specialized()[0]
-    else:
-        raise ValueError(f"engine must be 'compiled', 'specialized' or 'reference', got {engine!r}")
-    c_compute, c_surface, o_estimate, o_commit, t_check = kernels
-    dist, tab = loop.disturbance, loop.tableau
-    code, last = fn(n, loop.dt, loop.q0.astype(np.float64), loop.ref, dist.offset, dist.amp,
-                    dist.freq, dist.phase, tab.a, tab.b, tab.c, c_compute, c_surface,
-                    loop.controller_p, loop.controller_x0, o_estimate, o_commit, loop.observer_p,
-                    loop.observer_z0, t_check, loop.trigger_p, loop.trigger_w0,
-                    float(loop.max_error), int(loop.delay), lost, logs["q"], logs["E"],
-                    logs["V"], logs["s"], logs["d"], logs["d_hat"], logs["r"], event_log,
-                    lost_log, True)
+    ctrl = loop.controller
+    kinds = np.array(codes(ctrl, loop.observer, loop.trigger), dtype=np.int64)
+    fn = run_loop if engine == "compiled" else python_function(run_loop)
+    z = loop.observer_z0.copy()
+    work = work_arrays(n, int(loop.delay), z, len(loop.tableau.b))
+    code, last = fn(n, loop.dt, loop.q0.astype(np.float64), loop.ref, disturbance_table(loop),
+                    loop.tableau.a, loop.tableau.b, kinds, loop.controller_p,
+                    loop.controller_x0.copy(), loop.observer_p, z, work[0], loop.trigger_p,
+                    loop.trigger_w0.copy(), float(loop.max_error), int(loop.delay), lost,
+                    work[1], work[2], work[3], logs["q"], logs["E"], logs["V"], logs["s"],
+                    logs["d"], logs["d_hat"], logs["r"], event_log, lost_log, True)
     t_fail = (last - 1) * loop.dt
     status, message = {
         CODE_OK: (STATUS_OK, ""),

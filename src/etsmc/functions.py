@@ -6,9 +6,11 @@ in its corrected form (``docs/reproduction.md``, deviation D1).
 The exponent ``gamma`` of ``f_3`` is fixed at 2/3 as in the article: the closed forms (2.11) of
 ``alpha_1``, ``alpha_2`` and the exponent ``-1/3`` of (3.5) are only valid for that value.
 
-All piecewise functions take a coefficient array ``c = psi_coefficients(xi, alpha3)``,
-``c = [xi, alpha_1, alpha_2, alpha_3, alpha_4, alpha_5]`` (shape ``(6,)``), so that they can be
-called from compiled code without Python objects.
+All piecewise functions take the coefficients ``c = [xi, alpha_1, alpha_2, alpha_3, alpha_4,
+alpha_5]`` as an array of shape ``(6,)`` (:func:`psi_coefficients`) or a 6-tuple of floats (what
+compiled callers pass, :func:`etsmc.surface.coefficients`), so that they can be called from
+compiled code without Python objects. They are scalar functions, compiled once and called rather
+than inlined (``inline=False``, see :func:`etsmc._kernel.kernel`).
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ def psi_coefficients(xi: float, alpha3: float) -> np.ndarray:
     return np.array([xi, *alpha_coefficients(xi, alpha3)], dtype=np.float64)
 
 
-@kernel
+@kernel(inline=False)
 def f(x: float, c: np.ndarray) -> float:
     """Piecewise magnitude ``f(x) >= 0``, Eqs. (2.6)-(2.9)."""
     xi, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
@@ -69,7 +71,7 @@ def f(x: float, c: np.ndarray) -> float:
     return a3 * ax**GAMMA  # (2.9)
 
 
-@kernel
+@kernel(inline=False)
 def psi(x: float, c: np.ndarray) -> float:
     """``Psi(x) = sign(x) f(x)``, Eq. (2.5)."""
     if x > 0.0:
@@ -79,7 +81,7 @@ def psi(x: float, c: np.ndarray) -> float:
     return 0.0
 
 
-@kernel
+@kernel(inline=False)
 def pi_(x: float, c: np.ndarray) -> float:
     """``Pi(x) = dPsi/dx = f'(|x|)``, Eq. (3.5) (= (A.2)); an even function."""
     xi, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
@@ -91,7 +93,7 @@ def pi_(x: float, c: np.ndarray) -> float:
     return GAMMA * a3 * ax ** (GAMMA - 1.0)
 
 
-@kernel
+@kernel(inline=False)
 def dpi(x: float, c: np.ndarray) -> float:
     """Derivative of ``Pi``, Eq. (A.4); zero at ``x = 0`` by the ``sign(y)`` factor."""
     xi, a1, a2, a3, a5 = c[0], c[1], c[2], c[3], c[5]
@@ -104,7 +106,7 @@ def dpi(x: float, c: np.ndarray) -> float:
     return sg * GAMMA * (GAMMA - 1.0) * a3 * ax ** (GAMMA - 2.0)
 
 
-@kernel
+@kernel(inline=False)
 def sign(x: float) -> float:
     """The signum function, with ``sign(0) = 0``."""
     if x > 0.0:
@@ -114,7 +116,7 @@ def sign(x: float) -> float:
     return 0.0
 
 
-@kernel
+@kernel(inline=False)
 def sat(x: float, k: float, iota: float) -> float:
     """Smooth saturation of Section 3.1 (after (3.6)), corrected form.
 
@@ -140,7 +142,7 @@ SWITCHING_CODES = {"sign": SWITCH_SIGN, "boundary_layer": SWITCH_BOUNDARY_LAYER,
 """Switching functions for the ``sign(s)`` of (3.29) and (3.42) (deviation D2)."""
 
 
-@kernel
+@kernel(inline=False)
 def switch(x: float, code: int, width: float) -> float:
     """Switching function replacing ``sign`` in (3.29) / (3.42).
 
@@ -156,13 +158,13 @@ def switch(x: float, code: int, width: float) -> float:
     return math.tanh(x / width)
 
 
-@kernel
+@kernel(inline=False)
 def sig(x: float, p: float) -> float:
     """``sig(x)^p = |x|^p sign(x)``."""
     return sign(x) * abs(x) ** p
 
 
-@kernel
+@kernel(inline=False)
 def wrap_angle(x: float) -> float:
     """Wrap an angle to ``(-pi, pi]``."""
     y = (x + math.pi) % (2.0 * math.pi)  # in [0, 2 pi)

@@ -27,13 +27,15 @@ from pathlib import Path
 
 import numpy as np
 
-from etsmc import compiled
 from etsmc._kernel import kernel
 from etsmc.config import Scenario, format_validation_error
+from etsmc.dispatch import codes
+from etsmc.engine import run_loop
 from etsmc.metrics import (
     energy_k, iae_k, max_steady_k, peak_k, settling_time_k,
 )
 from etsmc.result import write_text_atomic
+from etsmc.signals import sample_stages
 
 OUTCOMES = ("status", "success", "position_error", "heading_error", "settling_time_x",
             "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy", "events")
@@ -57,14 +59,15 @@ def _get(node, keys):
     return node
 
 
-def _set(node, keys, value):
-    for k in keys[:-1]:
-        node = node[int(k)] if isinstance(node, list) else node[k]
-    last = keys[-1]
-    if isinstance(node, list):
-        node[int(last)] = value
-    else:
-        node[last] = value
+def _with(node, keys, value):
+    """A copy of ``node`` with the item at ``keys`` replaced by ``value``; only the containers on
+    that path are copied (the rest is shared with ``node``, which is left unchanged)."""
+    if not keys:
+        return value
+    key = int(keys[0]) if isinstance(node, list) else keys[0]
+    out = list(node) if isinstance(node, list) else dict(node)
+    out[key] = _with(node[key], keys[1:], value)
+    return out
 
 
 def _listify(obj):
@@ -88,9 +91,10 @@ def input_columns(scenario: Scenario) -> list[str]:
 
 
 def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, list[float]]:
-    """The scenario dictionary of run ``run`` and its sampled input values."""
+    """The scenario dictionary of run ``run`` and its sampled input values (``base``, the
+    scenario's plain data, is not modified)."""
     rng = np.random.default_rng([seed, run])
-    data = _listify(base)
+    data = base
     values: list[float] = []
     for v in scenario.montecarlo.vary:
         keys = v.key.split(".")
@@ -99,7 +103,7 @@ def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, l
             r = v.radius * math.sqrt(rng.random())
             phi = 2.0 * math.pi * rng.random()
             pose = [x0 + r * math.cos(phi), y0 + r * math.sin(phi), rng.uniform(v.low, v.high)]
-            _set(data, keys, pose)
+            data = _with(data, keys, pose)
             values += pose
             continue
         if v.dist == "uniform":
@@ -111,7 +115,7 @@ def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, l
         nominal = _get(base, keys)
         value = draw if v.mode == "set" else (nominal * draw if v.mode == "scale"
                                               else nominal + draw)
-        _set(data, keys, float(value))
+        data = _with(data, keys, float(value))
         values.append(float(value))
     return data, values
 
@@ -147,15 +151,21 @@ def check_variations(scenario: Scenario, source: str = "scenario") -> None:
 # --------------------------------------------------------------------------- compiled batch
 
 @kernel(inline=False)
-def batch_metrics(loop, n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc,
-                  c_compute, c_surface, pcs, x0s, o_estimate, o_commit, pos, z0s, t_check, pts,
-                  w0s, max_error, delay, losts, steady_start, settle_fraction, out):
-    """Run every row of the per-run arrays through ``loop`` (:func:`run_loop`); write outcomes to
-    ``out``.
+def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc, codes, pcs, x0s,
+                  pos, z0s, pts, w0s, max_error, delay, losts, steady_start, settle_fraction, out):
+    """Run every row of the per-run arrays through :func:`etsmc.engine.run_loop`; write outcomes
+    to ``out``.
 
-    ``out[r]`` follows :data:`OUTCOMES` (``success`` is filled by the caller). The logs are
-    allocated once and reused, so memory does not grow with the number of runs.
+    ``out[r]`` follows :data:`OUTCOMES` (``success`` is filled by the caller). The logs and the
+    disturbance table are allocated once and reused, so memory does not grow with the number of
+    runs.
     """
+    dist = np.empty((n, tc.shape[0], 2))
+    x, z, w = np.empty_like(x0s[0]), np.empty_like(z0s[0]), np.empty_like(w0s[0])
+    z_next = np.empty_like(z)
+    pend = np.zeros((n + delay + 1, 2))
+    pend_flag = np.zeros(n + delay + 1, dtype=np.bool_)
+    k_scratch = np.empty((tb.shape[0], 3))
     q_log = np.empty((n, 3))
     E_log = np.empty((n, 3))
     V_log = np.empty((n, 2))
@@ -169,11 +179,15 @@ def batch_metrics(loop, n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, 
     for r in range(q0s.shape[0]):
         ev_log[:] = False
         lost_log[:] = False
-        code, last = loop(n, dt, q0s[r], ref, d_offs[r], d_amps[r], d_freqs[r], d_phases[r],
-                              ta, tb, tc, c_compute, c_surface, pcs[r], x0s[r], o_estimate,
-                              o_commit, pos[r], z0s[r], t_check, pts[r], w0s[r], max_error,
-                              delay, losts[r], q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
-                              ev_log, lost_log, False)
+        sample_stages(dt, tc, d_offs[r], d_amps[r], d_freqs[r], d_phases[r], dist)
+        x[:] = x0s[r]
+        z[:] = z0s[r]
+        w[:] = w0s[r]
+        pend_flag[:] = False
+        code, last = run_loop(n, dt, q0s[r], ref, dist, ta, tb, codes, pcs[r], x, pos[r], z,
+                              z_next, pts[r], w, max_error, delay, losts[r], pend, pend_flag,
+                              k_scratch, q_log, E_log, V_log, s_log, d_log, dh_log, r_log, ev_log,
+                              lost_log, False)
         for k in range(last):
             pos_err[k] = math.sqrt(E_log[k, 0] ** 2 + E_log[k, 1] ** 2)
         ex = E_log[:last, 0]
@@ -217,14 +231,13 @@ def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list
         np.stack([getattr(lp.disturbance, name) for lp in loops]))
     n = loop0.n_steps + 1
     out = np.full((len(loops), len(OUTCOMES)), np.nan)
-    ctrl, obs, trig = loop0.controller, loop0.observer, loop0.trigger
     m = sc.metrics
-    loop_fn, batch = compiled.specialized()
-    batch(loop_fn, n, loop0.dt, loop0.ref, stack("q0"), dist("offset"), dist("amp"), dist("freq"),
-                  dist("phase"), loop0.tableau.a, loop0.tableau.b, loop0.tableau.c,
-                  ctrl.compute, ctrl.surface, stack("controller_p"), stack("controller_x0"),
-                  obs.estimate, obs.commit, stack("observer_p"), stack("observer_z0"),
-                  trig.check, stack("trigger_p"), stack("trigger_w0"), float(loop0.max_error),
+    kinds = np.array(codes(loop0.controller, loop0.observer, loop0.trigger), dtype=np.int64)
+    tab = loop0.tableau
+    batch_metrics(n, loop0.dt, loop0.ref, stack("q0"), dist("offset"), dist("amp"), dist("freq"),
+                  dist("phase"), tab.a, tab.b, tab.c, kinds, stack("controller_p"),
+                  stack("controller_x0"), stack("observer_p"), stack("observer_z0"),
+                  stack("trigger_p"), stack("trigger_w0"), float(loop0.max_error),
                   int(loop0.delay), np.stack([lp.lost for lp in loops]),
                   float(m.steady_start), float(m.settle_fraction), out)
     out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)

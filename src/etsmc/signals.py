@@ -40,6 +40,53 @@ def disturbance_value(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.nd
             channel_value(t, 1, offset, amp, freq, phase))
 
 
+ANCHOR = 64
+"""Steps between exact evaluations in :func:`sample_stages` (the rotation in between is exact
+up to rounding, about one unit in the last place per step)."""
+
+
+@kernel
+def sample_stages(dt: float, c: np.ndarray, offset: np.ndarray, amp: np.ndarray,
+                  freq: np.ndarray, phase: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """The signal at every stage time ``t_k + c_i dt`` of the grid ``t_k = k dt``:
+    ``out[k, i, ch]`` for ``k < out.shape[0]``, stage ``i`` of the tableau nodes ``c``.
+
+    Each sinusoid's phase ``freq t + phase`` is advanced from step to step by the rotation
+    ``(sin, cos)(a + w dt) = (sin a cos w dt + cos a sin w dt, cos a cos w dt - sin a sin w dt)``
+    and moved to each stage by the rotation through ``w c_i dt``: four multiplications per value
+    instead of a ``sin`` call, which was about 40 % of the cost of an RK4 step. Every
+    :data:`ANCHOR` steps the phase is evaluated exactly again, so rounding does not accumulate
+    beyond about ``ANCHOR`` units in the last place (tested against ``numpy.sin``).
+    """
+    n, s, m = out.shape[0], c.shape[0], offset.shape[0]
+    for k in range(n):
+        for i in range(s):
+            for ch in range(m):
+                out[k, i, ch] = offset[ch]
+    rot = np.empty((s, 2))
+    for ch in range(m):
+        for j in range(amp.shape[1]):
+            a, w = amp[ch, j], freq[ch, j]
+            if a == 0.0:
+                continue
+            cw, sw = math.cos(w * dt), math.sin(w * dt)
+            for i in range(s):  # a (cos, sin)(w c_i dt): moves the step's phase to stage i
+                rot[i, 0], rot[i, 1] = a * math.cos(w * c[i] * dt), a * math.sin(w * c[i] * dt)
+            sn, cs = 0.0, 1.0
+            left = 0
+            for k in range(n):
+                if left == 0:
+                    arg = w * (k * dt) + phase[ch, j]
+                    sn, cs = math.sin(arg), math.cos(arg)
+                    left = ANCHOR
+                else:
+                    sn, cs = sn * cw + cs * sw, cs * cw - sn * sw
+                left -= 1
+                for i in range(s):
+                    out[k, i, ch] += sn * rot[i, 0] + cs * rot[i, 1]
+    return out
+
+
 @dataclass(frozen=True)
 class Signal:
     """A multi-channel sum of constants and sinusoids (packed arrays, see module docstring)."""

@@ -67,8 +67,6 @@ def simulate(scenario: Scenario, engine: str = "compiled") -> Result:
     """Simulate ``scenario``; the result carries the full configuration.
 
     ``engine="compiled"`` (default; falls back to the reference engine when numba is absent or
-    disabled), ``"specialized"`` (compiled for this combination: faster per step, about 2 s to
-    compile once per process) or ``"reference"`` (the same loop and kernels, driven from
-    Python).
+    disabled) or ``"reference"`` (the same loop, run by Python).
     """
     return run(build_loop(scenario), config=scenario.model_dump(mode="json"), engine=engine)

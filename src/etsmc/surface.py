@@ -4,8 +4,10 @@
 ``s' = J(E) H(E) + B(E) V + P(E) + B(E) d`` with ``B = [[-1, b], [0, -1]]`` (``det B = 1``).
 
 Surface parameters are packed as ``[lambda, xi, alpha_1, ..., alpha_5]`` (shape ``(7,)``, see
-:meth:`SurfaceParams.pack`): ``sp[0]`` is ``lambda`` and ``sp[1:]`` the coefficient array of
-:mod:`etsmc.functions`. Vectors are tuples of floats.
+:meth:`SurfaceParams.pack`): ``sp[0]`` is ``lambda`` and ``sp[1:7]`` the coefficients of
+:mod:`etsmc.functions`. The kernels read only ``sp[:7]``, so a component passes its whole packed
+parameter array when the surface comes first in it (no slice: in compiled code every array view
+costs two atomic reference-count updates). Vectors are tuples of floats.
 """
 
 from __future__ import annotations
@@ -44,6 +46,12 @@ class SurfaceParams:
 
 
 @kernel
+def coefficients(sp: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """The coefficients ``(xi, alpha_1, ..., alpha_5)`` of ``Psi`` in a packed surface array."""
+    return sp[1], sp[2], sp[3], sp[4], sp[5], sp[6]
+
+
+@kernel
 def _s1(E, wr: float, lam: float, psi_y: float) -> float:
     """``s_1 = E_x - lambda omega_r Psi(E_y)``, Eq. (3.1), given ``Psi(E_y)``."""
     return E[0] - lam * wr * psi_y
@@ -66,13 +74,13 @@ def _g1(E, ref: np.ndarray, lam: float, psi_y: float, pi_y: float) -> float:
 @kernel
 def sliding_variable(E, wr: float, sp: np.ndarray) -> Vec2:
     """Sliding variable ``s``, Eq. (3.1)."""
-    return _s1(E, wr, sp[0], psi(E[1], sp[1:])), E[2]
+    return _s1(E, wr, sp[0], psi(E[1], coefficients(sp))), E[2]
 
 
 @kernel
 def coefficient_b(E, wr: float, sp: np.ndarray) -> float:
     """``b = E_y + lambda omega_r E_x Pi(E_y)``, Eq. (3.4); the (1,2) entry of ``B(E)``."""
-    return _b(E, wr, sp[0], pi_(E[1], sp[1:]))
+    return _b(E, wr, sp[0], pi_(E[1], coefficients(sp)))
 
 
 @kernel
@@ -81,15 +89,17 @@ def drift(E, ref: np.ndarray, sp: np.ndarray) -> Vec2:
 
     ``ref`` is one row of the sampled reference (:data:`etsmc.reference.REF_COLUMNS`).
     """
-    return _g1(E, ref, sp[0], psi(E[1], sp[1:]), pi_(E[1], sp[1:])), ref[4]
+    c = coefficients(sp)
+    return _g1(E, ref, sp[0], psi(E[1], c), pi_(E[1], c)), ref[4]
 
 
 @kernel
 def surface_terms(E, ref: np.ndarray, sp: np.ndarray):
     """``(s_1, s_2, b, g_1, g_2)``: :func:`sliding_variable`, :func:`coefficient_b` and
     :func:`drift` together, with ``Psi(E_y)`` and ``Pi(E_y)`` evaluated once."""
-    psi_y = psi(E[1], sp[1:])
-    pi_y = pi_(E[1], sp[1:])
+    c = coefficients(sp)
+    psi_y = psi(E[1], c)
+    pi_y = pi_(E[1], c)
     wr = ref[4]
     return (_s1(E, wr, sp[0], psi_y), E[2], _b(E, wr, sp[0], pi_y),
             _g1(E, ref, sp[0], psi_y, pi_y), wr)

@@ -2,7 +2,8 @@
 
 A controller maps a measurement to a command ``V = [v, omega]``. It holds only its gains; any
 memory (integrators, filters) is an explicit state vector ``x`` (1-D ``float64``, possibly empty)
-passed in and returned by the engine. Implementers provide:
+that the engine owns and ``compute`` updates in place (no kernel allocates, see
+:mod:`etsmc._kernel`). Implementers provide:
 
 ``pack(surface) -> p``
     The gains as one 1-D ``float64`` array; ``surface`` is the scenario's
@@ -10,13 +11,13 @@ passed in and returned by the engine. Implementers provide:
 ``initial_state(surface, E0, ref0) -> x0``
     The controller state at ``t = 0``.
 ``surface(p, x, E, ref) -> s``  (kernel, static)
-    The controller's sliding variable (shape ``(2,)``) at the current measurement, for logging.
-``compute(p, x, t, dt, E, ref, d_hat) -> (V, s, x_new)``  (kernel, static)
+    The controller's sliding variable (2-tuple) at the current measurement, for logging.
+``compute(p, x, t, dt, E, ref, d_hat) -> (V, s, x)``  (kernel, static)
     The command ``V`` (2-tuple), the sliding variable ``s`` at the sampled measurement (2-tuple,
     the value :func:`surface` would give, so that the engine need not compute it twice) and the
-    new state, from the time ``t`` (the sampling instant ``t_k`` under event
-    triggering), the error ``E`` (shape ``(3,)``), the reference row ``ref`` (shape ``(7,)``,
-    :data:`etsmc.reference.REF_COLUMNS`) and the disturbance estimate ``d_hat`` (shape ``(2,)``).
+    state ``x``, updated in place to its new value, from the time ``t`` (the sampling instant ``t_k`` under event
+    triggering), the error ``E`` (shape ``(3,)``), the reference row ``ref`` (7 values,
+    :data:`etsmc.reference.REF_COLUMNS`; a tuple in the engine) and the disturbance estimate ``d_hat`` (shape ``(2,)``).
     ``dt`` is the time since the previous call (0 at the first call, the engine step under
     every-step triggering); a controller with an integrator advances it over that interval with
     the value it held (forward Euler). A controller whose input matrix is singular returns a

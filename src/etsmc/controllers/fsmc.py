@@ -54,11 +54,10 @@ def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.n
     k1, k2, rho, code, width, exact, det_min = p[0], p[1], p[2], int(p[3]), p[4], p[5], p[6]
     Ex, Ey, Et = E[0], E[1], E[2]
     vr, wr = ref[3], ref[4]
-    xn = x.copy()
-    xn[0] = x[0] + dt * x[2]  # int sign(xi_1): the value held over the last interval
-    xn[1] = x[1] + dt * x[3]
+    i1 = x[0] + dt * x[2]  # int sign(xi_1): the value held over the last interval
+    i2 = x[1] + dt * x[3]
     xi1, xi2 = fsmc_xi(E, rho)
-    S1, S2 = xi1 + k1 * xn[0], xi2 + k1 * xn[1]
+    S1, S2 = xi1 + k1 * i1, xi2 + k1 * i2
     den = abs(Ex) + rho
     h21 = -rho * sign(Ex) * math.atan(Ey) / (den * den)  # (4.4)
     h22 = rho / (den * (1.0 + Ey * Ey))
@@ -83,10 +82,8 @@ def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.n
     else:
         v = (a22 * r1 - a12 * r2) / det - d_hat[0]
         w = (-a21 * r1 + a11 * r2) / det - d_hat[1]
-    xn[2] = sg1
-    xn[3] = sg2
-    xn[4] = w
-    return (v, w), (S1, S2), xn
+    x[0], x[1], x[2], x[3], x[4] = i1, i2, sg1, sg2, w  # the state, updated in place
+    return (v, w), (S1, S2), x
 
 
 @dataclass(frozen=True, config=STRICT)

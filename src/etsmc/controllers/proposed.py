@@ -34,7 +34,7 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
     and ``t = t_k``: it is then the event-triggered law (3.42) (with ``beta_1 = |E_x| + beta_3``
     when ``p[NP + 7] = 1``, see :class:`etsmc.controllers.proposed_et.ProposedETController`).
     """
-    sp = p[:NP]
+    sp = p  # the surface parameters head p (etsmc.surface reads sp[:NP] only)
     k, ks, lam_s = p[NP + 2], p[NP + 3], p[NP + 4]
     code, width = int(p[NP + 5]), p[NP + 6]
     s1, s2, b, g1, g2 = surface_terms(E, ref, sp)
@@ -49,7 +49,7 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
 @kernel
 def proposed_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     """Sliding variable of the proposed controller, Eq. (3.1)."""
-    return sliding_variable(E, ref[4], p[:NP])
+    return sliding_variable(E, ref[4], p)
 
 
 def pack_proposed(surface: SurfaceParams, beta, k, k_s, lambda_s, switching, width,

@@ -31,7 +31,9 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.functions import psi, sat, wrap_angle
 from etsmc.params import STRICT, NonNegative, Pair, Positive
-from etsmc.surface import SurfaceParams, apply_b, apply_b_inverse, sliding_variable, surface_terms
+from etsmc.surface import (
+    SurfaceParams, apply_b, apply_b_inverse, coefficients, sliding_variable, surface_terms,
+)
 
 UnitPair = tuple[Annotated[float, Field(gt=0.0, lt=1.0)], Annotated[float, Field(gt=0.0, lt=1.0)]]
 NP = 7  # length of the packed surface array at the head of p
@@ -41,8 +43,8 @@ NP = 7  # length of the packed surface array at the head of p
 def _observer_terms(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray):
     """Shared terms of (3.6): ``(phi_1, phi_2, r, Delta_hat, b, g)``, pairs but ``b``; ``g`` is
     ``J H + P`` of (3.3)."""
-    sp = p[:NP]
-    c = sp[1:]
+    sp = p  # the surface parameters head p (etsmc.surface reads sp[:NP] only)
+    c = coefficients(p)
     sat_k, sat_iota = p[NP + 14], p[NP + 15]
     s1, s2, b, g1, g2 = surface_terms(E, ref, sp)
     e1 = s1 - z[0]
@@ -75,7 +77,7 @@ def _rates_without_input(p: np.ndarray, z: np.ndarray, terms, c: np.ndarray):
 def adaptive_rate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V) -> np.ndarray:
     """Time derivative of the observer's state ``z[:8]`` (the continuous-time observer)."""
     terms = _observer_terms(p, z, E, ref)
-    s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, p[1:NP])
+    s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, coefficients(p))
     bv = apply_b(V, terms[4])
     out = np.empty(8)
     for i in range(2):
@@ -90,7 +92,7 @@ def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray
     ``out`` the forward-Euler step of (3.6), (3.22), (3.23) without its ``B(E) V`` term
     (``b`` in ``out[8]``)."""
     terms = _observer_terms(p, z, E, ref)
-    s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, p[1:NP])
+    s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, coefficients(p))
     for i in range(2):
         out[i] = z[i] + dt * s_hat[i]
         out[2 + i] = z[2 + i] + dt * integ[i]

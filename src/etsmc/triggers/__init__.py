@@ -1,9 +1,10 @@
 """Triggers: the rule that decides when the sensor side sends a new sample.
 
 Contract (same pattern as controllers and observers): a trigger holds only its parameters, packed
-by ``pack(dt, surface)``; its memory ``w`` (1-D ``float64``) starts at ``initial_state()``. The kernel
+by ``pack(dt, surface)``; its memory ``w`` (1-D ``float64``) starts at ``initial_state()`` and is
+owned by the engine; the kernel updates it in place and returns it:
 
-``check(p, w, t, E, d_hat, E_sent, d_sent, ref) -> (event, w_new)``
+``check(p, w, t, E, d_hat, E_sent, d_sent, ref) -> (event, w)``
 
 says whether a new sample is sent at time ``t`` given the current error ``E`` (3-tuple), the
 estimate ``d_hat`` (2-tuple), the last values sent and the reference row ``ref`` (the sensor side

@@ -14,14 +14,14 @@ from etsmc.params import STRICT, Positive
 @kernel
 def periodic_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent,
                    d_sent, ref: np.ndarray) -> tuple[bool, np.ndarray]:
-    """Event every ``p[0]`` steps; ``w[0]`` counts steps since the last event."""
+    """Event every ``p[0]`` steps; ``w[0]`` counts steps since the last event (updated in
+    place)."""
     count = w[0] + 1.0
-    out = w.copy()
     if count >= p[0]:
-        out[0] = 0.0
-        return True, out
-    out[0] = count
-    return False, out
+        w[0] = 0.0
+        return True, w
+    w[0] = count
+    return False, w
 
 
 @dataclass(frozen=True, config=STRICT)

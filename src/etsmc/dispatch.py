@@ -1,0 +1,111 @@
+"""Kernel codes: how the compiled engine reaches a component's kernels.
+
+Each role of the component contracts (controller ``compute`` / ``surface``, observer ``estimate`` /
+``commit``, trigger ``check``) has a tuple of the kernels that exist for it; a kernel's *code* is
+its index there. The dispatch kernels below take a code and call that kernel. Because every
+branch is an ordinary call of a kernel, numba inlines all of them into the engine loop, which is
+compiled once for every combination and cached on disk, and the loop runs as fast as one written
+for a single combination (the branches are on loop constants and cost nothing measurable).
+
+The ``if`` chains follow the order of the tuples; ``tests/test_dispatch.py`` checks every code
+against its kernel. A new component adds its kernels to the tuples and one branch per role.
+"""
+
+from __future__ import annotations
+
+from etsmc._kernel import kernel
+from etsmc.controllers.fc import fc_compute, fc_surface
+from etsmc.controllers.fsmc import fsmc_compute, fsmc_surface
+from etsmc.controllers.nath import nath_compute, nath_surface
+from etsmc.controllers.proposed import proposed_compute, proposed_surface
+from etsmc.observers.adaptive import adaptive_commit, adaptive_estimate
+from etsmc.observers.channels import channel_commit
+from etsmc.observers.do1 import do1_estimate
+from etsmc.observers.do2 import do2_estimate
+from etsmc.observers.null import null_commit, null_estimate
+from etsmc.triggers.article import article_check
+from etsmc.triggers.every_step import every_step_check
+from etsmc.triggers.nath import nath_check
+from etsmc.triggers.periodic import periodic_check
+
+COMPUTE = (proposed_compute, fsmc_compute, fc_compute, nath_compute)
+SURFACE = (proposed_surface, fsmc_surface, fc_surface, nath_surface)
+ESTIMATE = (adaptive_estimate, do1_estimate, do2_estimate, null_estimate)
+COMMIT = (adaptive_commit, channel_commit, null_commit)
+CHECK = (every_step_check, periodic_check, article_check, nath_check)
+ROLES = {"controller.compute": COMPUTE, "controller.surface": SURFACE,
+         "observer.estimate": ESTIMATE, "observer.commit": COMMIT, "trigger.check": CHECK}
+
+
+def codes(controller, observer, trigger):
+    """``(compute, surface, estimate, commit, check)`` codes of one combination's kernels."""
+    found = []
+    for role, fn in (("controller.compute", controller.compute),
+                     ("controller.surface", controller.surface),
+                     ("observer.estimate", observer.estimate),
+                     ("observer.commit", observer.commit), ("trigger.check", trigger.check)):
+        table = ROLES[role]
+        hits = [i for i, k in enumerate(table) if k is fn]
+        if not hits:
+            raise ValueError(f"{role} kernel {getattr(fn, '__name__', fn)!r} is not registered in "
+                             "etsmc.dispatch; add it there or use engine='reference'")
+        found.append(hits[0])
+    return tuple(found)
+
+
+@kernel
+def controller_compute(code, p, x, t, dt, E, ref, d_hat):
+    """The controller ``compute`` kernel of code ``code`` (see :data:`COMPUTE`)."""
+    if code == 0:
+        return proposed_compute(p, x, t, dt, E, ref, d_hat)
+    if code == 1:
+        return fsmc_compute(p, x, t, dt, E, ref, d_hat)
+    if code == 2:
+        return fc_compute(p, x, t, dt, E, ref, d_hat)
+    return nath_compute(p, x, t, dt, E, ref, d_hat)
+
+
+@kernel
+def controller_surface(code, p, x, E, ref):
+    """The controller ``surface`` kernel of code ``code`` (see :data:`SURFACE`)."""
+    if code == 0:
+        return proposed_surface(p, x, E, ref)
+    if code == 1:
+        return fsmc_surface(p, x, E, ref)
+    if code == 2:
+        return fc_surface(p, x, E, ref)
+    return nath_surface(p, x, E, ref)
+
+
+@kernel
+def observer_estimate(code, p, z, t, E, ref, dt, out):
+    """The observer ``estimate`` kernel of code ``code`` (see :data:`ESTIMATE`)."""
+    if code == 0:
+        return adaptive_estimate(p, z, t, E, ref, dt, out)
+    if code == 1:
+        return do1_estimate(p, z, t, E, ref, dt, out)
+    if code == 2:
+        return do2_estimate(p, z, t, E, ref, dt, out)
+    return null_estimate(p, z, t, E, ref, dt, out)
+
+
+@kernel
+def observer_commit(code, p, z_next, V, dt):
+    """The observer ``commit`` kernel of code ``code`` (see :data:`COMMIT`)."""
+    if code == 0:
+        return adaptive_commit(p, z_next, V, dt)
+    if code == 1:
+        return channel_commit(p, z_next, V, dt)
+    return null_commit(p, z_next, V, dt)
+
+
+@kernel
+def trigger_check(code, p, w, t, E, d_hat, E_sent, d_sent, ref):
+    """The trigger ``check`` kernel of code ``code`` (see :data:`CHECK`)."""
+    if code == 0:
+        return every_step_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
+    if code == 1:
+        return periodic_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
+    if code == 2:
+        return article_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
+    return nath_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
