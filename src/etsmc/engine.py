@@ -20,8 +20,8 @@ The engine never names a controller: it sees only the kernels of the contracts i
 ``etsmc.controllers.base``, ``etsmc.observers.base`` and ``etsmc.triggers``, reached by their
 codes through :mod:`etsmc.dispatch`. The loop itself, :func:`run_loop`, is written once on plain
 arrays; the reference engine runs it in Python and the compiled engine is the very same function
-compiled by numba once for every combination (cached on disk, every kernel inlined, no reference
-counting). The disturbance is sampled at every stage time before the loop starts
+compiled by numba once for every combination (cached on disk, every component kernel inlined,
+no reference counting). The disturbance is sampled at every stage time before the loop starts
 (:func:`etsmc.signals.sample_stages`), as the reference is.
 
 Channel model (deviation D14): the sensor does not learn that a packet was lost, so the trigger's
@@ -73,14 +73,15 @@ class Loop:
 
 
 @kernel(inline=False, refcount=False)
-def run_loop(n, dt, q0, ref, dist, ta, tb, codes, pc, x, po, z, z_next, pt, w, max_error, delay,
+def run_loop(n, dt, q0, ref, dist, ta, tb, kernel_codes, pc, x, po, z, z_next, pt, w, max_error, delay,
              lost, pend, pend_flag, k_scratch, q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
              ev_log, lost_log, log_surface):
     """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays
     (``s_log`` only when ``log_surface``: Monte Carlo runs do not need it).
 
     ``dist[k, i]`` is the disturbance at the stage time ``t_k + c_i dt`` of the tableau
-    ``(ta, tb, c)`` (:func:`etsmc.signals.sample_stages`); ``codes`` holds the five kernel codes
+    ``(ta, tb, c)`` (:func:`etsmc.signals.sample_stages`; ``dist[k, 0]`` is ``d(t_k)``, ``c_0 = 0``
+    for every explicit method); ``kernel_codes`` holds the five kernel codes
     of :func:`etsmc.dispatch.codes` (controller, observer and trigger kernels).
 
     The loop allocates nothing: the states ``x`` (controller), ``z`` (observer) and ``w``
@@ -93,7 +94,8 @@ def run_loop(n, dt, q0, ref, dist, ta, tb, codes, pc, x, po, z, z_next, pt, w, m
 
     Returns ``(code, last)``: a ``CODE_*`` status and the number of instants logged.
     """
-    cc, cs, oe, oc, tc = codes[0], codes[1], codes[2], codes[3], codes[4]
+    cc, cs, oe, oc, tc = (kernel_codes[0], kernel_codes[1], kernel_codes[2], kernel_codes[3],
+                          kernel_codes[4])
     q = (q0[0], q0[1], q0[2])
     V = (0.0, 0.0)
     s = (0.0, 0.0)
@@ -177,8 +179,8 @@ def disturbance_table(loop: Loop) -> np.ndarray:
 def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
     """Run the loop with the ``"compiled"`` engine (default: :func:`run_loop` compiled once by
     numba for every combination, cached on disk; the reference engine when numba is absent or
-    disabled) or the ``"reference"`` engine (the same loop as a Python function; with
-    ``ETSMC_JIT=0`` nothing at all is compiled)."""
+    disabled) or the ``"reference"`` engine (the same loop run by Python, calling the kernels
+    through :mod:`etsmc.dispatch`; with ``ETSMC_JIT=0`` nothing at all is compiled)."""
     if engine not in ("compiled", "reference"):
         raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
     n = loop.n_steps + 1

@@ -151,8 +151,9 @@ def check_variations(scenario: Scenario, source: str = "scenario") -> None:
 # --------------------------------------------------------------------------- compiled batch
 
 @kernel(inline=False)
-def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc, codes, pcs, x0s,
-                  pos, z0s, pts, w0s, max_error, delay, losts, steady_start, settle_fraction, out):
+def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc, kernel_codes,
+                  pcs, x0s, pos, z0s, pts, w0s, max_error, delay, losts, steady_start,
+                  settle_fraction, out):
     """Run every row of the per-run arrays through :func:`etsmc.engine.run_loop`; write outcomes
     to ``out``.
 
@@ -184,10 +185,10 @@ def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc
         z[:] = z0s[r]
         w[:] = w0s[r]
         pend_flag[:] = False
-        code, last = run_loop(n, dt, q0s[r], ref, dist, ta, tb, codes, pcs[r], x, pos[r], z,
-                              z_next, pts[r], w, max_error, delay, losts[r], pend, pend_flag,
-                              k_scratch, q_log, E_log, V_log, s_log, d_log, dh_log, r_log, ev_log,
-                              lost_log, False)
+        code, last = run_loop(n, dt, q0s[r], ref, dist, ta, tb, kernel_codes, pcs[r], x, pos[r],
+                              z, z_next, pts[r], w, max_error, delay, losts[r], pend, pend_flag,
+                              k_scratch, q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
+                              ev_log, lost_log, False)
         for k in range(last):
             pos_err[k] = math.sqrt(E_log[k, 0] ** 2 + E_log[k, 1] ** 2)
         ex = E_log[:last, 0]
