@@ -4,8 +4,9 @@ Everything of one Experiment 1 run (RK4 plant with the disturbance (4.7), postur
 adaptive observer (3.6)/(3.22)/(3.23), the controller (3.29) with a boundary layer, logging of
 the same arrays as the engine) written as one numba function on scalars, with no calls, no
 slices and no allocation in the loop. The disturbance comes, as in the engine, from the table of
-stage-time samples of :func:`etsmc.signals.sample_stages`, which the benchmark times with it. It is a benchmark reference only: the library never calls
-it, and ``benchmarks/run.py`` checks that it computes the same trajectory as the engine.
+stage-time samples of :func:`etsmc.signals.sample_stages`, which the benchmark times with it. It
+is a benchmark reference only: the library never calls it, and ``benchmarks/run.py`` checks that
+it computes the same trajectory as the engine.
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
         u2 = g2 + beta2 * w2 + k * s2 + sm * s2
         v = (u1 + b * u2) - dh1
         w = u2 - dh2
-        d1, d2 = dist[kk, 0, 0], dist[kk, 0, 1]
+        d1, d2 = dist[0, kk, 0], dist[1, kk, 0]
         q_log[kk, 0], q_log[kk, 1], q_log[kk, 2] = x, y, th
         E_log[kk, 0], E_log[kk, 1], E_log[kk, 2] = Ex, Ey, Et
         V_log[kk, 0], V_log[kk, 1] = v, w
@@ -123,8 +124,8 @@ def fused(n, dt, q0, ref, c, lam, beta1, beta2, k, ks, lam_s, width, kap1, kap2,
             ast = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
             # the kinematics depend on the heading only: x and y stages are not needed
             ts = th + (dt * ast * kt[st - 1] if st > 0 else 0.0)
-            vv = v + dist[kk, st, 0]
-            e2 = dist[kk, st, 1]
+            vv = v + dist[0, kk, st]
+            e2 = dist[1, kk, st]
             kx[st], ky[st], kt[st] = vv * math.cos(ts), vv * math.sin(ts), w + e2
         x += dt * (kx[0] + 2 * kx[1] + 2 * kx[2] + kx[3]) / 6
         y += dt * (ky[0] + 2 * ky[1] + 2 * ky[2] + ky[3]) / 6

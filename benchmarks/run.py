@@ -5,7 +5,9 @@ Prints, after warm-up and with logging included:
 - steps per second of one Experiment 1 run (the proposed controller) through ``etsmc.engine.run``
   on the compiled engine (what ``etsmc run`` / ``reproduce`` use; Monte Carlo chunks run the same
   compiled loop), result arrays included;
-- the same for the hand-fused compiled loop of ``benchmarks/ceiling.py``, and the ratios;
+- the same for the hand-fused compiled loop of ``benchmarks/ceiling.py``, and the ratio;
+- steps per second of every shipped scenario (each controller / observer / trigger combination
+  the article uses);
 - robot-steps per second of a Monte Carlo batch on every core;
 - the wall time of ``etsmc reproduce`` (every experiment, figure and table) from a cold start,
   i.e. with an empty numba cache (compilation included), and warm.
@@ -72,6 +74,22 @@ def single_run(repeat: int) -> dict:
             "ceiling_max_abs_diff_E": agree, "engine_ms": 1e3 * t_engine}
 
 
+def every_scenario(repeat: int) -> list[tuple[str, str, float]]:
+    """Steps per second of ``etsmc.engine.run`` on every shipped scenario (every combination the
+    article uses goes through the same compiled loop)."""
+    import etsmc
+    from etsmc.engine import run
+    from etsmc.simulate import build_loop
+
+    rows = []
+    for name in etsmc.shipped_scenarios():
+        sc = etsmc.load_scenario(name)
+        lp = build_loop(sc)
+        combo = f"{sc.controller.kind} + {sc.observer.kind} + {sc.trigger.kind}"
+        rows.append((name, combo, (lp.n_steps + 1) / timed(lambda lp=lp: run(lp), repeat)))
+    return rows
+
+
 def _chunk(args):
     from etsmc.montecarlo import run_chunk
 
@@ -128,6 +146,9 @@ def main() -> None:
           f"  (max |E - E_engine| = {s['ceiling_max_abs_diff_E']:.1e})")
     r = s["ceiling"] / s["engine"]
     print(f"  ceiling / engine = {r:4.2f}x  target <= 2x: {verdict(r <= 2.0)}")
+    print("\nevery shipped scenario (etsmc.engine.run, after warm-up):")
+    for name, combo, rate in every_scenario(3 if a.quick else 10):
+        print(f"  {name:20s} {combo:36s} {rate / 1e6:6.2f} M steps/s")
     b = batch(250 if a.quick else 1000)
     print(f"\nbatch: {b['runs']} runs on {b['workers']} worker processes in {b['wall_s']:.2f} s: "
           f"{b['robot_steps_per_s'] / 1e6:.2f} M robot-steps/s  target >= 8 M: "

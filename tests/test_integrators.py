@@ -25,7 +25,7 @@ def integrate(tab, n):
     dt = T / n
     q = tuple(Q0)
     d = sample_stages(dt, tab.c, DIST.offset, DIST.amp, DIST.freq, DIST.phase,
-                      np.empty((n, len(tab.c), 2)))
+                      np.empty((2, n, len(tab.c))))
     scratch = np.empty((len(tab.b), 3))
     for k in range(n):
         q = rk_step(q, V, dt, tab.a, tab.b, d, k, scratch)
@@ -43,13 +43,14 @@ def test_convergence_order(tab):
 
 @pytest.mark.parametrize("tab", [EULER, RK4], ids=lambda t: t.name)
 def test_stage_samples_match_direct_evaluation(tab):
-    """The rotation recurrence of sample_stages equals sin() at every stage time to 1e-13 of the
-    amplitude (phases up to 200 rad, where the time grid's own rounding is of that order)."""
+    """sample_stages (angle addition in blocks) equals sin() at every stage time to 1e-13 of the
+    amplitude (phases up to 200 rad, where the time grid's own rounding is of that order), also
+    when the grid does not end on a block boundary."""
     dt, n = 0.01, 3001
     sig = Signal.from_channels([(0.1, [(0.3, 1.3, 0.2), (2.0, 7.1, -1.0)]),
                                 (-0.05, [(0.4, 0.7, 0.0)])])
     d = sample_stages(dt, tab.c, sig.offset, sig.amp, sig.freq, sig.phase,
-                      np.empty((n, len(tab.c), 2)))
+                      np.empty((2, n, len(tab.c))))
     t = np.arange(n)[:, None] * dt + tab.c[None, :] * dt
-    want = sig.values(t.ravel()).reshape(n, len(tab.c), 2)
+    want = np.moveaxis(sig.values(t.ravel()).reshape(n, len(tab.c), 2), 2, 0)
     assert np.max(np.abs(d - want)) < 1e-13 * np.sum(np.abs(sig.amp))

@@ -79,9 +79,9 @@ def run_loop(n, dt, q0, ref, dist, ta, tb, kernel_codes, pc, x, po, z, z_next, p
     """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays
     (``s_log`` only when ``log_surface``: Monte Carlo runs do not need it).
 
-    ``dist[k, i]`` is the disturbance at the stage time ``t_k + c_i dt`` of the tableau
-    ``(ta, tb, c)`` (:func:`etsmc.signals.sample_stages`; ``dist[k, 0]`` is ``d(t_k)``, ``c_0 = 0``
-    for every explicit method); ``kernel_codes`` holds the five kernel codes
+    ``dist[ch, k, i]`` is channel ``ch`` of the disturbance at the stage time ``t_k + c_i dt`` of
+    the tableau ``(ta, tb, c)`` (:func:`etsmc.signals.sample_stages`; ``dist[:, k, 0]`` is
+    ``d(t_k)``, ``c_0 = 0`` for every explicit method); ``kernel_codes`` holds the five kernel codes
     of :func:`etsmc.dispatch.codes` (controller, observer and trigger kernels).
 
     The loop allocates nothing: the states ``x`` (controller), ``z`` (observer) and ``w``
@@ -131,7 +131,7 @@ def run_loop(n, dt, q0, ref, dist, ta, tb, kernel_codes, pc, x, po, z, z_next, p
                     pend[k + delay, 0] = Vc[0]
                     pend[k + delay, 1] = Vc[1]
                     pend_flag[k + delay] = True
-        d = (dist[k, 0, 0], dist[k, 0, 1])
+        d = (dist[0, k, 0], dist[1, k, 0])
         for i in range(3):
             q_log[k, i] = q[i]
             E_log[k, i] = E[i]
@@ -170,10 +170,10 @@ def work_arrays(n: int, delay: int, z0: np.ndarray, stages: int) -> tuple:
 
 
 def disturbance_table(loop: Loop) -> np.ndarray:
-    """The disturbance at every stage time of the loop's grid, shape ``(n_steps + 1, stages, 2)``."""
+    """The disturbance at every stage time of the loop's grid, shape ``(2, n_steps + 1, stages)``."""
     d, tab = loop.disturbance, loop.tableau
     return sample_stages(loop.dt, tab.c, d.offset, d.amp, d.freq, d.phase,
-                         np.empty((loop.n_steps + 1, len(tab.c), 2)))
+                         np.empty((2, loop.n_steps + 1, len(tab.c))))
 
 
 def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:

@@ -41,11 +41,11 @@ def rk_step(q, V, dt: float, a: np.ndarray, b: np.ndarray, d: np.ndarray, step: 
             k: np.ndarray) -> tuple[float, float, float]:
     """Pose ``(x, y, theta)`` after one step of the explicit RK method ``(a, b)``, ``V`` held.
 
-    Stage ``i`` starts from ``q + dt sum_j a[i, j] k_j`` with the disturbance ``d[step, i]`` (``d``
-    of shape ``(steps, stages, 2)``: the disturbance at the stage times ``t_step + c[i] dt``,
-    sampled beforehand by :func:`etsmc.signals.sample_stages`), and the step adds ``dt sum_i b[i] k_i``. ``k`` (shape
-    ``(stages, 3)``) is scratch space for the stage derivatives, overwritten; the engine allocates
-    it once per run instead of once per step.
+    Stage ``i`` starts from ``q + dt sum_j a[i, j] k_j`` with the disturbance
+    ``(d[0, step, i], d[1, step, i])``, its value at the stage time ``t_step + c[i] dt`` sampled
+    beforehand by :func:`etsmc.signals.sample_stages`, and the step adds ``dt sum_i b[i] k_i``.
+    ``k`` (shape ``(stages, 3)``) is scratch space for the stage derivatives, overwritten; the
+    engine allocates it once per run instead of once per step.
     """
     s = b.shape[0]
     ox, oy, oth = q[0], q[1], q[2]
@@ -56,7 +56,7 @@ def rk_step(q, V, dt: float, a: np.ndarray, b: np.ndarray, d: np.ndarray, step: 
             xi += aij * k[j, 0]
             yi += aij * k[j, 1]
             thi += aij * k[j, 2]
-        k0, k1, k2 = kinematics((xi, yi, thi), V, (d[step, i, 0], d[step, i, 1]))
+        k0, k1, k2 = kinematics((xi, yi, thi), V, (d[0, step, i], d[1, step, i]))
         k[i, 0], k[i, 1], k[i, 2] = k0, k1, k2
         ox += dt * b[i] * k0
         oy += dt * b[i] * k1

@@ -161,7 +161,7 @@ def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc
     disturbance table are allocated once and reused, so memory does not grow with the number of
     runs.
     """
-    dist = np.empty((n, tc.shape[0], 2))
+    dist = np.empty((2, n, tc.shape[0]))
     x, z, w = np.empty_like(x0s[0]), np.empty_like(z0s[0]), np.empty_like(w0s[0])
     z_next = np.empty_like(z)
     pend = np.zeros((n + delay + 1, 2))

@@ -41,49 +41,46 @@ def disturbance_value(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.nd
 
 
 ANCHOR = 64
-"""Steps between exact evaluations in :func:`sample_stages` (the rotation in between is exact
-up to rounding, about one unit in the last place per step)."""
+"""Block length of :func:`sample_stages`: the phase is evaluated exactly at every block start."""
 
 
 @kernel
 def sample_stages(dt: float, c: np.ndarray, offset: np.ndarray, amp: np.ndarray,
                   freq: np.ndarray, phase: np.ndarray, out: np.ndarray) -> np.ndarray:
     """The signal at every stage time ``t_k + c_i dt`` of the grid ``t_k = k dt``:
-    ``out[k, i, ch]`` for ``k < out.shape[0]``, stage ``i`` of the tableau nodes ``c``.
+    ``out[ch, k, i]`` (shape ``(channels, steps, stages)``) for the tableau nodes ``c``.
 
-    Each sinusoid's phase ``freq t + phase`` is advanced from step to step by the rotation
-    ``(sin, cos)(a + w dt) = (sin a cos w dt + cos a sin w dt, cos a cos w dt - sin a sin w dt)``
-    and moved to each stage by the rotation through ``w c_i dt``: four multiplications per value
-    instead of a ``sin`` call, which was about 40 % of the cost of an RK4 step. Every
-    :data:`ANCHOR` steps the phase is evaluated exactly again, so rounding does not accumulate
-    beyond about ``ANCHOR`` units in the last place (tested against ``numpy.sin``).
+    A sinusoid ``a sin(w t + phi)`` is evaluated through the angle-addition formula: with
+    ``k = k_0 + m`` in blocks of :data:`ANCHOR` steps, ``sin(w t_k0 + phi)`` and its cosine are
+    computed once per block and ``a cos(w (m + c_i) dt)``, ``a sin(w (m + c_i) dt)`` once per run,
+    so each value costs two multiplications and an addition instead of a ``sin`` call (which was
+    about 40 % of an RK4 step), with an error of a few units in the last place that does not
+    accumulate (tested against ``numpy.sin`` to 1e-13 of the amplitude). The loop over a block is
+    contiguous in ``out`` and vectorised by the compiler.
     """
-    n, s, m = out.shape[0], c.shape[0], offset.shape[0]
-    for k in range(n):
-        for i in range(s):
-            for ch in range(m):
-                out[k, i, ch] = offset[ch]
-    rot = np.empty((s, 2))
-    for ch in range(m):
+    m_, n, s = out.shape
+    flat = out.reshape(m_, n * s)
+    span = ANCHOR * s
+    pc = np.empty(span)
+    ps = np.empty(span)
+    for ch in range(m_):
+        row = flat[ch]
+        row[:] = offset[ch]
         for j in range(amp.shape[1]):
             a, w = amp[ch, j], freq[ch, j]
             if a == 0.0:
                 continue
-            cw, sw = math.cos(w * dt), math.sin(w * dt)
-            for i in range(s):  # a (cos, sin)(w c_i dt): moves the step's phase to stage i
-                rot[i, 0], rot[i, 1] = a * math.cos(w * c[i] * dt), a * math.sin(w * c[i] * dt)
-            sn, cs = 0.0, 1.0
-            left = 0
-            for k in range(n):
-                if left == 0:
-                    arg = w * (k * dt) + phase[ch, j]
-                    sn, cs = math.sin(arg), math.cos(arg)
-                    left = ANCHOR
-                else:
-                    sn, cs = sn * cw + cs * sw, cs * cw - sn * sw
-                left -= 1
+            for mm in range(ANCHOR):
                 for i in range(s):
-                    out[k, i, ch] += sn * rot[i, 0] + cs * rot[i, 1]
+                    ang = w * ((mm + c[i]) * dt)
+                    pc[mm * s + i] = a * math.cos(ang)
+                    ps[mm * s + i] = a * math.sin(ang)
+            for k0 in range(0, n, ANCHOR):
+                arg = w * (k0 * dt) + phase[ch, j]
+                sa, ca = math.sin(arg), math.cos(arg)
+                base = k0 * s
+                for jj in range(min(span, (n - k0) * s)):
+                    row[base + jj] += sa * pc[jj] + ca * ps[jj]
     return out
 
 

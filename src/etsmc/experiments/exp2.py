@@ -28,6 +28,8 @@ SWEEP = tuple(float(x) for x in np.round(np.logspace(np.log10(0.002), np.log10(0
 """Thresholds of the trade-off study: 11 values over two decades."""
 LOSSES = (0.0, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9)
 DELAYS = (0, 1, 2, 5, 10, 25, 50, 100)
+LOSS_SEEDS = tuple(range(1, 11))
+"""Seeds of the packet-loss draws of the channel study (10 realisations per loss rate)."""
 
 
 def steady_window(sc: Scenario, res: Result) -> np.ndarray:
@@ -96,23 +98,39 @@ def sweep_verdict(rows: list[dict]) -> str:
 
 
 def channel_study(log) -> list[dict]:
-    """The proposed ET loop under packet loss and under a fixed delay (beyond the article)."""
+    """The proposed ET loop under packet loss and under a fixed delay (beyond the article).
+
+    Each loss rate is run with the loss seeds :data:`LOSS_SEEDS` (which packets are lost is
+    random), and the row gives the median of the events, losses and position error with the
+    position error's range: a single realisation at a high loss rate is not a measurement, its
+    error varies by a factor of 2 or more from seed to seed. A delay is deterministic: one run.
+    """
     base = load_scenario("exp2_proposed_et")
     rows = []
+
+    def row(loss, delay, runs):
+        errs = np.array([position_error(sc, res) if res.ok else np.nan for sc, res in runs])
+        ok = sum(res.ok for _, res in runs)
+        evs = [event_metrics(res) for _, res in runs]
+        finite = errs[np.isfinite(errs)]
+        return {"loss": loss, "delay_steps": delay, "runs": len(runs),
+                "events": float(np.median([e["events"] for e in evs])),
+                "lost": float(np.median([e["lost"] for e in evs])),
+                "position_error": float(np.median(finite)) if finite.size else float("nan"),
+                "position_error_min": float(finite.min()) if finite.size else float("nan"),
+                "position_error_max": float(finite.max()) if finite.size else float("nan"),
+                "status": "ok" if ok == len(runs) else f"{len(runs) - ok} of {len(runs)} diverged"}
+
     for loss in LOSSES:
-        sc = base.replace(**{"channel.loss": loss, "channel.seed": 1})
-        res = simulate(sc)
-        ev = event_metrics(res)
-        rows.append({"loss": loss, "delay_steps": 0, "events": ev["events"], "lost": ev["lost"],
-                     "position_error": position_error(sc, res) if res.ok else float("nan"),
-                     "status": res.status})
+        seeds = LOSS_SEEDS if loss > 0.0 else LOSS_SEEDS[:1]
+        runs = []
+        for seed in seeds:
+            sc = base.replace(**{"channel.loss": loss, "channel.seed": seed})
+            runs.append((sc, simulate(sc)))
+        rows.append(row(loss, 0, runs))
     for delay in DELAYS[1:]:
         sc = base.replace(**{"channel.delay_steps": delay})
-        res = simulate(sc)
-        ev = event_metrics(res)
-        rows.append({"loss": 0.0, "delay_steps": delay, "events": ev["events"], "lost": 0,
-                     "position_error": position_error(sc, res) if res.ok else float("nan"),
-                     "status": res.status})
+        rows.append(row(0.0, delay, [(sc, simulate(sc))]))
     log("  channel study: done")
     return rows
 
@@ -200,8 +218,11 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
     ch = channel_study(log)
     write_text_atomic(directory / "channel.csv", _csv(ch))
     write_text_atomic(directory / "channel.md", "# Proposed ET loop under channel faults\n\n"
-                      "Packet loss (independent, seed 1) and a fixed delay in steps of 0.002 s. "
-                      "Position error as in the trade-off study; nan when the run diverged.\n\n"
+                      "Packet loss (independent per transmission; each rate run with loss seeds "
+                      f"{LOSS_SEEDS[0]}-{LOSS_SEEDS[-1]}: median events, losses and position error, "
+                      "and the error's range over the seeds) and a fixed delay in steps of "
+                      "0.002 s (one run each). Position error as in the trade-off study, over the "
+                      "runs that did not diverge.\n\n"
                       + _md(ch))
     write_text_atomic(directory / "claims.md", claim_check(metrics, extra))
     log(f"exp2: wrote {directory}")
