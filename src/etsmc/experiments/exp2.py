@@ -80,20 +80,31 @@ def sweep(log: Callable[[str], None]) -> list[dict]:
     return rows
 
 
+COMPARABLE = 1.1
+"""Error ratio within which the sweep calls the two schemes comparable: the large-threshold end
+of the sweep moves by tens of percent under rounding-level changes (``docs/reproduction.md``),
+so a few percent either way is not a win."""
+
+
 def sweep_verdict(rows: list[dict]) -> str:
     """Compare event triggering with periodic sampling at equal transmissions."""
     et = [r for r in rows if r["scheme"] == "proposed_et"]
     per = [r for r in rows if r["scheme"] == "periodic"]
-    won = [a["events"] for a, b in zip(et, per) if a["position_error"] < b["position_error"]]
-    lost = [a["events"] for a, b in zip(et, per) if a["position_error"] >= b["position_error"]]
-    ratio = [b["position_error"] / a["position_error"] for a, b in zip(et, per)]
-    text = (f"At equal average transmission rates, the proposed event-triggered rule has the "
-            f"smaller steady-state position error in {len(won)} of {len(et)} sweep points "
-            f"(periodic / event-triggered error ratio from {min(ratio):.2g} to {max(ratio):.2g}).")
+    ratio = [b["position_error"] / a["position_error"] for a, b in zip(et, per, strict=True)]
+    won = [a["events"] for a, q in zip(et, ratio, strict=True) if q > COMPARABLE]
+    lost = [a["events"] for a, q in zip(et, ratio, strict=True) if q < 1.0 / COMPARABLE]
+    tied = [a["events"] for a, q in zip(et, ratio, strict=True)
+            if 1.0 / COMPARABLE <= q <= COMPARABLE]
+    text = (f"At equal average transmission rates, the proposed event-triggered rule has a "
+            f"steady-state position error more than {COMPARABLE:g}x smaller than periodic "
+            f"sampling in {len(won)} of {len(et)} sweep points (periodic / event-triggered error "
+            f"ratio from {min(ratio):.2g} to {max(ratio):.2g}).")
     if won:
         text += f" Event triggering wins at {min(won)}-{max(won)} transmissions."
     if lost:
-        text += f" Periodic sampling is as good or better at {', '.join(map(str, sorted(lost)))}."
+        text += f" Periodic sampling wins at {', '.join(map(str, sorted(lost)))}."
+    if tied:
+        text += f" They are within {COMPARABLE:g}x at {', '.join(map(str, sorted(tied)))}."
     return text
 
 
