@@ -8,7 +8,7 @@ Prints, after warm-up and with logging included:
 - the same for the hand-fused compiled loop of ``benchmarks/ceiling.py``, and the ratio;
 - steps per second of every shipped scenario (each controller / observer / trigger combination
   the article uses);
-- robot-steps per second of a Monte Carlo batch on every core;
+- robot-steps per second of a Monte Carlo batch on every core (median of 5 batches);
 - the wall time of ``etsmc reproduce`` (every experiment, figure and table) from a cold start,
   i.e. with an empty numba cache (compilation included), and warm.
 
@@ -98,7 +98,8 @@ def _chunk(args):
     return len(rows), time.perf_counter() - t0
 
 
-def batch(runs_per_worker: int) -> dict:
+def batch(runs_per_worker: int, repeat: int) -> dict:
+    """Median wall time of ``repeat`` batches of ``runs_per_worker`` runs on every worker."""
     import etsmc
     from etsmc.montecarlo import run_chunk
 
@@ -108,12 +109,15 @@ def batch(runs_per_worker: int) -> dict:
     workers = os.cpu_count() or 1
     with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
         list(pool.map(_chunk, [(js, 0, 2, 0)] * workers))  # warm every worker
-        t0 = time.perf_counter()
         parts = [(js, i * runs_per_worker, (i + 1) * runs_per_worker, 0) for i in range(workers)]
-        done = list(pool.map(_chunk, parts))
-        wall = time.perf_counter() - t0
+        walls = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            done = list(pool.map(_chunk, parts))
+            walls.append(time.perf_counter() - t0)
+        wall = statistics.median(walls)
     steps = sum(n for n, _ in done) * (int(round(sc.simulation.duration / sc.simulation.dt)) + 1)
-    return {"workers": workers, "runs": sum(n for n, _ in done), "wall_s": wall,
+    return {"workers": workers, "runs": sum(n for n, _ in done), "wall_s": wall, "repeat": repeat,
             "robot_steps_per_s": steps / wall}
 
 
@@ -149,8 +153,9 @@ def main() -> None:
     print("\nevery shipped scenario (etsmc.engine.run, after warm-up):")
     for name, combo, rate in every_scenario(3 if a.quick else 10):
         print(f"  {name:20s} {combo:36s} {rate / 1e6:6.2f} M steps/s")
-    b = batch(250 if a.quick else 1000)
-    print(f"\nbatch: {b['runs']} runs on {b['workers']} worker processes in {b['wall_s']:.2f} s: "
+    b = batch(250 if a.quick else 1000, 1 if a.quick else 5)
+    print(f"\nbatch: {b['runs']} runs on {b['workers']} worker processes in {b['wall_s']:.2f} s "
+          f"(median of {b['repeat']}): "
           f"{b['robot_steps_per_s'] / 1e6:.2f} M robot-steps/s  target >= 8 M: "
           f"{verdict(b['robot_steps_per_s'] >= 8e6)}")
     if not a.no_reproduce:
