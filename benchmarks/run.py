@@ -47,8 +47,9 @@ def timed(fn, repeat: int) -> float:
 
 
 def single_run(repeat: int) -> dict:
-    import etsmc
     from ceiling import fused
+
+    import etsmc
     from etsmc.engine import disturbance_table, run
     from etsmc.simulate import build_loop
 

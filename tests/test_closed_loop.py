@@ -45,7 +45,7 @@ def test_engine_converges_to_continuous_loop():
     base = load_scenario("exp1_case1").replace(**{"controller.switching": "tanh",
                                                    "controller.switching_width": 0.2,
                                                    "simulation.duration": 3.0})
-    t_ref, E_ref = continuous_closed_loop(base, 3.0)
+    _, E_ref = continuous_closed_loop(base, 3.0)
     errs = []
     for dt in (0.002, 0.001):
         res = simulate(base.replace(**{"simulation.dt": dt}))
@@ -94,7 +94,7 @@ def test_observer_error_inside_theorem_1_bound(run):
 
 def test_adaptive_gain_exceeds_uncertainty(run):
     """Theorem 2: r_i(t) > |Delta_i| once the adaptation has settled."""
-    sc, res = run
+    _, res = run
     late = res.t >= 10.0
     # Delta = B d; |Delta_2| = |d_2|; Delta_1 = -d_1 + b d_2.
     assert np.all(res.r[late, 1] > np.abs(res.d[late, 1]))

@@ -56,5 +56,5 @@ def test_malformed_toml_and_missing_file(tmp_path):
 def test_replace_revalidates():
     sc = load_scenario("exp1_case1")
     assert sc.replace(**{"simulation.dt": 0.001}).simulation.dt == 0.001
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError, match="xi"):
         sc.replace(**{"surface.xi": 2.0})

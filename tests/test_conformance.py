@@ -25,7 +25,7 @@ D_HAT = (0.05, -0.02)
 
 def frozen(*arrays):
     copies = [a.copy() for a in arrays]
-    return lambda: all(np.array_equal(a, c) for a, c in zip(arrays, copies))
+    return lambda: all(np.array_equal(a, c) for a, c in zip(arrays, copies, strict=True))
 
 
 def pair(v):

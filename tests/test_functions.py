@@ -8,8 +8,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from etsmc.functions import (
-    SWITCH_BOUNDARY_LAYER, SWITCH_SIGN, SWITCH_TANH, alpha_coefficients, dpi, f, pi_, psi,
-    psi_coefficients, sat, switch, wrap_angle,
+    SWITCH_BOUNDARY_LAYER,
+    SWITCH_SIGN,
+    SWITCH_TANH,
+    alpha_coefficients,
+    dpi,
+    f,
+    pi_,
+    psi,
+    psi_coefficients,
+    sat,
+    switch,
+    wrap_angle,
 )
 
 xis = st.floats(0.05, 0.95)

@@ -75,7 +75,7 @@ def test_resume_after_kill_equals_uninterrupted(tmp_path):
     assert 2 <= written < runs // chunk and not (part / "runs.csv").exists()
     again = subprocess.run(cmd, capture_output=True, text=True)
     assert again.returncode == 2 and "--resume" in again.stderr  # refuses to overwrite
-    done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True)
+    done = subprocess.run([*cmd, "--resume"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert "resuming" in done.stdout
     hf, f = table(full)
@@ -111,6 +111,6 @@ def test_dask_cluster_gives_the_local_numbers(tmp_path):
                                   dashboard_address=None) as cluster:
         run_montecarlo(sc, 12, 5, tmp_path / "dask", scheduler=cluster.scheduler_address,
                        chunk_size=4, progress=False, log=lambda _: None)
-    hl, l = table(tmp_path / "local")
-    hd, d = table(tmp_path / "dask")
-    assert hl == hd and np.array_equal(l, d, equal_nan=True)
+    hl, loc = table(tmp_path / "local")
+    hd, dsk = table(tmp_path / "dask")
+    assert hl == hd and np.array_equal(loc, dsk, equal_nan=True)

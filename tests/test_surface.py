@@ -9,7 +9,12 @@ from hypothesis import strategies as st
 
 from etsmc.plant import error_dynamics
 from etsmc.surface import (
-    SurfaceParams, apply_b, apply_b_inverse, coefficient_b, drift, sliding_variable,
+    SurfaceParams,
+    apply_b,
+    apply_b_inverse,
+    coefficient_b,
+    drift,
+    sliding_variable,
 )
 
 v = st.floats(-1.5, 1.5)

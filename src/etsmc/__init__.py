@@ -17,5 +17,15 @@ from etsmc.metrics import MetricsParams, tracking_metrics
 from etsmc.result import Result
 from etsmc.simulate import simulate
 
-__all__ = ["Result", "Scenario", "ScenarioError", "MetricsParams", "__version__", "load_scenario",
-           "parse_scenario", "shipped_scenarios", "simulate", "tracking_metrics"]
+__all__ = [
+    "MetricsParams",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "__version__",
+    "load_scenario",
+    "parse_scenario",
+    "shipped_scenarios",
+    "simulate",
+    "tracking_metrics",
+]

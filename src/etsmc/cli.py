@@ -51,7 +51,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     res.save(out)
     metrics = tracking_metrics(res, sc.metrics)
     ev = event_metrics(res)
-    metrics["transmissions"] = {**ev, "continuous": int(len(res.t)),
+    metrics["transmissions"] = {**ev, "continuous": len(res.t),
                                 "event_times": res.t[res.event].tolist()}
     write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     if figures:

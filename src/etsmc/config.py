@@ -12,12 +12,16 @@ from __future__ import annotations
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from etsmc.controllers import (
-    CONTROLLERS, FCController, FSMCController, NathController, ProposedController,
+    CONTROLLERS,
+    FCController,
+    FSMCController,
+    NathController,
+    ProposedController,
     ProposedETController,
 )
 from etsmc.metrics import MetricsParams
@@ -95,12 +99,12 @@ class DisturbanceSpec(_Model):
         return Signal.from_channels([self.d1.channel(), self.d2.channel()])
 
 
-ObserverSpec = Annotated[Union[AdaptiveObserver, Do1Observer, Do2Observer, NullObserver],
+ObserverSpec = Annotated[AdaptiveObserver | Do1Observer | Do2Observer | NullObserver,
                          Field(discriminator="kind")]
-ControllerSpec = Annotated[Union[ProposedController, ProposedETController, FSMCController,
-                                 FCController, NathController],
+ControllerSpec = Annotated[ProposedController | ProposedETController | FSMCController
+                           | FCController | NathController,
                            Field(discriminator="kind")]
-TriggerSpec = Annotated[Union[EveryStep, Periodic, ArticleTrigger, NathTrigger],
+TriggerSpec = Annotated[EveryStep | Periodic | ArticleTrigger | NathTrigger,
                         Field(discriminator="kind")]
 
 

@@ -37,7 +37,11 @@ import numpy as np
 
 from etsmc._kernel import kernel, python_function
 from etsmc.dispatch import (
-    codes, controller_compute, controller_surface, observer_commit, observer_estimate,
+    codes,
+    controller_compute,
+    controller_surface,
+    observer_commit,
+    observer_estimate,
     trigger_check,
 )
 from etsmc.integrators import Tableau, rk_step
@@ -73,9 +77,9 @@ class Loop:
 
 
 @kernel(inline=False, refcount=False)
-def run_loop(n, dt, q0, ref, dist, ta, tb, kernel_codes, pc, x, po, z, z_next, pt, w, max_error, delay,
-             lost, pend, pend_flag, k_scratch, q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
-             ev_log, lost_log, log_surface):
+def run_loop(n, dt, q0, ref, dist, ta, tb, kernel_codes, pc, x, po, z, z_next, pt, w,
+             max_error, delay, lost, pend, pend_flag, k_scratch, q_log, E_log, V_log, s_log,
+             d_log, dh_log, r_log, ev_log, lost_log, log_surface):
     """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays
     (``s_log`` only when ``log_surface``: Monte Carlo runs do not need it).
 
@@ -170,7 +174,8 @@ def work_arrays(n: int, delay: int, z0: np.ndarray, stages: int) -> tuple:
 
 
 def disturbance_table(loop: Loop) -> np.ndarray:
-    """The disturbance at every stage time of the loop's grid, shape ``(2, n_steps + 1, stages)``."""
+    """The disturbance at every stage time of the loop's grid, shape
+    ``(2, n_steps + 1, stages)``."""
     d, tab = loop.disturbance, loop.tableau
     return sample_stages(loop.dt, tab.c, d.offset, d.amp, d.freq, d.phase,
                          np.empty((2, loop.n_steps + 1, len(tab.c))))

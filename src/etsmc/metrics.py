@@ -164,7 +164,7 @@ def event_metrics(result) -> dict:
     gaps = np.diff(times)
     stats = ({"min": float(gaps.min()), "mean": float(gaps.mean()), "max": float(gaps.max())}
              if len(gaps) else {"min": math.nan, "mean": math.nan, "max": math.nan})
-    return {"events": int(len(times)), "inter_event": stats, "lost": int(np.sum(result.lost))}
+    return {"events": len(times), "inter_event": stats, "lost": int(np.sum(result.lost))}
 
 
 def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict[str, float]:

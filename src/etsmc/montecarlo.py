@@ -32,7 +32,11 @@ from etsmc.config import Scenario, format_validation_error
 from etsmc.dispatch import codes
 from etsmc.engine import run_loop
 from etsmc.metrics import (
-    energy_k, iae_k, max_steady_k, peak_k, settling_time_k,
+    energy_k,
+    iae_k,
+    max_steady_k,
+    peak_k,
+    settling_time_k,
 )
 from etsmc.result import write_text_atomic
 from etsmc.signals import sample_stages
@@ -227,8 +231,8 @@ def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list
         data, values = sample(sc, base, run, seed)
         loops.append(build_loop(Scenario.model_validate(data), reference=loop0.ref))
         inputs.append(values)
-    stack = lambda name: np.ascontiguousarray(np.stack([getattr(lp, name) for lp in loops]))  # noqa: E731
-    dist = lambda name: np.ascontiguousarray(  # noqa: E731
+    stack = lambda name: np.ascontiguousarray(np.stack([getattr(lp, name) for lp in loops]))
+    dist = lambda name: np.ascontiguousarray(
         np.stack([getattr(lp.disturbance, name) for lp in loops]))
     n = loop0.n_steps + 1
     out = np.full((len(loops), len(OUTCOMES)), np.nan)
@@ -243,7 +247,7 @@ def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list
                   float(m.steady_start), float(m.settle_fraction), out)
     out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)
     return [[run, *vals, *row] for run, vals, row in
-            zip(range(start, stop), inputs, out.tolist())]
+            zip(range(start, stop), inputs, out.tolist(), strict=True)]
 
 
 # --------------------------------------------------------------------------- the study
@@ -327,7 +331,8 @@ def _execute(todo, scenario_json, seed, workers, scheduler):
         return
     if scheduler:
         try:
-            from dask.distributed import Client, as_completed as dask_completed
+            from dask.distributed import Client
+            from dask.distributed import as_completed as dask_completed
         except ImportError:
             raise MonteCarloError("--scheduler needs the Dask extra: pip install 'etsmc[dask]'") \
                 from None
@@ -378,13 +383,13 @@ def summarize(scenario: Scenario, header: list[str], table: np.ndarray) -> dict:
     for key in SUMMARY_KEYS:
         vals = col[key][ok & np.isfinite(col[key])]
         quant[key] = ({f"q{int(q * 100):02d}": float(np.quantile(vals, q)) for q in QUANTILES}
-                      | {"mean": float(vals.mean()), "finite": int(len(vals))}
+                      | {"mean": float(vals.mean()), "finite": len(vals)}
                       if len(vals) else {"finite": 0})
     order = np.argsort(np.where(np.isfinite(col["position_error"]), col["position_error"], np.inf))
     worst = [{"run": int(col["run"][i]), "status": STATUS_NAMES[int(col["status"][i])],
               "position_error": float(col["position_error"][i]),
               **{name: float(col[name][i]) for name in inputs}} for i in order[::-1][:5]]
-    return {"runs": int(len(table)), "criterion": (
+    return {"runs": len(table), "criterion": (
                 f"status ok and max sqrt(E_x^2 + E_y^2) over t >= "
                 f"{scenario.metrics.steady_start:g} s below "
                 f"{scenario.montecarlo.max_position_error:g} m"),
@@ -422,7 +427,8 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     col = {name: table[:, header.index(name)] for name in header}
     ok = col["status"] == 0
     fig, axes = plots.plt.subplots(2, 2, figsize=(9, 6))
-    for ax, key in zip(axes.ravel(), ("settling_time_x", "iae_x", "energy", "position_error")):
+    keys = ("settling_time_x", "iae_x", "energy", "position_error")
+    for ax, key in zip(axes.ravel(), keys, strict=True):
         vals = col[key][ok & np.isfinite(col[key])]
         if key == "position_error" and len(vals):
             vals = np.log10(np.maximum(vals, 1e-12))
@@ -436,7 +442,7 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     n = len(inputs)
     fig, axes = plots.plt.subplots(1, n, figsize=(3.2 * n, 3.2), squeeze=False)
     y = np.where(np.isfinite(col["position_error"]), col["position_error"], np.nan)
-    for ax, name in zip(axes[0], inputs):
+    for ax, name in zip(axes[0], inputs, strict=True):
         good = col["success"] == 1
         ax.semilogy(col[name][good], y[good], ".", ms=2, label="success")
         ax.semilogy(col[name][~good], np.where(np.isnan(y[~good]), np.nanmax(y) if
@@ -450,4 +456,4 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     plots.save(fig, out / "scatter.png")
 
 
-__all__ = ["MonteCarloError", "run_montecarlo", "run_chunk", "read_table"]
+__all__ = ["MonteCarloError", "read_table", "run_chunk", "run_montecarlo"]

@@ -10,12 +10,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from mpl_toolkits.axes_grid1.inset_locator import inset_axes, mark_inset  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from mpl_toolkits.axes_grid1.inset_locator import inset_axes, mark_inset
 
-from etsmc.functions import pi_, psi, psi_coefficients  # noqa: E402
-from etsmc.result import atomic_path  # noqa: E402
+from etsmc.functions import pi_, psi, psi_coefficients
+from etsmc.result import atomic_path
 
 STYLE = {"linewidth": 1.2}
 
@@ -173,7 +173,7 @@ def figure_tradeoff(rows: list[dict], title: str):
         pts = sorted((r["events"], r["position_error"]) for r in rows
                      if r["scheme"] == scheme and r["status"] == "ok")
         if pts:
-            ax.loglog(*zip(*pts), style, ms=4, label=names[scheme])
+            ax.loglog(*zip(*pts, strict=True), style, ms=4, label=names[scheme])
     ax.set_xlabel("transmissions in 60 s")
     ax.set_ylabel("steady-state position error (m)")
     ax.set_title(title)

@@ -69,11 +69,10 @@ class Result:
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         npz = directory / f"{stem}.npz"
-        with atomic_path(npz) as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **self.arrays())
+        with atomic_path(npz) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **self.arrays())
         meta = {"etsmc_version": __version__, "status": self.status, "message": self.message,
-                "dt": self.dt, "steps": int(len(self.t)), "arrays": ARRAYS, "config": self.config}
+                "dt": self.dt, "steps": len(self.t), "arrays": ARRAYS, "config": self.config}
         sidecar = directory / f"{stem}.json"
         write_text_atomic(sidecar, json.dumps(meta, indent=2, default=_json_default) + "\n")
         return npz, sidecar

@@ -42,7 +42,7 @@ def build_loop(scenario: Scenario, reference: np.ndarray | None = None) -> Loop:
     E0 = np.array(posture_error(tuple(q0), ref[0]))
     surf = scenario.surface
     ctrl, obs, trig = scenario.controller, scenario.observer, scenario.trigger
-    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
     return Loop(dt=sim.dt, n_steps=n, q0=q0, ref=ref, disturbance=scenario.disturbance.signal(),
                 tableau=INTEGRATORS[sim.integrator],
                 controller=ctrl, controller_p=f64(ctrl.pack(surf)),

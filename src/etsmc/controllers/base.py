@@ -15,9 +15,10 @@ that the engine owns and ``compute`` updates in place (no kernel allocates, see
 ``compute(p, x, t, dt, E, ref, d_hat) -> (V, s, x)``  (kernel, static)
     The command ``V`` (2-tuple), the sliding variable ``s`` at the sampled measurement (2-tuple,
     the value :func:`surface` would give, so that the engine need not compute it twice) and the
-    state ``x``, updated in place to its new value, from the time ``t`` (the sampling instant ``t_k`` under event
-    triggering), the error ``E`` (shape ``(3,)``), the reference row ``ref`` (7 values,
-    :data:`etsmc.reference.REF_COLUMNS`; a tuple in the engine) and the disturbance estimate ``d_hat`` (shape ``(2,)``).
+    state ``x``, updated in place to its new value, from the time ``t`` (the sampling instant
+    ``t_k`` under event triggering), the error ``E`` (3 values), the reference row ``ref``
+    (7 values, :data:`etsmc.reference.REF_COLUMNS`; a tuple in the engine) and the disturbance
+    estimate ``d_hat`` (2 values).
     ``dt`` is the time since the previous call (0 at the first call, the engine step under
     every-step triggering); a controller with an integrator advances it over that interval with
     the value it held (forward Euler). A controller whose input matrix is singular returns a

@@ -28,9 +28,9 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.controllers.proposed import SwitchingName
 from etsmc.functions import SWITCHING_CODES, switch
 from etsmc.params import STRICT, Positive
-from etsmc.controllers.proposed import SwitchingName
 
 
 @kernel

@@ -19,7 +19,12 @@ import numpy as np
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 
-from etsmc.controllers.proposed import SwitchingName, pack_proposed, proposed_compute, proposed_surface
+from etsmc.controllers.proposed import (
+    SwitchingName,
+    pack_proposed,
+    proposed_compute,
+    proposed_surface,
+)
 from etsmc.params import STRICT, Positive
 from etsmc.surface import SurfaceParams
 

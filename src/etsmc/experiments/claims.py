@@ -31,7 +31,7 @@ def claim_check(metrics: dict, ablation: dict) -> str:
 
     def trio(err, key):
         return lambda c: " / ".join(fmt(metrics[c][k][err][key])
-                                    for k in ("proposed",) + BASELINES)
+                                    for k in ("proposed", *BASELINES))
 
     rows.append(("Faster convergence in E_x (settling time)",
                  _verdict([_smallest(metrics[c], "E_x", "settling_time") for c in cases]),
@@ -48,7 +48,7 @@ def claim_check(metrics: dict, ablation: dict) -> str:
                  _verdict([all(metrics[c]["proposed"]["energy"] < metrics[c][b]["energy"]
                                for b in BASELINES) for c in cases]),
                  nums(lambda c: " / ".join(fmt(metrics[c][k]["energy"])
-                                           for k in ("proposed",) + BASELINES))))
+                                           for k in ("proposed", *BASELINES)))))
     rows.append(("FSMC chatters, the proposed controller does not (TV of omega, rad/s^2)",
                  _verdict([ablation[c]["fsmc+do1"]["tv_omega"]
                            > 10 * ablation[c]["proposed+adaptive"]["tv_omega"] for c in cases]),

@@ -229,9 +229,10 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
     ch = channel_study(log)
     write_text_atomic(directory / "channel.csv", _csv(ch))
     write_text_atomic(directory / "channel.md", "# Proposed ET loop under channel faults\n\n"
-                      "Packet loss (independent per transmission; each rate run with loss seeds "
-                      f"{LOSS_SEEDS[0]}-{LOSS_SEEDS[-1]}: median events, losses and position error, "
-                      "and the error's range over the seeds) and a fixed delay in steps of "
+                      "Packet loss (independent per transmission; each rate run with loss "
+                      f"seeds {LOSS_SEEDS[0]}-{LOSS_SEEDS[-1]}: median events, losses and "
+                      "position error, and the error's range over the seeds) and a fixed delay "
+                      "in steps of "
                       "0.002 s (one run each). Position error as in the trade-off study, over the "
                       "runs that did not diverge.\n\n"
                       + _md(ch))

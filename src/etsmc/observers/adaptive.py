@@ -32,7 +32,12 @@ from etsmc._kernel import kernel
 from etsmc.functions import psi, sat, wrap_angle
 from etsmc.params import STRICT, NonNegative, Pair, Positive
 from etsmc.surface import (
-    SurfaceParams, apply_b, apply_b_inverse, coefficients, sliding_variable, surface_terms,
+    SurfaceParams,
+    apply_b,
+    apply_b_inverse,
+    coefficients,
+    sliding_variable,
+    surface_terms,
 )
 
 UnitPair = tuple[Annotated[float, Field(gt=0.0, lt=1.0)], Annotated[float, Field(gt=0.0, lt=1.0)]]
@@ -61,7 +66,7 @@ def _observer_terms(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray):
 @kernel
 def _rates_without_input(p: np.ndarray, z: np.ndarray, terms, c: np.ndarray):
     """Rates of ``(s_hat, I, u_eq, rho)`` of (3.6), (3.22), (3.23), less the ``B(E) V`` term."""
-    phi1, phi2, r, delta_hat, b, g = terms
+    phi1, phi2, r, delta_hat, _, g = terms
     s_hat = (g[0] + delta_hat[0], g[1] + delta_hat[1])  # (3.6), first line, without B(E) V
     integ = (p[NP] * phi1[0], p[NP + 1] * phi1[1])  # d/dt int kappa_1 phi_1
     # (3.22): u_eq' = mu_1 Psi(-kappa_2 phi_2 - r phi_3 - u_eq)
