@@ -4,11 +4,11 @@ Each role of the component contracts (controller ``compute`` / ``surface``, obse
 ``commit``, trigger ``check``) has a tuple of the kernels that exist for it; a kernel's *code* is
 its index there. The dispatch kernels below take a code and call that kernel. Because every
 branch is an ordinary call of a kernel, numba inlines all of them into the engine loop, which is
-compiled once for every combination and cached on disk, and the loop runs as fast as one written
-for a single combination (the branches are on loop constants and cost nothing measurable).
+compiled once for every combination and cached on disk, and the loop ran as fast as the loop
+compiled for a single combination that it replaced (the branches are on loop constants).
 
-The ``if`` chains follow the order of the tuples; ``tests/test_dispatch.py`` checks every code
-against its kernel. A new component adds its kernels to the tuples and one branch per role.
+The ``if`` chains follow the order of the tuples; ``tests/test_conformance.py`` checks every
+code against its kernel. A new component adds its kernels to the tuples and one branch per role.
 """
 
 from __future__ import annotations

@@ -20,26 +20,6 @@ import numpy as np
 
 from etsmc._kernel import kernel
 
-
-@kernel
-def channel_value(t: float, i: int, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
-                  phase: np.ndarray) -> float:
-    """Value of channel ``i`` at time ``t``."""
-    out = offset[i]
-    for j in range(amp.shape[1]):
-        if amp[i, j] != 0.0:
-            out += amp[i, j] * math.sin(freq[i, j] * t + phase[i, j])
-    return out
-
-
-@kernel
-def disturbance_value(t: float, offset: np.ndarray, amp: np.ndarray, freq: np.ndarray,
-                      phase: np.ndarray) -> tuple[float, float]:
-    """The two-channel disturbance ``(d_1(t), d_2(t))`` of (2.4)."""
-    return (channel_value(t, 0, offset, amp, freq, phase),
-            channel_value(t, 1, offset, amp, freq, phase))
-
-
 ANCHOR = 64
 """Block length of :func:`sample_stages`: the phase is evaluated exactly at every block start."""
 
@@ -53,10 +33,10 @@ def sample_stages(dt: float, c: np.ndarray, offset: np.ndarray, amp: np.ndarray,
     A sinusoid ``a sin(w t + phi)`` is evaluated through the angle-addition formula: with
     ``k = k_0 + m`` in blocks of :data:`ANCHOR` steps, ``sin(w t_k0 + phi)`` and its cosine are
     computed once per block and ``a cos(w (m + c_i) dt)``, ``a sin(w (m + c_i) dt)`` once per run,
-    so each value costs two multiplications and an addition instead of a ``sin`` call (which was
-    about 40 % of an RK4 step), with an error of a few units in the last place that does not
-    accumulate (tested against ``numpy.sin`` to 1e-13 of the amplitude). The loop over a block is
-    contiguous in ``out`` and vectorised by the compiler.
+    so each value costs two multiplications and an addition instead of a ``sin`` call (the
+    ``sin`` calls were about half of the hand-fused benchmark loop's RK4 step), with an error of a
+    few units in the last place that does not accumulate (tested against ``numpy.sin`` to 1e-13 of
+    the amplitude). ``out`` must be C-contiguous; the loop over a block runs along it.
     """
     m_, n, s = out.shape
     flat = out.reshape(m_, n * s)
