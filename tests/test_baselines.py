@@ -96,7 +96,7 @@ def test_fc_explicit_form_equals_4_5(E, theta_r):
     Phi3 = np.array([[0, -w, 0], [w, 0, 0], [0, 0, 0]])
     sig_e = np.array([sig(v, 0.5) for v in e])
     V45 = Phi1p @ (R @ (-1.0 * sig_e - Phi3 @ e) - Phi2)
-    assert pytest.approx(V, abs=1e-12) == V45
+    assert V45 == pytest.approx(V, abs=1e-12)
 
 
 def test_singular_input_matrix_stops_with_clear_status():

@@ -20,7 +20,7 @@ def test_posture_error_hand_worked():
     # Case 2 of Experiment 1: q(0) = (-1.5, -2, pi/4), q_r(0) = 0.
     E = posture_error((-1.5, -2.0, math.pi / 4), np.zeros(3))
     r = math.sqrt(0.5)
-    assert pytest.approx([r * 1.5 + r * 2.0, -r * 1.5 + r * 2.0, -math.pi / 4]) == E
+    assert E == pytest.approx([r * 1.5 + r * 2.0, -r * 1.5 + r * 2.0, -math.pi / 4])
 
 
 def test_heading_error_wrapped():
