@@ -40,6 +40,11 @@ JIT = numba is not None and os.environ.get("ETSMC_JIT", "1") != "0" and \
     os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")
 """True when kernels are compiled."""
 
+REFCOUNT_SWITCH = JIT and hasattr(getattr(numba.core, "options", None), "DefaultOptions") and \
+    hasattr(numba.core.options.DefaultOptions, "_nrt")
+"""True when numba has its (private) ``_nrt`` option; a numba without it compiles the loops with
+reference counting: slower, the same numbers."""
+
 
 def kernel(fn: F | None = None, *, inline: bool = True, refcount: bool = True):
     """Register ``fn`` as a per-step kernel; compile it lazily when :data:`JIT` is set.
@@ -58,8 +63,11 @@ def kernel(fn: F | None = None, *, inline: bool = True, refcount: bool = True):
     def wrap(f):
         KERNELS.append(f)
         if JIT:
-            return numba.njit(cache=True, error_model="numpy",
-                              inline="always" if inline else "never", _nrt=refcount)(f)
+            opts = {"cache": True, "error_model": "numpy",
+                    "inline": "always" if inline else "never"}
+            if not refcount and REFCOUNT_SWITCH:
+                opts["_nrt"] = False
+            return numba.njit(**opts)(f)
         return f
 
     return wrap(fn) if fn is not None else wrap
