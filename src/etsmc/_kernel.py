@@ -9,11 +9,13 @@ Rules for a kernel:
 
 - arguments and return values are floats, ints, bools, ``float64`` arrays or tuples of those;
 - it calls only other kernels and functions of :mod:`math` / :mod:`numpy` that numba supports;
-- it allocates no array: a component's state is an array that the engine owns and the kernel
-  updates in place (controller ``x``, trigger ``w``), and anything else it computes goes into a
-  buffer passed for that purpose (the observers' ``z_next``, the integrator's scratch); no other
-  input is ever mutated. The engine loop, which inlines every kernel, is then compiled without
-  reference counting (see :func:`kernel`).
+- a kernel the engine loop calls allocates no array: a component's state is an array that the
+  engine owns and the kernel updates in place (controller ``x``, trigger ``w``), and anything
+  else it computes goes into a buffer passed for that purpose (the observers' ``z_next``, the
+  integrator's scratch); no other input is ever mutated. The loop, which inlines every
+  component kernel, is then compiled without reference counting (see :func:`kernel`). Kernels
+  run once per run or outside the loop (the disturbance table, the Monte Carlo batch, the
+  observer's continuous-time rate used in analysis) may allocate.
 
 With numba installed, ``@kernel`` returns ``numba.njit(cache=True)(fn)`` (compiled lazily on
 first call, cached on disk); the plain Python function stays available as ``.py_func``. Setting
