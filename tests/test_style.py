@@ -1,6 +1,5 @@
 """The code passes the project's linter configuration (``[tool.ruff]`` in ``pyproject.toml``)."""
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -11,9 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_ruff_clean():
-    if shutil.which("ruff") is None and subprocess.run(
-            [sys.executable, "-m", "ruff", "--version"], capture_output=True).returncode != 0:
-        pytest.skip("ruff not installed (it comes with the test extra)")
+    pytest.importorskip("ruff", reason="ruff not installed (it comes with the test extra)")
     out = subprocess.run([sys.executable, "-m", "ruff", "check", "src", "tests", "benchmarks"],
                          cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr

@@ -167,8 +167,10 @@ def run_loop(n, dt, q0, ref, dist, ta, tb, kernel_codes, pc, x, po, z, z_next, p
     return CODE_OK, n
 
 
+@kernel
 def work_arrays(n: int, delay: int, z0: np.ndarray, stages: int) -> tuple:
-    """``(z_next, pend, pend_flag, k_scratch)`` for :func:`run_loop` over ``n`` instants."""
+    """``(z_next, pend, pend_flag, k_scratch)`` for :func:`run_loop` over ``n`` instants (the
+    engine's runs and the Monte Carlo batch allocate them here, once per run or per batch)."""
     return (np.empty_like(z0), np.zeros((n + delay + 1, 2)),
             np.zeros(n + delay + 1, dtype=np.bool_), np.empty((stages, 3)))
 

@@ -30,7 +30,7 @@ import numpy as np
 from etsmc._kernel import kernel
 from etsmc.config import Scenario, format_validation_error
 from etsmc.dispatch import codes
-from etsmc.engine import run_loop
+from etsmc.engine import run_loop, work_arrays
 from etsmc.metrics import (
     energy_k,
     iae_k,
@@ -167,10 +167,7 @@ def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc
     """
     dist = np.empty((2, n, tc.shape[0]))
     x, z, w = np.empty_like(x0s[0]), np.empty_like(z0s[0]), np.empty_like(w0s[0])
-    z_next = np.empty_like(z)
-    pend = np.zeros((n + delay + 1, 2))
-    pend_flag = np.zeros(n + delay + 1, dtype=np.bool_)
-    k_scratch = np.empty((tb.shape[0], 3))
+    z_next, pend, pend_flag, k_scratch = work_arrays(n, delay, z, tb.shape[0])
     q_log = np.empty((n, 3))
     E_log = np.empty((n, 3))
     V_log = np.empty((n, 2))
