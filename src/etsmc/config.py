@@ -67,6 +67,9 @@ class SimulationSpec(_Model):
     """Plant integrator (the article does not name one)."""
     max_error: Positive = 100.0
     """Divergence bound on ``|E_x|`` and ``|E_y|``, m: the run stops beyond it."""
+    on_violation: Literal["warn", "error"] = "warn"
+    """What a violated condition of the theory checks (:mod:`etsmc.checks`) does before a run:
+    ``"warn"`` prints one line per condition and runs; ``"error"`` refuses to run (exit 2)."""
 
     @model_validator(mode="after")
     def _dt_within_duration(self):
