@@ -8,13 +8,18 @@ IAE
     article prints it in m / rad).
 MAX
     ``max |e(t)|`` over the steady-state window ``t >= steady_start`` (default: the second half
-    of a 60 s run), the "maximum steady-state error".
+    of a 60 s run), the "maximum steady-state error"; ``None`` when the run ended before
+    ``steady_start`` or the window holds a ``NaN``.
 Settling time
-    The smallest ``t_s`` such that ``|e(t)| <= band`` for every logged ``t >= t_s``, with
+    The smallest logged ``t_s`` such that ``|e(t)| <= band`` for every logged ``t >= t_s``, with
     ``band = settle_fraction * max_t |e(t)|`` (default 1 % of the peak error), or the absolute
-    ``settle_band`` when that is given. ``nan`` if the error never settles. Of the usual bands
-    (5 %, 2 %, 1 % of the peak) the 1 % band is the one consistent with the article's Table 2 for
-    both ``E_x`` and ``E_y``; ``docs/reproduction.md`` shows every band.
+    ``settle_band`` when that is given, provided the signal then stays in the band for at least
+    one more sample: ``t_s <= T - dt`` (``T`` the last logged time). A signal that is in the band
+    only at the last sample, or not even there, has not settled: the settling time is then
+    ``None`` (``null`` in JSON) and the metric dict says ``"settled": false``. A non-finite
+    sample is outside every band. Of the usual bands (5 %, 2 %, 1 % of the peak) the 1 % band is
+    the one consistent with the article's Table 2 for both ``E_x`` and ``E_y``;
+    ``docs/reproduction.md`` shows every band.
 Chattering (beyond the article)
     Total variation per second of ``v`` and ``omega`` over the steady-state window
     (:func:`chattering`).
@@ -22,6 +27,11 @@ Energy
     ``E_u(T) = int_0^T ||V_c(tau)|| dtau``, Eq. (4.9), Euclidean norm of ``[v, omega]`` (mixed
     units, as in the article). The command is held over each step, so the sum
     ``sum_k ||V_k|| dt`` is the exact integral.
+
+Undefined values are ``None``, never ``NaN``, so that everything these functions return can be
+written as standard JSON (:func:`etsmc.result.dumps_json`; an infinite value, e.g. the IAE of a
+diverged run, becomes ``null`` there). The compiled kernels (``*_k``), which return floats only,
+use ``nan`` for "undefined"; the Python functions turn it into ``None``.
 """
 
 from __future__ import annotations
@@ -65,23 +75,29 @@ def iae_k(dt: float, e: np.ndarray) -> float:
 
 @kernel
 def max_steady_k(dt: float, e: np.ndarray, start: float) -> float:
-    """Maximum of ``|e|`` over ``t = k dt >= start``; ``nan`` if the run ended before ``start``."""
+    """Maximum of ``|e|`` over ``t = k dt >= start``; ``nan`` if the run ended before ``start``
+    or a sample of the window is ``nan``."""
     out = -1.0
     for i in range(e.shape[0]):
-        if i * dt >= start - 1e-12 and abs(e[i]) > out:
-            out = abs(e[i])
+        if i * dt >= start - 1e-12:
+            if math.isnan(e[i]):
+                return np.nan
+            if abs(e[i]) > out:
+                out = abs(e[i])
     return out if out >= 0.0 else np.nan
 
 
 @kernel
 def settling_time_k(dt: float, e: np.ndarray, band: float) -> float:
-    """First ``t = k dt`` after which ``|e| <= band`` for every later sample; ``nan`` if never."""
+    """First ``t = k dt`` after which ``|e| <= band`` for every later sample, provided at least
+    one later sample exists (``k <= n - 2``); ``nan`` if the error never settles. A non-finite
+    sample is outside the band (even an infinite one)."""
     n = e.shape[0]
     last = -1
     for i in range(n):
-        if abs(e[i]) > band:
+        if not (abs(e[i]) <= band and abs(e[i]) < math.inf):
             last = i
-    if last + 1 >= n:
+    if last + 1 > n - 2:
         return np.nan
     return (last + 1) * dt
 
@@ -109,21 +125,30 @@ def _uniform_dt(t: np.ndarray) -> float:
     return float(t[1] - t[0]) if len(t) > 1 else 1.0
 
 
-def iae(t: np.ndarray, e: np.ndarray) -> float:
-    """Integral of the absolute error, trapezoidal rule (uniform grid)."""
-    return float(iae_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64)))
+def _defined(x: float) -> float | None:
+    """``None`` for ``nan`` (undefined), the float otherwise."""
+    x = float(x)
+    return None if math.isnan(x) else x
 
 
-def max_steady(t: np.ndarray, e: np.ndarray, start: float) -> float:
-    """Maximum absolute error over ``t >= start`` (``nan`` if the run ended before ``start``)."""
-    return float(max_steady_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64),
-                              float(start)))
+def iae(t: np.ndarray, e: np.ndarray) -> float | None:
+    """Integral of the absolute error, trapezoidal rule (uniform grid); ``None`` if ``e`` holds a
+    ``nan``."""
+    return _defined(iae_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64)))
 
 
-def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float:
-    """First time after which ``|e| <= band`` holds for all later samples; ``nan`` if never."""
-    return float(settling_time_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64),
-                                 float(band)))
+def max_steady(t: np.ndarray, e: np.ndarray, start: float) -> float | None:
+    """Maximum absolute error over ``t >= start``; ``None`` if the run ended before ``start``
+    (or the window holds a ``nan``)."""
+    return _defined(max_steady_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64),
+                                 float(start)))
+
+
+def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float | None:
+    """First time after which ``|e| <= band`` holds for all later samples, at least one of which
+    follows it; ``None`` if the error never settles (see the module docstring)."""
+    return _defined(settling_time_k(_uniform_dt(t), np.ascontiguousarray(e, dtype=np.float64),
+                                    float(band)))
 
 
 def control_energy(V: np.ndarray, dt: float) -> float:
@@ -131,57 +156,74 @@ def control_energy(V: np.ndarray, dt: float) -> float:
     return float(energy_k(float(dt), np.ascontiguousarray(V, dtype=np.float64)))
 
 
-def chattering(t: np.ndarray, V: np.ndarray, start: float) -> dict[str, float]:
+def chattering(t: np.ndarray, V: np.ndarray, start: float) -> dict[str, float | None]:
     """Chattering of the command: total variation per second over ``t >= start``.
 
     ``TV_j = sum_k |V_j(t_{k+1}) - V_j(t_k)| / (t_end - start)`` for ``v`` and ``omega`` (m/s^2 and
     rad/s^2). A smooth command tracking the circle has a TV of the order of its own slope; a
-    command that switches every step has a TV of the order of ``2 amplitude / dt``.
+    command that switches every step has a TV of the order of ``2 amplitude / dt``. ``None``
+    with fewer than two samples in the window.
     """
     mask = t >= start - 1e-12
     if np.count_nonzero(mask) < 2:
-        return {"tv_v": math.nan, "tv_omega": math.nan}
+        return {"tv_v": None, "tv_omega": None}
     span = float(t[mask][-1] - t[mask][0])
     tv = np.sum(np.abs(np.diff(V[mask], axis=0)), axis=0) / span
-    return {"tv_v": float(tv[0]), "tv_omega": float(tv[1])}
+    return {"tv_v": _defined(tv[0]), "tv_omega": _defined(tv[1])}
 
 
 def estimation_metrics(t: np.ndarray, d: np.ndarray, d_hat: np.ndarray, start: float) -> dict:
     """Observer accuracy over ``t >= start``: max ``|d_i - d_hat_i|`` and the estimate's total
-    variation per second (its chattering), per channel."""
+    variation per second (its chattering), per channel; ``None`` where the window holds too few
+    samples (none for the error, fewer than two for the variation)."""
     mask = t >= start - 1e-12
-    err = np.max(np.abs(d[mask] - d_hat[mask]), axis=0)
-    span = float(t[mask][-1] - t[mask][0]) if np.count_nonzero(mask) > 1 else math.nan
-    tv = np.sum(np.abs(np.diff(d_hat[mask], axis=0)), axis=0) / span
-    return {"est_err_1": float(err[0]), "est_err_2": float(err[1]),
-            "tv_dhat_1": float(tv[0]), "tv_dhat_2": float(tv[1])}
+    count = int(np.count_nonzero(mask))
+    out: dict[str, float | None] = {"est_err_1": None, "est_err_2": None,
+                                    "tv_dhat_1": None, "tv_dhat_2": None}
+    if count >= 1:
+        err = np.max(np.abs(d[mask] - d_hat[mask]), axis=0)
+        out["est_err_1"], out["est_err_2"] = _defined(err[0]), _defined(err[1])
+    if count >= 2:
+        span = float(t[mask][-1] - t[mask][0])
+        tv = np.sum(np.abs(np.diff(d_hat[mask], axis=0)), axis=0) / span
+        out["tv_dhat_1"], out["tv_dhat_2"] = _defined(tv[0]), _defined(tv[1])
+    return out
 
 
 def event_metrics(result) -> dict:
     """Transmissions of a run: event count (the sample at ``t = 0`` included), inter-event
-    intervals (min, mean, max; ``nan`` with fewer than two events) and lost packets."""
-    times = result.t[result.event]
+    intervals (min, mean, max; ``None`` with fewer than two events) and lost packets.
+
+    The event times themselves are bulky (one per transmission): they belong to the result
+    files (:meth:`etsmc.result.Result.save` with ``events=True``), not to this summary."""
+    times = result.t[np.asarray(result.event, dtype=bool)]
     gaps = np.diff(times)
     stats = ({"min": float(gaps.min()), "mean": float(gaps.mean()), "max": float(gaps.max())}
-             if len(gaps) else {"min": math.nan, "mean": math.nan, "max": math.nan})
+             if len(gaps) else {"min": None, "mean": None, "max": None})
     return {"events": len(times), "inter_event": stats, "lost": int(np.sum(result.lost))}
 
 
-def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict[str, float]:
-    """``{"iae", "max", "settling_time"}`` of one error signal."""
+def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict:
+    """``{"iae", "max", "settling_time", "settled"}`` of one error signal.
+
+    ``settling_time`` is ``None`` exactly when ``settled`` is ``False``; ``max`` is ``None``
+    when the run ended before ``params.steady_start``.
+    """
     band = params.settle_band if params.settle_band is not None else (
         params.settle_fraction * float(peak_k(np.ascontiguousarray(e, dtype=np.float64))))
+    ts = settling_time(t, e, band)
     return {"iae": iae(t, e), "max": max_steady(t, e, params.steady_start),
-            "settling_time": settling_time(t, e, band)}
+            "settling_time": ts, "settled": ts is not None}
 
 
 def tracking_metrics(result, params: MetricsParams | None = None) -> dict:
     """Metrics of one result, shaped as one controller entry of ``metrics.json``.
 
-    ``{"E_x": {"iae", "max", "settling_time"}, "E_y": {...}, "E_theta": {...}, "energy": .}``
+    ``{"E_x": {"iae", "max", "settling_time", "settled"}, "E_y": {...}, "E_theta": {...},
+    "energy": .}``
     """
     params = params or MetricsParams()
     out: dict = {name: error_metrics(result.t, result.E[:, i], params)
                  for i, name in enumerate(ERROR_NAMES)}
-    out["energy"] = control_energy(result.V, result.dt)
+    out["energy"] = _defined(control_energy(result.V, result.dt))
     return out

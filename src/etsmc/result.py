@@ -1,14 +1,23 @@
-"""Simulation results and their on-disk form (NPZ arrays + JSON sidecar).
+"""Simulation results and their on-disk form (NPZ arrays + JSON sidecar), and the one way
+etsmc writes its output files.
 
 A :class:`Result` holds, per logged instant ``t_k = k dt`` (``k = 0 .. n-1``; time is the first
 axis of every array): the pose, the reference pose, the error ``E``, the command ``V`` applied over
 ``[t_k, t_k + dt)``, the controller's sliding variable ``s``, the disturbance ``d(t_k)``, its
 estimate ``d_hat``, the observer gains ``r`` and whether a new sample was sent (``event``).
+
+Output files: every JSON file is standard JSON (:func:`dumps_json`: ``NaN`` and infinities become
+``null``, NumPy values become plain numbers and lists), and every file is written atomically
+(:class:`atomic_path`) with the permissions a plain ``open`` would give it
+(``0o666 & ~umask``).
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -33,6 +42,9 @@ ARRAYS = {
 STATUS_OK = "ok"
 STATUS_DIVERGED = "diverged"
 STATUS_SINGULAR = "singular"
+STATUS_DEGRADED = "degraded"
+"""The run reached its end but its observer or its tracking visibly broke down (the result is
+complete, its numbers are not to be trusted as a success)."""
 
 
 @dataclass
@@ -57,13 +69,29 @@ class Result:
 
     @property
     def ok(self) -> bool:
+        """True only for a run that finished and did not degrade (status ``"ok"``)."""
         return self.status == STATUS_OK
+
+    @property
+    def finished(self) -> bool:
+        """True for a run that reached its end: status ``"ok"`` or ``"degraded"``."""
+        return self.status in (STATUS_OK, STATUS_DEGRADED)
+
+    def event_times(self) -> np.ndarray:
+        """Times of the samples sent to the actuator, s (the sample at ``t = 0`` included)."""
+        return self.t[np.asarray(self.event, dtype=bool)]
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {name: getattr(self, name) for name in ARRAYS}
 
-    def save(self, directory: str | Path, stem: str = "result") -> tuple[Path, Path]:
-        """Write ``stem.npz`` and ``stem.json`` atomically into ``directory``."""
+    def save(self, directory: str | Path, stem: str = "result",
+             events: bool = False) -> tuple[Path, Path]:
+        """Write ``stem.npz`` and ``stem.json`` atomically into ``directory``.
+
+        With ``events=True`` also write ``stem_events.csv`` (:func:`write_events_csv`: one row
+        per transmission with its time, the interval since the previous one and whether it was
+        lost), the per-event data that do not belong in ``metrics.json``.
+        """
         from etsmc import __version__
 
         directory = Path(directory)
@@ -74,11 +102,15 @@ class Result:
         meta = {"etsmc_version": __version__, "status": self.status, "message": self.message,
                 "dt": self.dt, "steps": len(self.t), "arrays": ARRAYS, "config": self.config}
         sidecar = directory / f"{stem}.json"
-        write_text_atomic(sidecar, json.dumps(meta, indent=2, default=_json_default) + "\n")
+        write_json_atomic(sidecar, meta)
+        if events:
+            write_events_csv(self, directory / f"{stem}_events.csv")
         return npz, sidecar
 
     @classmethod
     def load(cls, directory: str | Path, stem: str = "result") -> Result:
+        """Read ``stem.npz`` and ``stem.json`` (``null`` for non-finite values, or the ``NaN``
+        tokens older versions wrote)."""
         directory = Path(directory)
         meta = json.loads((directory / f"{stem}.json").read_text())
         with np.load(directory / f"{stem}.npz") as data:
@@ -87,16 +119,79 @@ class Result:
                    config=meta["config"])
 
 
-def _json_default(obj):
+def jsonable(obj):
+    """``obj`` made of plain JSON values: non-finite floats become ``None``, NumPy scalars and
+    arrays plain numbers and (nested) lists, tuples lists, paths strings, dict keys strings."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    raise TypeError(f"cannot serialise {type(obj).__name__}")
+        return jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def dumps_json(obj, indent: int | None = 2) -> str:
+    """Standard JSON text of ``obj`` (see :func:`jsonable`): never ``NaN`` or ``Infinity``.
+
+    Raises ``TypeError`` for a value JSON cannot hold; ``allow_nan=False`` makes a non-finite
+    value that escaped the conversion an error instead of a non-standard token.
+    """
+    return json.dumps(jsonable(obj), indent=indent, allow_nan=False, default=_json_default)
+
+
+def write_json_atomic(path: str | Path, obj) -> Path:
+    """Write ``obj`` to ``path`` as standard JSON (:func:`dumps_json`), atomically."""
+    return write_text_atomic(path, dumps_json(obj) + "\n")
+
+
+def write_events_csv(result: Result, path: str | Path) -> Path:
+    """One row per sent sample: ``k`` (step index), ``t`` (s), ``interval`` (s since the previous
+    sent sample; empty for the first) and ``lost`` (0/1); written atomically."""
+    ks = np.flatnonzero(np.asarray(result.event, dtype=bool))
+    times = result.t[ks]
+    lost = np.asarray(result.lost, dtype=bool)[ks] if len(result.lost) else np.zeros(len(ks), bool)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["k", "t", "interval", "lost"])
+    for j, (k, tk) in enumerate(zip(ks, times, strict=True)):
+        gap = "" if j == 0 else repr(float(tk - times[j - 1]))
+        writer.writerow([int(k), repr(float(tk)), gap, int(lost[j])])
+    return write_text_atomic(path, buf.getvalue())
+
+
+def _json_default(obj):
+    raise TypeError(f"cannot serialise {type(obj).__name__} as JSON")
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where the system allows (Linux)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 class atomic_path:
-    """Context manager yielding a temporary path next to ``target``, moved onto it on success."""
+    """Context manager yielding a temporary path next to ``target``, moved onto it on success.
+
+    The temporary file is created by ``mkstemp`` (mode 0600); before the move it gets the mode a
+    plain ``open`` would have given it, ``0o666 & ~umask``.
+    """
 
     def __init__(self, target: Path):
         self.target = Path(target)
@@ -111,7 +206,12 @@ class atomic_path:
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
-            os.replace(self.tmp, self.target)
+            try:
+                os.chmod(self.tmp, 0o666 & ~_umask())
+                os.replace(self.tmp, self.target)
+            except BaseException:
+                self.tmp.unlink(missing_ok=True)
+                raise
         else:
             self.tmp.unlink(missing_ok=True)
         return False
