@@ -66,6 +66,9 @@ class Result:
     status: str = STATUS_OK
     message: str = ""
     config: dict = field(default_factory=dict)
+    diagnostics: dict = field(default_factory=dict)
+    """What the theory checks found before the run (``"violated"``: the warnings of
+    :func:`etsmc.checks.guard`) and after it (``"run"``: :func:`etsmc.checks.diagnose`)."""
 
     @property
     def ok(self) -> bool:
@@ -100,7 +103,8 @@ class Result:
         with atomic_path(npz) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **self.arrays())
         meta = {"etsmc_version": __version__, "status": self.status, "message": self.message,
-                "dt": self.dt, "steps": len(self.t), "arrays": ARRAYS, "config": self.config}
+                "dt": self.dt, "steps": len(self.t), "diagnostics": self.diagnostics,
+                "arrays": ARRAYS, "config": self.config}
         sidecar = directory / f"{stem}.json"
         write_json_atomic(sidecar, meta)
         if events:
@@ -116,7 +120,7 @@ class Result:
         with np.load(directory / f"{stem}.npz") as data:
             arrays = {name: data[name] for name in ARRAYS if name in data}
         return cls(**arrays, dt=meta["dt"], status=meta["status"], message=meta["message"],
-                   config=meta["config"])
+                   config=meta["config"], diagnostics=meta.get("diagnostics", {}))
 
 
 def jsonable(obj):
