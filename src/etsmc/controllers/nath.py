@@ -1,7 +1,10 @@
 """Event-triggered SMC of Nath et al. [33], *reconstructed* (NOTES item 11, deviation D15).
 
 The article gives no equations for it, only its parameter names and, in Remark 10, the
-determinant of its input matrix, ``Delta = lambda + v_r x_e / (1 + y_e^2)``. Reconstruction:
+determinant of its input matrix, ``Delta = lambda + v_r x_e / (1 + y_e^2)``. The article says
+[33] designs its controller by dynamic feedback linearisation; this reconstruction is not that:
+it is a kinematic sliding-mode controller on the error kinematics (2.4), with ``V = (v, omega)``
+as the input and no added controller state. Reconstruction:
 
 - sliding surface ``sigma = [x_e, lambda theta_e + v_r atan(y_e)]`` (it yields exactly that
   determinant), with ``(x_e, y_e, theta_e) = E`` of (2.2);

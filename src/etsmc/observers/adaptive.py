@@ -121,9 +121,11 @@ class AdaptiveObserver:
     """Adaptive sliding-mode disturbance observer; defaults from Table 1 (DO, adaptive mechanism).
 
     ``sat_k`` and ``sat_iota`` are not given in the article (NOTES item 6); the defaults give a
-    slope ``k / (2 iota^2) = 5`` at the origin, a margin of about 8x below the forward-Euler
-    stability limit ``dt (kappa_2 + r) k / (2 iota^2) < 2`` at ``dt = 0.01`` s for the gains
-    ``r`` reached in Experiment 1 (see ``docs/reproduction.md``, deviation D3).
+    slope ``k / (2 iota^2) = 5`` at the origin. The forward-Euler stability limit is
+    ``dt (kappa_2 + r) k / (2 iota^2) < 2``; with the largest ``r_i`` reached in Experiment 1 at
+    ``dt = 0.01`` s (``max_t r_i(t)`` of the shipped runs: 3.93 / 4.44 in Case 1, 5.10 / 6.10 in
+    Case 2) the margin ``2 / (dt (kappa_2 + r) k / (2 iota^2))`` is 6.7x / 6.2x in Case 1 and
+    5.6x / 4.9x in Case 2: at least 4.9x (see ``docs/reproduction.md``, deviation D3).
     """
 
     kind: Literal["adaptive"] = "adaptive"

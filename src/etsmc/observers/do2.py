@@ -13,8 +13,9 @@ their allowed ranges); ``k_1 = 10``, ``k_2 = 50``. For ``a = b = 1`` the error o
 ``e'' + 2 k_1 e' + 2 k_2 e = -Delta'``: these gains make it critically damped with natural
 frequency 10 rad/s, ten times the fastest disturbance frequency of (4.7), and ``omega_n dt = 0.1``
 keeps forward Euler at 0.01 s well inside its stability region (checked in the tests by the
-settling of the estimate on a constant disturbance). State ``z = [z_1 (2), z_2 (2)]``,
-``z_1(0) = x(0)``, ``z_2(0) = 0``; forward Euler at the step.
+settling of the estimate on a constant disturbance). State ``z = [z_1 (2), z_2 (2), E_y]``
+(5 entries: ``E_y`` of the step, the entry of ``M``, is kept for the input term ``M V``),
+``z_1(0) = x(0)``, ``z_2(0) = 0``, ``E_y(0)``; forward Euler at the step.
 """
 
 from __future__ import annotations
