@@ -1,29 +1,76 @@
 """Command-line interface: parses, builds configurations and calls the library; nothing more.
 
-Exit status: 0 success; 2 bad input (one-line message naming file, key and allowed values);
-3 a run diverged or its controller became singular (what it computed up to then is still
-written).
+Exit status: 0 success (a ``degraded`` run too, with a warning line); 2 bad input or usage (one
+line naming file, key and allowed values), or a violated condition under
+``simulation.on_violation = "error"``; 3 a run diverged or its controller became singular (what
+it computed up to then is still written); 4 ``etsmc check`` found a violated condition; 130
+interrupted.
 """
 
 from __future__ import annotations
 
-import json
+import shutil
 import sys
+import tempfile
 import time
+import warnings
+from importlib import resources
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from typer.core import TyperGroup
 
+from etsmc import __version__
 from etsmc.config import ScenarioError, load_scenario, shipped_scenarios
-from etsmc.experiments import EXPERIMENTS
-from etsmc.result import write_text_atomic
-
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="etsmc: event-triggered sliding-mode control of differential-drive robots.")
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
+EXIT_VIOLATED = 4
+EXIT_INTERRUPTED = 130
+
+
+try:  # typer >= 0.2x carries its own copy of click
+    from typer._click import exceptions as _click
+except ImportError:  # pragma: no cover - older typer on the installed click
+    from click import exceptions as _click
+
+_NO_ARGS = getattr(_click, "NoArgsIsHelpError", ())
+
+
+class _OneLineErrors(TyperGroup):
+    """Usage errors (unknown option, missing argument, bad value) as one line, exit 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except _NO_ARGS as exc:  # "etsmc" alone: the help text, as with --help
+            typer.echo(exc.ctx.get_help())
+            rv = 0
+        except _click.UsageError as exc:
+            where = f"{exc.ctx.command_path}: " if exc.ctx is not None else ""
+            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+            typer.echo(f"etsmc: error: {where}{exc.format_message()}{hint}", err=True)
+            rv = EXIT_BAD_INPUT
+        except _click.ClickException as exc:
+            typer.echo(f"etsmc: error: {exc.format_message()}", err=True)
+            rv = exc.exit_code
+        except (_click.Abort, typer.Abort, KeyboardInterrupt):
+            typer.echo("etsmc: interrupted", err=True)
+            rv = EXIT_INTERRUPTED
+        if standalone_mode:
+            sys.exit(rv if isinstance(rv, int) else 0)
+        return rv
+
+
+app = typer.Typer(cls=_OneLineErrors, add_completion=False, no_args_is_help=True,
+                  pretty_exceptions_enable=False, rich_markup_mode=None,
+                  help="etsmc: event-triggered sliding-mode control of differential-drive robots.")
+
+
+def shipped_path(name: str):
+    """Context manager: the path of the shipped scenario file ``name``."""
+    return resources.as_file(resources.files("etsmc") / "scenarios" / f"{name}.toml")
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
@@ -31,57 +78,134 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
     raise typer.Exit(code)
 
 
+def warn(message: str) -> None:
+    typer.echo(f"warning: {message}", err=True)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"etsmc {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                                help="Print the version and exit.")] = False
+          ) -> None:
+    """etsmc: event-triggered sliding-mode control of differential-drive robots."""
+
+
+def _load(scenario: str):
+    try:
+        return load_scenario(scenario)
+    except ScenarioError as exc:
+        fail(str(exc))
+
+
+def _guard(sc):
+    """The theory checks before a run: warnings on stderr, exit 2 under on_violation = error."""
+    from etsmc.checks import CheckError, guard
+
+    try:
+        return guard(sc, log=lambda line: typer.echo(line, err=True))
+    except CheckError as exc:
+        fail(str(exc))
+
+
+@app.command()
+def check(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or shipped name.")],
+          json_out: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")]
+          = False) -> None:
+    """Evaluate every condition the article states for SCENARIO from a priori bounds (no
+    simulation): condition | equation | required | actual | holds. Exit 4 if one is violated."""
+    from etsmc.checks import check as run_check
+    from etsmc.result import dumps_json
+
+    sc = _load(scenario)
+    report = run_check(sc)
+    typer.echo(dumps_json(report.to_dict()) if json_out else report.to_text())
+    if report.violated:
+        raise typer.Exit(EXIT_VIOLATED)
+
+
 @app.command()
 def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or shipped name.")],
         out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out"),
         figures: Annotated[bool, typer.Option(help="Write PNG figures.")] = True) -> None:
-    """Simulate one scenario; write result.npz/.json, metrics.json and figures to OUT."""
-    from etsmc import plots
+    """Simulate one scenario; write result.npz/.json, result_events.csv, metrics.json and
+    figures to OUT. The theory checks run first (see 'etsmc check')."""
+    from etsmc.checks import CheckWarning
     from etsmc.metrics import event_metrics, tracking_metrics
-    from etsmc.simulate import simulate
+    from etsmc.result import write_json_atomic
+    from etsmc.simulate import attach_diagnostics, simulate
 
-    try:
-        sc = load_scenario(scenario)
-    except ScenarioError as exc:
-        fail(str(exc))
+    sc = _load(scenario)
     _check_writable(out)
+    report = _guard(sc)
     t0 = time.perf_counter()
-    res = simulate(sc)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CheckWarning)  # printed by _guard already
+        res = simulate(sc, checks=False)
+    attach_diagnostics(sc, res, report)
     elapsed = time.perf_counter() - t0
-    res.save(out)
     metrics = tracking_metrics(res, sc.metrics)
     ev = event_metrics(res)
-    metrics["transmissions"] = {**ev, "continuous": len(res.t),
-                                "event_times": res.t[res.event].tolist()}
-    write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    if figures:
-        results = {sc.controller.name: res}
-        plots.save(plots.figure_position(results, f"{sc.name}: robot position"), out / "position.png")
-        plots.save(plots.figure_errors(results, f"{sc.name}: posture error"), out / "errors.png")
-        plots.save(plots.figure_sliding(results, f"{sc.name}: sliding variable"), out / "sliding.png")
-        plots.save(plots.figure_inputs(results, f"{sc.name}: control input"), out / "inputs.png")
-        plots.save(plots.figure_estimation_error(results, f"{sc.name}: estimation error"),
-                   out / "estimation.png")
+    metrics["transmissions"] = {**ev, "continuous": len(res.t)}
+    metrics["status"] = res.status
+    metrics["diagnostics"] = res.diagnostics
+    try:
+        res.save(out, events=True)
+        write_json_atomic(out / "metrics.json", metrics)
+        skipped = _figures(sc, res, out) if figures else []
+    except OSError as exc:
+        fail(f"{out}: cannot write the results ({exc.strerror or exc})")
     typer.echo(f"{sc.name}: {res.status}, {len(res.t) - 1} steps in {elapsed:.2f} s -> {out}")
     for name in ("E_x", "E_y", "E_theta"):
         m = metrics[name]
-        typer.echo(f"  {name:8s} IAE {m['iae']:.4g}  MAX {m['max']:.3g}  "
-                   f"settling {m['settling_time']:.3g} s")
-    typer.echo(f"  energy   {metrics['energy']:.4g}")
+        settle = (f"{m['settling_time']:.3g} s" if m.get("settled", m["settling_time"] is not None)
+                  else "never settles")
+        typer.echo(f"  {name:8s} IAE {_num(m['iae'], '.4g')}  MAX {_num(m['max'], '.3g')}  "
+                   f"settling {settle}")
+    typer.echo(f"  energy   {_num(metrics['energy'], '.4g')}")
     gaps = ev["inter_event"]
     typer.echo(f"  events   {ev['events']} of {len(res.t)} steps, lost {ev['lost']}; inter-event "
-               f"min {gaps['min']:.3g} s, mean {gaps['mean']:.3g} s, max {gaps['max']:.3g} s")
-    if not res.ok:
+               f"min {_num(gaps['min'], '.3g')} s, mean {_num(gaps['mean'], '.3g')} s, "
+               f"max {_num(gaps['max'], '.3g')} s")
+    for reason in skipped:
+        warn(reason)
+    for d in res.diagnostics.get("run", []):
+        if not d["degrades"]:
+            warn(f"{sc.name}: {d['message']}")
+    if res.status == "degraded":
+        warn(f"{sc.name}: run degraded: {res.message}")
+    elif not res.ok:
         fail(f"{sc.name}: run {res.status}: {res.message}; partial result written to {out}",
              EXIT_DIVERGED)
 
 
+def _num(x, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def _figures(sc, res, out: Path) -> list[str]:
+    """The run's figures (:func:`etsmc.plots.save_all`); the reasons of those skipped."""
+    from etsmc import plots
+
+    written = plots.save_all({sc.controller.name: res}, out, sc.name)
+    return [f"figure {path.name} skipped: {reason}" for path, reason in written if reason]
+
+
 @app.command()
 def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
-                  help=f"Experiments to run (default: all of {', '.join(EXPERIMENTS)}).")] = None,
+                  help="Experiments to run (default: all of exp1, exp2).")] = None,
               out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out")
               ) -> None:
-    """Reproduce the article's experiments: metrics.json, tables and figures under OUT/<exp>/."""
+    """Reproduce the article's experiments: metrics.json, tables and figures under OUT/<exp>/;
+    the theory checks of every run go to OUT/<exp>/diagnostics.json."""
+    from etsmc.checks import CheckWarning
+    from etsmc.experiments import EXPERIMENTS
+    from etsmc.result import write_json_atomic
+
     names = experiments or list(EXPERIMENTS)
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
@@ -90,36 +214,41 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
     for name in names:
         t0 = time.perf_counter()
         module = __import__(f"etsmc.experiments.{name}", fromlist=["reproduce"])
-        module.reproduce(out, log=typer.echo)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CheckWarning)
+            module.reproduce(out, log=typer.echo)
+        lines = sorted({str(w.message) for w in caught if issubclass(w.category, CheckWarning)})
+        write_json_atomic(out / name / "diagnostics.json", {"violated": lines})
+        if lines:
+            typer.echo(f"{name}: {len(lines)} violated condition(s) across its runs "
+                       f"(the article's gains do not meet some of its own conditions): "
+                       f"{out / name / 'diagnostics.json'}")
         typer.echo(f"{name}: done in {time.perf_counter() - t0:.1f} s")
 
 
 @app.command()
 def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [montecarlo] section.")],
-               runs: Annotated[int, typer.Option("--runs", "-n", help="Number of runs.")] = 1000,
-               seed: Annotated[int, typer.Option("--seed", "-s", help="Seed of the study.")] = 0,
+               runs: Annotated[int, typer.Option("--runs", "-n", min=1,
+                                                 help="Number of runs.")] = 1000,
+               seed: Annotated[int, typer.Option("--seed", "-s", min=0,
+                                                 help="Seed of the study.")] = 0,
                out: Annotated[Path, typer.Option("--out", "-o")] = Path("out/montecarlo"),
-               workers: Annotated[int | None, typer.Option(help="Local worker processes "
+               workers: Annotated[int | None, typer.Option(min=1, help="Local worker processes "
                                                            "(default: all cores).")] = None,
                scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address "
                                                              "(tcp://host:port).")] = None,
                resume: Annotated[bool, typer.Option("--resume", help="Finish an interrupted "
                                                     "study in OUT.")] = False,
-               chunk_size: Annotated[int, typer.Option(help="Runs per chunk (the unit of "
-                                                       "work and of saving).")] = 250,
+               chunk_size: Annotated[int, typer.Option(min=1, help="Runs per chunk (the unit "
+                                                       "of work and of saving).")] = 250,
                progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True) -> None:
-    """Monte Carlo study: RUNS runs of SCENARIO with the inputs its [montecarlo] section varies."""
+    """Monte Carlo study: RUNS runs of SCENARIO with the inputs its [montecarlo] section varies.
+    The theory checks of the nominal scenario run first."""
     from etsmc.montecarlo import MonteCarloError, run_montecarlo
 
-    try:
-        sc = load_scenario(scenario)
-    except ScenarioError as exc:
-        fail(str(exc))
-    if chunk_size < 1:
-        fail(f"--chunk-size must be >= 1, got {chunk_size}")
-    if workers is not None and workers < 1:
-        fail(f"--workers must be >= 1, got {workers}")
+    sc = _load(scenario)
     _check_writable(out)
+    _guard(sc)
     t0 = time.perf_counter()
     try:
         summary = run_montecarlo(sc, runs, seed, out, workers=workers, scheduler=scheduler,
@@ -127,15 +256,56 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
                                  log=typer.echo)
     except MonteCarloError as exc:
         fail(str(exc))
+    except OSError as exc:
+        fail(f"{out}: cannot write the study ({exc.strerror or exc})")
     typer.echo(f"{sc.name}: {summary['runs']} runs in {time.perf_counter() - t0:.1f} s -> {out}")
     typer.echo(f"  success rate {100 * summary['success_rate']:.2f} % ({summary['criterion']})")
 
 
 @app.command()
-def scenarios() -> None:
-    """List the scenarios shipped with etsmc."""
+def scenarios(copy: Annotated[tuple[str, Path] | None, typer.Option(
+                  "--copy", metavar="NAME DEST",
+                  help="Copy shipped scenario NAME to DEST (a file or a folder) to start your "
+                       "own.")] = None) -> None:
+    """List the scenarios shipped with etsmc, with their files; --copy NAME DEST starts one of
+    your own from a shipped one."""
+    if copy is not None:
+        name, dest = copy
+        if name not in shipped_scenarios():
+            fail(f"no shipped scenario {name!r}; shipped: {', '.join(shipped_scenarios())}")
+        target = dest / f"{name}.toml" if dest.is_dir() else dest
+        if target.exists():
+            fail(f"{target}: already exists (not overwritten)")
+        try:
+            with shipped_path(name) as src:
+                shutil.copyfile(src, target)
+        except OSError as exc:
+            fail(f"{target}: cannot write ({exc.strerror or exc})")
+        typer.echo(f"{name} -> {target}")
+        return
     for name in shipped_scenarios():
-        typer.echo(f"{name:16s} {load_scenario(name).description}")
+        with shipped_path(name) as path:
+            typer.echo(f"{name:20s} {load_scenario(name).description}\n{'':20s} {path}")
+
+
+@app.command()
+def schema(out: Annotated[Path | None, typer.Option("--out", "-o", help="Write to this file "
+                                                    "instead of standard output.")] = None) -> None:
+    """The JSON Schema of scenario files (for editors and validators)."""
+    import json
+
+    from etsmc.config import Scenario
+    from etsmc.result import write_text_atomic
+
+    text = json.dumps(Scenario.model_json_schema(), indent=2) + "\n"
+    if out is None:
+        typer.echo(text, nl=False)
+        return
+    try:
+        write_text_atomic(out, text)
+    except OSError as exc:
+        fail(f"{out}: cannot write ({exc.strerror or exc})")
+    typer.echo(f"scenario schema -> {out}")
 
 
 @app.command()
@@ -152,12 +322,20 @@ def study(name: Annotated[str, typer.Argument(help="Study to run: exp1-sensitivi
 
 
 def _check_writable(out: Path) -> None:
+    """``out`` exists (created if needed) and a file can be written in it."""
     try:
         out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        fail(f"{out}: not a directory")
     except OSError as exc:
-        fail(f"{out}: cannot create output directory ({exc.strerror})")
+        fail(f"{out}: cannot create output directory ({exc.strerror or exc})")
     if not out.is_dir():
         fail(f"{out}: not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        fail(f"{out}: output directory not writable ({exc.strerror or exc})")
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ from etsmc.engine import Loop, run
 from etsmc.integrators import INTEGRATORS
 from etsmc.plant import posture_error
 from etsmc.reference import Reference
-from etsmc.result import Result
+from etsmc.result import STATUS_DEGRADED, STATUS_OK, Result
 from etsmc.signals import Signal
 
 
@@ -63,10 +63,39 @@ def lost_mask(scenario: Scenario, n: int) -> np.ndarray:
     return np.random.default_rng(ch.seed).random(n) < ch.loss
 
 
-def simulate(scenario: Scenario, engine: str = "compiled") -> Result:
+def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) -> Result:
     """Simulate ``scenario``; the result carries the full configuration.
 
     ``engine="compiled"`` (default; falls back to the reference engine when numba is absent or
     disabled) or ``"reference"`` (the same loop, run by Python).
+
+    With ``checks`` (the default) the theory checks guard the run (:func:`etsmc.checks.guard`):
+    each violated condition is a :class:`etsmc.checks.CheckWarning`, and under
+    ``simulation.on_violation = "error"`` a :class:`etsmc.checks.CheckError` is raised before
+    anything runs. After the run :func:`etsmc.checks.diagnose` judges it: a run that finished but
+    whose tracking or observer broke down gets status ``"degraded"`` and a message. Both are
+    recorded in ``Result.diagnostics``.
     """
-    return run(build_loop(scenario), config=scenario.model_dump(mode="json"), engine=engine)
+    from etsmc import checks as _checks
+
+    report = _checks.guard(scenario) if checks else None
+    result = run(build_loop(scenario), config=scenario.model_dump(mode="json"), engine=engine)
+    if report is not None:
+        attach_diagnostics(scenario, result, report)
+    return result
+
+
+def attach_diagnostics(scenario: Scenario, result: Result, report) -> None:
+    """Record ``report``'s violations and :func:`etsmc.checks.diagnose`'s findings in
+    ``result.diagnostics``; a finished run with a degrading finding becomes ``"degraded"``."""
+    from etsmc import checks as _checks
+
+    found = _checks.diagnose(scenario, result, report)
+    result.diagnostics = {
+        "violated": [{"key": r.key, "equation": r.equation, "warning": r.warning()}
+                     for r in report.violated],
+        "run": [{"key": d.key, "message": d.message, "degrades": d.degrades} for d in found]}
+    bad = [d.message for d in found if d.degrades]
+    if bad and result.status == STATUS_OK:
+        result.status = STATUS_DEGRADED
+        result.message = "; ".join(bad)

@@ -137,3 +137,44 @@ def inter_event_bound(result, surface: SurfaceParams, delta: float, omega_m: flo
     total = rates[:, 0] + w * rates[:, 1] + rates[:, 2] + drates[:, 0] + drates[:, 1]
     gamma = float(np.max(total[mask]))
     return {"Gamma": gamma, "bound": delta / gamma}
+
+
+def observer_settling_time(obs: AdaptiveObserver, surface: SurfaceParams, q: np.ndarray,
+                           sigma0: np.ndarray, e0: np.ndarray) -> float:
+    """Observer settling-time bound ``T_obs <= T_or + T_os`` of Theorem 1, Eq. (3.8).
+
+    ``T_or <= sqrt(2) V_0^(1/2)(sigma_0) / lambda_min(kappa_2)`` with ``V_0 = sigma^T sigma / 2``,
+    ``T_os = max_i t_3i``, ``t_3i = 6 V_1i^(1/6)(e_i(0)) / ((kappa_1i alpha_3 - Q_i) 2^(5/6))
+    + 1 / (kappa_1i alpha_1 - Q_i)`` with ``V_1i = e_i^2 / 2`` and ``Q_i = Delta_bar_i + kappa_2i
+    + r_i`` (``q``). ``inf`` where Theorem 1's condition ``kappa_1i > max(Q_i / alpha_1,
+    Q_i / alpha_3)`` fails: the bound is then not defined.
+    """
+    a1, _, a3, _, _ = alpha_coefficients(surface.xi, surface.alpha3)
+    k1, k2 = np.asarray(obs.kappa1), np.asarray(obs.kappa2)
+    if not np.all((k1 * a1 > q) & (k1 * a3 > q)):
+        return math.inf
+    v0 = 0.5 * float(np.dot(sigma0, sigma0))
+    t_or = math.sqrt(2.0) * math.sqrt(v0) / float(np.min(k2))
+    v1 = 0.5 * np.asarray(e0) ** 2
+    t3 = 6.0 * v1 ** (1.0 / 6.0) / ((k1 * a3 - q) * 2.0 ** (5.0 / 6.0)) + 1.0 / (k1 * a1 - q)
+    return t_or + float(np.max(t3))
+
+
+def inter_event_gamma(*, v_m: float, omega_m: float, x_m: float, y_m: float, weight: float,
+                      v_bar: float, omega_bar: float, d_bar: np.ndarray,
+                      d_dot_bar: np.ndarray) -> float:
+    """A priori ``Gamma`` of Theorem 5, Eq. (3.51), from the error dynamics (2.4) over the region
+    ``Omega_E`` of Assumption 2.
+
+    ``Gamma >= sup(|E_x'| + w |E_y'| + |E_theta'| + |d_hat_1'| + |d_hat_2'|)``, with
+    ``|E_x'| <= (omega_bar + d_2) y_m + v_bar + d_1 + v_m``, ``|E_y'| <= (omega_bar + d_2) x_m + v_m``,
+    ``|E_theta'| <= omega_m + omega_bar + d_2`` (``d_i`` the bounds ``delta_1i`` of Assumption 3,
+    ``v_bar``, ``omega_bar`` bounds on the command over ``Omega_E``) and, as the proof of Theorem 5
+    assumes a converged estimate, ``|d_hat_i'| <= delta_2i``. ``w`` is the weight of ``E_y`` in
+    (3.43).
+    """
+    w_tot = omega_bar + d_bar[1]
+    ex = w_tot * y_m + v_bar + d_bar[0] + v_m
+    ey = w_tot * x_m + v_m
+    eth = omega_m + w_tot
+    return float(ex + weight * ey + eth + d_dot_bar[0] + d_dot_bar[1])

@@ -6,6 +6,8 @@ Verdicts are computed, not written by hand: a claim *holds* if it is true in bot
 
 from __future__ import annotations
 
+import math
+
 from etsmc.experiments.tables import fmt
 
 BASELINES = ("fsmc_do1", "fc_do2")
@@ -16,9 +18,14 @@ def _verdict(per_case: list[bool]) -> str:
     return "holds" if n == len(per_case) else ("partly" if n else "does not hold")
 
 
+def _worst_if_missing(x: float | None) -> float:
+    """A metric that does not exist (an error that never settles: ``None``) ranks last."""
+    return math.inf if x is None else x
+
+
 def _smallest(metrics: dict, err: str, key: str) -> bool:
-    ours = metrics["proposed"][err][key]
-    return all(ours < metrics[b][err][key] for b in BASELINES)
+    ours = _worst_if_missing(metrics["proposed"][err][key])
+    return all(ours < _worst_if_missing(metrics[b][err][key]) for b in BASELINES)
 
 
 def claim_check(metrics: dict, ablation: dict) -> str:
@@ -74,7 +81,8 @@ def claim_check(metrics: dict, ablation: dict) -> str:
                      for o in ("adaptive", "do1", "do2")))))
     def beats_smoothed_fsmc(c):
         a = ablation[c]
-        return all(a["proposed+adaptive"][err][key] < a["fsmc_bl+adaptive"][err][key]
+        return all(_worst_if_missing(a["proposed+adaptive"][err][key])
+                   < _worst_if_missing(a["fsmc_bl+adaptive"][err][key])
                    for err in ("E_x", "E_y") for key in ("settling_time", "iae", "max"))
 
     rows.append(("Beyond the article: the proposed surface beats FSMC's under the same boundary "
