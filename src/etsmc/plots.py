@@ -22,6 +22,7 @@ Every figure draws any run: of any length, diverged or not, with any name.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -136,16 +137,19 @@ def save(fig, path: str | Path) -> Path:
     """Save ``fig`` as PNG atomically and close it.
 
     The bounding box is the tight one unless that would exceed :data:`MAX_INCHES` on a side
-    (an artist placed far outside the axes), in which case the figure's own size is kept.
+    (an artist placed far outside the axes), in which case the figure's own size is kept. A
+    character the font lacks (in a run's name) is drawn as a box, without a warning.
     """
     path = Path(path)
     try:
-        bbox = fig.get_tightbbox(fig.canvas.get_renderer())
-        sane = (bbox is not None and np.all(np.isfinite(bbox.extents))
-                and bbox.width <= MAX_INCHES and bbox.height <= MAX_INCHES)
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=120,
-                        bbox_inches=bbox.padded(0.1) if sane else None)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Glyph .* missing from font")
+            bbox = fig.get_tightbbox(fig.canvas.get_renderer())
+            sane = (bbox is not None and np.all(np.isfinite(bbox.extents))
+                    and bbox.width <= MAX_INCHES and bbox.height <= MAX_INCHES)
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, format="png", dpi=120,
+                            bbox_inches=bbox.padded(0.1) if sane else None)
     finally:
         plt.close(fig)
     return path
