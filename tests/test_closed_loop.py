@@ -5,10 +5,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from etsmc import load_scenario, simulate
+from etsmc.checks import bounds
 from etsmc.observers.adaptive import adaptive_estimate, adaptive_rate
 from etsmc.plant import kinematics, posture_error
 from etsmc.simulate import reference_of
-from etsmc.theory import b_bound, ex_residual_bound, observer_error_bound
+from etsmc.theory import ex_residual_bound, f2_at_xi, observer_error_bound
 
 
 def continuous_closed_loop(sc, t_end):
@@ -81,13 +82,18 @@ def test_residual_set_remark_8(run):
 
 
 def test_observer_error_inside_theorem_1_bound(run):
+    """Theorem 1's residual set from a priori bounds only (etsmc.checks: ``b_bar`` of (A.18)
+    with ``x_m``, ``y_m`` from E(0) and Remark 8; Case 1: gamma = (5.80, 1.32)), and the smallest
+    set any Assumption-2 region gives (``b_bar = 0``: gamma = Gamma = kappa_1 f_2(xi))."""
     sc, res = run
+    b = bounds(sc)
+    gamma = observer_error_bound(sc.surface, sc.observer, b.b_bar)
+    smallest = observer_error_bound(sc.surface, sc.observer, 0.0)
+    assert np.all(smallest <= gamma)
+    assert smallest == pytest.approx(np.array(sc.observer.kappa1) * f2_at_xi(sc.surface))
     late = res.t >= 10.0
-    x_m, y_m = np.max(np.abs(res.E[late, :2]), axis=0)
-    omega_m = float(np.max(np.abs(reference_of(sc).sample(res.t)[:, 4])))
-    gamma = observer_error_bound(sc.surface, sc.observer, b_bound(sc.surface, omega_m, x_m, y_m))
     err = np.max(np.abs(res.d[late] - res.d_hat[late]), axis=0)
-    assert np.all(err <= gamma)
+    assert np.all(err <= smallest)
     # The bound is loose by orders of magnitude here; record the observed accuracy too.
     assert np.all(err < 0.05)
 
