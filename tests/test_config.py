@@ -1,9 +1,15 @@
-"""Scenario files: shipped scenarios load; bad input gives one-line errors naming file and key."""
+"""Scenario files: shipped scenarios load; bad input gives one-line errors naming file, key and
+the whole allowed range; validation is strict and the same on every path."""
 
+import math
+
+import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from etsmc import ScenarioError, load_scenario, parse_scenario, shipped_scenarios
-from etsmc.config import Scenario
+from etsmc.config import BYTES_PER_STEP, MAX_STEPS, Scenario, Variation, format_validation_error
+from etsmc.surface import SurfaceParams
 
 
 def test_shipped_scenarios_load():
@@ -12,6 +18,8 @@ def test_shipped_scenarios_load():
     assert sc.simulation.dt == 0.01 and sc.simulation.duration == 60.0
     assert sc.robot.initial_pose == (-1.0, -1.0, 0.0)
     assert sc.controller.beta == (3.0, 3.0) and sc.observer.kappa1 == (2.0, 2.0)
+    for name in shipped_scenarios():
+        assert load_scenario(name).name == name
 
 
 def test_defaults_equal_shipped_case1_components():
@@ -22,26 +30,127 @@ def test_defaults_equal_shipped_case1_components():
     assert sc.controller == default.controller
 
 
-@pytest.mark.parametrize("text, key, fragment", [
-    ("[surface]\nxi = 1.5\n", "surface.xi", "less than 1"),
-    ("[surface]\nxi = 0.0\n", "surface.xi", "greater than 0"),
-    ("[surface]\nalpha3 = 0\n", "surface.alpha3", "greater than 0"),
-    ("[simulation]\ndt = -0.01\n", "simulation.dt", "greater than 0"),
-    ("[simulation]\ndt = 2.0\nduration = 1.0\n", "simulation", "must not exceed duration"),
-    ("[simulation]\ndt = 'fast'\n", "simulation.dt", "valid number"),
-    ("[simulation]\nintegrator = 'rk45'\n", "simulation.integrator", "'euler' or 'rk4'"),
-    ("[controller]\nbogus = 1\n", "controller.bogus", "unknown key"),
-    ("[nonsense]\na = 1\n", "nonsense", "unknown key"),
-    ("[observer]\nkind = 'magic'\n", "observer", "unknown kind"),
-    ("[observer]\nmu3 = [0.1, 1.5]\n", "observer.mu3.1", "less than 1"),
-    ("[controller]\nswitching = 'sigmoid'\n", "controller.switching", "'sign'"),
+def test_component_tables_without_kind_get_the_article_components():
+    sc = parse_scenario("[controller]\nk = 2\n[observer]\nmu1 = [5, 5]\n[trigger]\n")
+    assert (sc.controller.kind, sc.observer.kind, sc.trigger.kind) == \
+        ("proposed", "adaptive", "every_step")
+    assert sc.controller.k == 2.0 and sc.observer.mu1 == (5.0, 5.0)
+
+
+def test_ints_for_floats_and_arrays_for_tuples_are_accepted():
+    sc = parse_scenario("[simulation]\ndt = 1\nduration = 10\n[robot]\ninitial_pose = [1, 2, 3]\n"
+                        "[controller]\nbeta = [4, 5]\n")
+    assert sc.simulation.dt == 1.0 and isinstance(sc.simulation.dt, float)
+    assert sc.robot.initial_pose == (1.0, 2.0, 3.0)
+    assert sc.controller.beta == (4.0, 5.0)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("[surface]\nxi = 1.2\n", "surface.xi must satisfy 0 < xi < 1, got 1.2"),
+    ("[surface]\nxi = 0.0\n", "surface.xi must satisfy 0 < xi < 1, got 0"),
+    ("[surface]\nalpha3 = 0\n", "surface.alpha3 must satisfy alpha3 > 0, got 0"),
+    ("[simulation]\ndt = -0.01\n", "simulation.dt must satisfy dt > 0, got -0.01"),
+    ("[simulation]\ndt = 2.0\nduration = 1.0\n",
+     "simulation.dt must satisfy 0 < dt <= duration = 1, got 2"),
+    ("[channel]\nloss = 1.5\n", "channel.loss must satisfy 0 <= loss <= 1, got 1.5"),
+    ("[observer]\nmu3 = [0.1, 1.5]\n", "observer.mu3.1 must satisfy 0 < mu3 < 1, got 1.5"),
+    ("[observer]\nkind = 'do2'\na = 0.4\n", "observer.a must satisfy 0.5 < a < 1, got 0.4"),
+    ("[controller]\nkind = 'fsmc'\nk1 = -1\n", "controller.k1 must satisfy k1 > 0, got -1"),
+    ("[trigger]\nkind = 'article'\ndelta = 0\n", "trigger.delta must satisfy delta > 0, got 0"),
+    ("[metrics]\nsettle_fraction = 1\n",
+     "metrics.settle_fraction must satisfy 0 < settle_fraction < 1, got 1"),
+    # strict types
+    ("[simulation]\ndt = 'fast'\n", "simulation.dt must be a number satisfying dt > 0, "
+                                    "got 'fast' (a string)"),
+    ("[surface]\nxi = '0.5'\n", "surface.xi must be a number satisfying 0 < xi < 1, "
+                                "got '0.5' (a string)"),
+    ("[surface]\nxi = true\n", "surface.xi must be a number satisfying 0 < xi < 1, "
+                               "got true (a boolean)"),
+    ("[channel]\ndelay_steps = 1.5\n", "channel.delay_steps must be an integer satisfying "
+                                       "delay_steps >= 0, got 1.5"),
+    ("[channel]\nseed = 1.0\n", "channel.seed must be an integer satisfying seed >= 0, got 1.0"),
+    ("name = 3\n", "name must be a string, got 3"),
+    # NaN and infinity, wherever a number goes
+    ("[surface]\nxi = nan\n", "surface.xi must be a finite number satisfying 0 < xi < 1, got nan"),
+    ("[simulation]\nmax_error = inf\n", "simulation.max_error must be a finite number "
+                                        "satisfying max_error > 0, got inf"),
+    ("[robot]\ninitial_pose = [0, -inf, 0]\n",
+     "robot.initial_pose.1 must be a finite number, got -inf"),
+    ("[disturbance.d1]\nsinusoids = [{amplitude = nan, frequency = 1}]\n",
+     "disturbance.d1.sinusoids.0.amplitude must be a finite number, got nan"),
+    # shapes, names, kinds
+    ("[simulation]\nintegrator = 'rk45'\n",
+     "simulation.integrator must be one of 'euler', 'rk4', got 'rk45' (a string)"),
+    ("[controller]\nswitching = 'sigmoid'\n", "controller.switching must be one of 'sign', "),
+    ("[controller]\nbogus = 1\n", "controller.bogus is not a key of [controller]; allowed: kind, "
+                                  "beta, k, k_s"),
+    ("[nonsense]\na = 1\n", "nonsense is not a key of a scenario; allowed: name, description"),
+    ("[observer]\nkind = 'magic'\n",
+     "observer.kind must be one of 'adaptive', 'do1', 'do2', 'none', got 'magic' (a string)"),
+    ("[robot]\ninitial_pose = [1, 2]\n", "robot.initial_pose must be an array of 3 numbers, "
+                                         "got [1, 2]"),
+    ("[robot]\ninitial_pose = [1, 2, 3, 4]\n", "robot.initial_pose must be an array of 3 numbers"),
+    ("simulation = 3\n", "simulation must be a table, got 3"),
+    ("[disturbance.d1]\nsinusoids = [{amplitude = 1}]\n",
+     "disturbance.d1.sinusoids.0.frequency is required"),
 ])
-def test_bad_values_name_key_and_range(text, key, fragment):
+def test_bad_values_name_key_and_range(text, expected):
     with pytest.raises(ScenarioError) as info:
         parse_scenario(text, source="bad.toml")
     msg = str(info.value)
-    assert msg.startswith("bad.toml: ") and key in msg and fragment in msg
+    assert msg.startswith(f"bad.toml: {expected}"), msg
     assert "\n" not in msg
+
+
+def test_several_problems_one_line():
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario("[surface]\nxi = 2\nlam = -1\n", source="bad.toml")
+    msg = str(info.value)
+    assert "surface.xi must satisfy 0 < xi < 1" in msg and "surface.lam must satisfy lam > 0" \
+        in msg and "; " in msg and "\n" not in msg
+
+
+def test_step_limit_states_the_memory_a_run_would_need():
+    text = "[simulation]\ndt = 1e-6\nduration = 60\n"  # 6e7 steps
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, source="long.toml")
+    msg = str(info.value)
+    gb = 6e7 * BYTES_PER_STEP / 1e9
+    assert msg.startswith("long.toml: simulation: duration / dt = 60 / 1e-06 = 6e+07 steps "
+                          f"exceeds the limit of {MAX_STEPS:,} steps")
+    assert f"about {gb:.3g} GB of memory" in msg
+    # the limit itself is allowed
+    ok = parse_scenario(f"[simulation]\ndt = 1e-6\nduration = {MAX_STEPS * 1e-6}\n")
+    assert ok.simulation.n_steps == MAX_STEPS
+
+
+def test_delay_at_most_the_number_of_steps():
+    text = "[simulation]\ndt = 0.01\nduration = 1\n[channel]\ndelay_steps = {}\n"
+    assert parse_scenario(text.format(100)).channel.delay_steps == 100
+    with pytest.raises(ScenarioError, match=r"channel.delay_steps must satisfy 0 <= delay_steps "
+                                            r"<= 100 \(the number of steps"):
+        parse_scenario(text.format(101))
+
+
+def test_files_binary_non_utf8_directory_empty(tmp_path):
+    cases = {
+        "bin.toml": (b"\x89PNG\r\n\x1a\n\x00\x00\x00", "a binary file, not TOML text"),
+        "latin.toml": ("name = 'caf\xe9'\n".encode("latin-1"),
+                       "not UTF-8 text (byte 0xe9 at line 1, column 12)"),
+    }
+    for name, (raw, fragment) in cases.items():
+        (tmp_path / name).write_bytes(raw)
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(tmp_path / name)
+        assert str(info.value) == f"{tmp_path / name}: {fragment}" or \
+            str(info.value).startswith(f"{tmp_path / name}: {fragment}")
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbfname = 'bom'\n")
+    assert load_scenario(tmp_path / "bom.toml").name == "bom"
+    with pytest.raises(ScenarioError, match="is a directory, not a scenario file"):
+        load_scenario(tmp_path)
+    for empty in ("", "   "):
+        with pytest.raises(ScenarioError, match="empty scenario path"):
+            load_scenario(empty)
 
 
 def test_malformed_toml_and_missing_file(tmp_path):
@@ -53,8 +162,56 @@ def test_malformed_toml_and_missing_file(tmp_path):
         load_scenario("nope")
 
 
-def test_replace_revalidates():
+def test_replace_revalidates_with_the_same_messages():
     sc = load_scenario("exp1_case1")
     assert sc.replace(**{"simulation.dt": 0.001}).simulation.dt == 0.001
-    with pytest.raises(ValueError, match="xi"):
-        sc.replace(**{"surface.xi": 2.0})
+    assert sc.replace(**{"robot.initial_pose.1": 5}).robot.initial_pose == (-1.0, 5.0, 0.0)
+    assert sc.replace(**{"robot.initial_pose": np.array([1, 2, 3])}).robot.initial_pose == \
+        (1.0, 2.0, 3.0)
+    assert sc.replace(surface=SurfaceParams(xi=0.3)).surface.xi == 0.3
+    cases = {
+        "surface.xi": (2.0, "surface.xi must satisfy 0 < xi < 1, got 2"),
+        "simulation.dt": ("0.1", "simulation.dt must be a number satisfying dt > 0, got '0.1'"),
+        "controller.k": (math.nan, "controller.k must be a finite number satisfying k > 0"),
+        "controller.nope": (1, "controller.nope is not a key of [controller]"),
+        "nope.x": (1, "nope is not a key of a scenario"),
+        "simulation.dt.x": (1, "simulation.dt.x: simulation.dt is 0.01, not a table"),
+        "disturbance.d1.sinusoids.5.amplitude": (1, "disturbance.d1.sinusoids is an array of 1"),
+        "surface": ("foo", "surface must be a table, got 'foo'"),
+    }
+    for path, (value, fragment) in cases.items():
+        with pytest.raises(ScenarioError) as info:
+            sc.replace(**{path: value})
+        assert str(info.value).startswith("exp1_case1.replace: ") and fragment in str(info.value)
+
+
+def test_every_entry_validates_the_same_way():
+    sc = load_scenario("exp1_case1")
+    with pytest.raises(ScenarioError, match=r"surface\.xi must satisfy 0 < xi < 1, got 3"):
+        sc.model_copy(update={"surface": {"xi": 3}})
+    for build in (lambda: Scenario.model_validate({"surface": {"xi": "0.5"}}),
+                  lambda: Scenario.model_construct(surface={"xi": "0.5"})):
+        with pytest.raises(ValidationError) as info:
+            build()
+        assert format_validation_error(info.value) == \
+            "surface.xi must be a number satisfying 0 < xi < 1, got '0.5' (a string)"
+    # plain data with arrays validates as a file does (Monte Carlo builds runs this way)
+    assert Scenario.model_validate({"robot": {"initial_pose": [1, 2, 3]}}).robot.initial_pose \
+        == (1.0, 2.0, 3.0)
+    assert Scenario.model_validate(sc) == sc
+    with pytest.raises(ValidationError):
+        SurfaceParams(xi="0.5")
+    with pytest.raises(ValidationError):
+        SurfaceParams(xi=math.inf)
+
+
+def test_normal_variation_truncation():
+    v = Variation(key="surface.xi", dist="normal", mean=0.5, std=0.2, low=0.1, high=0.9)
+    assert v.support(0.5) == (0.1, 0.9)
+    draws = [v.truncated_normal(u) for u in np.linspace(0.0, 0.999999, 101)]
+    assert min(draws) >= 0.1 and max(draws) <= 0.9 and np.all(np.diff(draws) > 0)
+    assert v.truncated_normal(0.5) == pytest.approx(0.5)  # symmetric truncation: the mean
+    assert Variation(key="x", dist="normal").support(1.0) == (-math.inf, math.inf)
+    assert Variation(key="x", low=2, high=3, mode="scale").support(-1.0) == (-3.0, -2.0)
+    with pytest.raises(ValidationError, match="almost none of its mass"):
+        Variation(key="x", dist="normal", mean=0.0, std=0.01, low=5.0, high=6.0)

@@ -3,21 +3,53 @@
 A scenario covers every parameter of plant, reference, disturbance, surface, observer,
 controller, trigger, integrator and metrics; every key is checked (unknown keys, types, ranges)
 and any problem is reported as a :class:`ScenarioError` whose message names the file, the key and
-the allowed values, in one line. The article's scenarios ship inside the package
-(``etsmc/scenarios/*.toml``) and are loaded by name.
+the allowed values, in one line: ``exp.toml: surface.xi must satisfy 0 < xi < 1, got 1.2``. The
+article's scenarios ship inside the package (``etsmc/scenarios/*.toml``) and are loaded by name.
+
+Validation is strict and the same on every path (:func:`load_scenario`, :func:`parse_scenario`,
+:meth:`Scenario.replace`, ``Scenario(...)``, ``Scenario.model_validate``,
+``Scenario.model_construct``, ``Scenario.model_copy(update=...)``): the data is validated in
+pydantic's JSON mode, where a TOML array is a valid tuple, a quoted number or a boolean is not a
+number, an integer is a valid float but a float is not a valid integer, and NaN or infinity is
+never accepted (:data:`etsmc.params.STRICT`). Allowed ranges are read from the fields' own
+constraints, so that no range is written twice.
+
+Limits (beyond which a scenario is refused before anything runs):
+
+- :data:`MAX_STEPS` steps ``round(duration / dt)``; the message states the memory a run would
+  need (:data:`BYTES_PER_STEP`);
+- ``channel.delay_steps`` at most the number of steps;
+- scenario files of at most :data:`MAX_FILE_BYTES` bytes, UTF-8 text;
+- every Monte Carlo variation (:class:`Variation`) must keep its key within the key's allowed
+  range over the whole support of its distribution.
 """
 
 from __future__ import annotations
 
+import codecs
+import dataclasses
+import json
+import math
 import tomllib
+import types
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal
+from statistics import NormalDist
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+import annotated_types
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    model_validator,
+)
+from pydantic.fields import FieldInfo
 
 from etsmc.controllers import (
-    CONTROLLERS,
     FCController,
     FSMCController,
     NathController,
@@ -25,11 +57,20 @@ from etsmc.controllers import (
     ProposedETController,
 )
 from etsmc.metrics import MetricsParams
-from etsmc.observers import OBSERVERS, AdaptiveObserver, Do1Observer, Do2Observer, NullObserver
+from etsmc.observers import AdaptiveObserver, Do1Observer, Do2Observer, NullObserver
 from etsmc.params import Positive
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
-from etsmc.triggers import TRIGGERS, ArticleTrigger, EveryStep, NathTrigger, Periodic
+from etsmc.triggers import ArticleTrigger, EveryStep, NathTrigger, Periodic
+
+MAX_STEPS = 10_000_000
+"""Largest number of steps ``round(duration / dt)`` of one run."""
+BYTES_PER_STEP = 270
+"""Memory of one run per step, bytes: the peak of :func:`etsmc.simulate` measured with
+``tracemalloc`` (268 bytes per step for 1e5 and 1e6 steps, RK4): the logged result (about 20
+floats of 8 bytes per step) plus the reference and disturbance tables and the work arrays."""
+MAX_FILE_BYTES = 1_000_000
+"""Largest scenario file, bytes (the shipped ones are about 2 kB)."""
 
 
 class ScenarioError(ValueError):
@@ -37,7 +78,7 @@ class ScenarioError(ValueError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 class Sinusoid(_Model):
@@ -60,9 +101,9 @@ class SignalSpec(_Model):
 
 class SimulationSpec(_Model):
     dt: Positive = 0.01
-    """Fixed step, s (Experiment 1: 0.01 s)."""
+    """Fixed step, s (Experiment 1: 0.01 s); at most ``duration``."""
     duration: Positive = 60.0
-    """Horizon, s (Experiment 1: 60 s)."""
+    """Horizon, s (Experiment 1: 60 s); at most :data:`MAX_STEPS` steps of ``dt``."""
     integrator: Literal["euler", "rk4"] = "rk4"
     """Plant integrator (the article does not name one)."""
     max_error: Positive = 100.0
@@ -71,10 +112,24 @@ class SimulationSpec(_Model):
     """What a violated condition of the theory checks (:mod:`etsmc.checks`) does before a run:
     ``"warn"`` prints one line per condition and runs; ``"error"`` refuses to run (exit 2)."""
 
+    @property
+    def n_steps(self) -> int:
+        """Number of steps ``round(duration / dt)`` (at least 1)."""
+        return max(1, int(round(self.duration / self.dt)))
+
     @model_validator(mode="after")
-    def _dt_within_duration(self):
+    def _grid(self):
         if self.dt > self.duration:
-            raise ValueError(f"dt = {self.dt} must not exceed duration = {self.duration}")
+            raise ValueError(f"simulation.dt must satisfy 0 < dt <= duration = "
+                             f"{_num(self.duration)}, got {_num(self.dt)}")
+        steps = self.duration / self.dt
+        if steps > MAX_STEPS + 0.5:
+            need = (f"about {_bytes(steps * BYTES_PER_STEP)} of memory" if math.isfinite(steps)
+                    else "unbounded memory")
+            raise ValueError(
+                f"simulation: duration / dt = {_num(self.duration)} / {_num(self.dt)} = "
+                f"{steps:.3g} steps exceeds the limit of {MAX_STEPS:,} steps (a run would need "
+                f"{need}, {BYTES_PER_STEP} bytes per step); increase dt or shorten duration")
         return self
 
 
@@ -102,13 +157,28 @@ class DisturbanceSpec(_Model):
         return Signal.from_channels([self.d1.channel(), self.d2.channel()])
 
 
-ObserverSpec = Annotated[AdaptiveObserver | Do1Observer | Do2Observer | NullObserver,
-                         Field(discriminator="kind")]
-ControllerSpec = Annotated[ProposedController | ProposedETController | FSMCController
-                           | FCController | NathController,
-                           Field(discriminator="kind")]
-TriggerSpec = Annotated[EveryStep | Periodic | ArticleTrigger | NathTrigger,
-                        Field(discriminator="kind")]
+def _kinds(default: str, *classes) -> Any:
+    """A union of component records told apart by ``kind``; a table without ``kind`` gets
+    ``default`` (the article's component). A callable discriminator rather than a "before"
+    validator: those hand the validator below them Python objects, which breaks the JSON-mode
+    strictness that reads a TOML array as a tuple."""
+
+    def kind(value):
+        if isinstance(value, dict):
+            return value.get("kind", default)
+        return getattr(value, "kind", None)
+
+    kind.__name__ = "kind"
+    members = tuple(Annotated[cls, Tag(cls.kind)] for cls in classes)
+    return Annotated[Union[members], Discriminator(kind)]  # noqa: UP007 (a runtime tuple)
+
+
+DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step"}
+ObserverSpec = _kinds(DEFAULT_KINDS["observer"], AdaptiveObserver, Do1Observer, Do2Observer,
+                      NullObserver)
+ControllerSpec = _kinds(DEFAULT_KINDS["controller"], ProposedController, ProposedETController,
+                        FSMCController, FCController, NathController)
+TriggerSpec = _kinds(DEFAULT_KINDS["trigger"], EveryStep, Periodic, ArticleTrigger, NathTrigger)
 
 
 class ChannelSpec(_Model):
@@ -117,7 +187,8 @@ class ChannelSpec(_Model):
     loss: float = Field(0.0, ge=0.0, le=1.0)
     """Probability that a sent sample is lost (independent per transmission)."""
     delay_steps: int = Field(0, ge=0)
-    """Steps between an event and the moment its command takes effect."""
+    """Steps between an event and the moment its command takes effect; at most the number of
+    steps of the run."""
     seed: int = Field(0, ge=0)
     """Seed of the loss process (``numpy.random.default_rng``)."""
 
@@ -126,32 +197,87 @@ class Variation(_Model):
     """One varied input of a Monte Carlo study.
 
     ``key`` is a dotted path into the scenario (``"disturbance.d1.sinusoids.0.amplitude"``,
-    ``"controller.k"``, ``"robot.initial_pose.2"``). ``dist`` draws a number: ``uniform`` on
-    ``[low, high]``, ``normal(mean, std)``, ``loguniform`` on ``[low, high]``; ``mode`` applies it:
-    ``set`` (the value), ``scale`` (nominal times the draw) or ``offset`` (nominal plus the draw).
-    ``dist = "disc_pose"`` (``key = "robot.initial_pose"``) places the robot uniformly in a disc of
-    ``radius`` around the reference's initial position with a heading uniform on
+    ``"controller.k"``, ``"robot.initial_pose.2"``): a real-valued key outside ``reference``,
+    ``simulation`` and ``montecarlo``. ``dist`` draws a number: ``uniform`` on ``[low, high]``
+    (default ``[0, 1]``), ``loguniform`` on ``[low, high]``, ``normal(mean, std)``, truncated to
+    ``[low, high]`` when either is given (either may be left out). ``mode`` applies the draw:
+    ``set`` (the value), ``scale`` (nominal times the draw) or ``offset`` (nominal plus the
+    draw). ``dist = "disc_pose"`` (``key = "robot.initial_pose"``) places the robot uniformly in a
+    disc of ``radius`` around the reference's initial position with a heading uniform on
     ``[low, high]`` (rad).
+
+    Every value the variation can give, over the whole support of its distribution, must lie in
+    the key's allowed range: a ``normal`` variation of a bounded key (``surface.xi``, a positive
+    gain) must be truncated.
     """
 
     key: str
     dist: Literal["uniform", "normal", "loguniform", "disc_pose"] = "uniform"
     mode: Literal["set", "scale", "offset"] = "set"
-    low: float = 0.0
-    high: float = 1.0
+    low: float | None = None
+    high: float | None = None
     mean: float = 0.0
     std: float = Field(1.0, ge=0.0)
     radius: float = Field(1.0, gt=0.0)
 
     @model_validator(mode="after")
     def _check(self):
-        if self.dist in ("uniform", "loguniform", "disc_pose") and not self.low <= self.high:
-            raise ValueError(f"low = {self.low} must not exceed high = {self.high}")
+        if self.dist != "normal":
+            # Fill the documented defaults (the record is frozen, hence object.__setattr__).
+            object.__setattr__(self, "low", 0.0 if self.low is None else self.low)
+            object.__setattr__(self, "high", 1.0 if self.high is None else self.high)
+        lo, hi = self.draw_support()
+        if not lo <= hi:
+            raise ValueError(f"low = {_num(self.low)} must not exceed high = {_num(self.high)}")
         if self.dist == "loguniform" and not self.low > 0.0:
-            raise ValueError(f"loguniform needs low > 0, got {self.low}")
+            raise ValueError(f"loguniform needs 0 < low <= high, got low = {_num(self.low)}")
+        if self.dist == "normal" and (self.low is not None or self.high is not None):
+            mass = self.truncated_mass()
+            if not mass > 1e-9:
+                raise ValueError(f"normal(mean {_num(self.mean)}, std {_num(self.std)}) truncated "
+                                 f"to [{_num(lo)}, {_num(hi)}] holds almost none of its mass "
+                                 f"({mass:.2g})")
         if self.dist == "disc_pose" and self.key != "robot.initial_pose":
             raise ValueError("disc_pose applies to key = 'robot.initial_pose' only")
         return self
+
+    def draw_support(self) -> tuple[float, float]:
+        """Smallest and largest draw (before ``mode``); infinite for an untruncated normal."""
+        if self.dist == "normal":
+            if self.std == 0.0:
+                return self.mean, self.mean
+            return (-math.inf if self.low is None else self.low,
+                    math.inf if self.high is None else self.high)
+        return self.low, self.high
+
+    def truncated_mass(self) -> float:
+        """Probability of the truncation interval under ``normal(mean, std)``."""
+        lo, hi = self.draw_support()
+        if self.std == 0.0:
+            return 1.0 if lo <= self.mean <= hi else 0.0
+        nd = NormalDist(self.mean, self.std)
+        return (1.0 if hi == math.inf else nd.cdf(hi)) - (0.0 if lo == -math.inf else nd.cdf(lo))
+
+    def truncated_normal(self, u: float) -> float:
+        """The truncated normal's quantile at ``u`` in ``[0, 1)`` (inverse-CDF sampling)."""
+        lo, hi = self.draw_support()
+        if self.std == 0.0:
+            return self.mean
+        nd = NormalDist(self.mean, self.std)
+        a = 0.0 if lo == -math.inf else nd.cdf(lo)
+        b = 1.0 if hi == math.inf else nd.cdf(hi)
+        p = min(max(a + u * (b - a), 1e-300), 1.0 - 1e-16)
+        return min(max(nd.inv_cdf(p), lo), hi)
+
+    def support(self, nominal: float) -> tuple[float, float]:
+        """Smallest and largest value this variation can give to a key of value ``nominal``."""
+        lo, hi = self.draw_support()
+        if self.mode == "scale":
+            ends = [nominal * x if nominal != 0.0 else 0.0 for x in (lo, hi)]
+            return min(ends), max(ends)
+        if self.mode == "offset":
+            return nominal + lo, nominal + hi
+        return lo, hi
 
 
 class MonteCarloSpec(_Model):
@@ -163,11 +289,17 @@ class MonteCarloSpec(_Model):
     ``t >= metrics.steady_start`` is below this, m."""
 
 
-DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step"}
+FIXED_SECTIONS = ("reference", "simulation", "montecarlo")
+"""Sections a Monte Carlo study cannot vary (the shared reference, the grid, the study)."""
 
 
 class Scenario(_Model):
-    """One simulation, as read from a scenario file."""
+    """One simulation, as read from a scenario file.
+
+    Build one from plain data (tables as dicts, arrays as lists) with :func:`parse_scenario`,
+    :meth:`replace` or ``Scenario.model_validate``; ``Scenario(...)`` takes validated section
+    records (``Scenario(surface=SurfaceParams(xi=0.3))``).
+    """
 
     name: str = "scenario"
     description: str = ""
@@ -183,27 +315,105 @@ class Scenario(_Model):
     metrics: MetricsParams = MetricsParams()
     montecarlo: MonteCarloSpec = MonteCarloSpec()
 
-    @model_validator(mode="before")
     @classmethod
-    def _default_kinds(cls, data):
-        """A component table without ``kind`` gets the article's component."""
-        if isinstance(data, dict):
-            for section, kind in DEFAULT_KINDS.items():
-                if isinstance(data.get(section), dict) and "kind" not in data[section]:
-                    data = {**data, section: {"kind": kind, **data[section]}}
-        return data
+    def model_validate(cls, obj: Any, **kwargs: Any) -> Scenario:
+        """Validate ``obj`` (plain data, as a TOML file gives it, or a scenario) strictly, as
+        files are; raises pydantic's ``ValidationError``."""
+        return cls.model_validate_json(_json_text(obj), context=kwargs.get("context"))
 
-    def replace(self, **changes) -> Scenario:
-        """A copy with top-level sections (or ``"section.key"`` paths) replaced, re-validated."""
-        data = self.model_dump()
+    @classmethod
+    def model_construct(cls, _fields_set: set[str] | None = None, **values: Any) -> Scenario:
+        """Validated like every other way of building a scenario: no unvalidated scenario can
+        reach the engine."""
+        return cls.model_validate(values)
+
+    def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False) -> Scenario:
+        """A copy; with ``update``, re-validated as :meth:`replace` does."""
+        return self.replace(**update) if update else super().model_copy(deep=deep)
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        steps = self.simulation.n_steps
+        if self.channel.delay_steps > steps:
+            raise ValueError(f"channel.delay_steps must satisfy 0 <= delay_steps <= {steps:,} "
+                             f"(the number of steps, duration / dt), got "
+                             f"{self.channel.delay_steps:,}")
+        for i, v in enumerate(self.montecarlo.vary):
+            _check_variation(self, i, v)
+        return self
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with top-level sections (or ``"section.key"`` paths) replaced, re-validated.
+
+        Raises :class:`ScenarioError` (one line naming the key) for an unknown key, a path
+        through a value that is not a table or an array, or a value out of range.
+        """
+        data = self.model_dump(mode="json")
+        where = f"{self.name}.replace"
         for path, value in changes.items():
             keys = path.split(".")
             node = data
-            for key in keys[:-1]:
-                node = node[key]
-            node[keys[-1]] = value
-        return Scenario.model_validate(data)
+            for depth, key in enumerate(keys[:-1]):
+                node = _child(node, key, ".".join(keys[:depth + 1]), path, where)
+            if isinstance(node, list):
+                node[_index(node, keys[-1], ".".join(keys[:-1]), where)] = value
+            elif isinstance(node, dict):
+                node[keys[-1]] = value
+            else:
+                raise ScenarioError(f"{where}: {path}: {'.'.join(keys[:-1])} is {_show(node)}, "
+                                    "not a table or an array")
+        return _validated(data, where)
 
+
+def _child(node, key: str, at: str, path: str, where: str):
+    """The item ``key`` of ``node`` on the way to ``path`` (created empty if missing, so that
+    validation reports the unknown key)."""
+    if isinstance(node, dict):
+        return node.setdefault(key, {})
+    if isinstance(node, list):
+        return node[_index(node, key, at.rsplit(".", 1)[0], where)]
+    raise ScenarioError(f"{where}: {path}: {at.rsplit('.', 1)[0]} is {_show(node)}, not a table "
+                        "or an array")
+
+
+def _index(node: list, key: str, at: str, where: str) -> int:
+    if key.isdigit() and int(key) < len(node):
+        return int(key)
+    raise ScenarioError(f"{where}: {at}.{key}: {at} is an array of {len(node)} item(s), "
+                        f"indices 0 to {len(node) - 1}")
+
+
+def _validated(data: Any, source: str) -> Scenario:
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(f"{source}: {format_validation_error(exc)}") from None
+
+
+def _json_text(obj: Any) -> str:
+    """``obj`` as JSON text; NaN and infinities are written (as ``NaN``, ``Infinity``) so that
+    validation names them."""
+    try:
+        return json.dumps(obj, default=_plain, allow_nan=True)
+    except RecursionError:
+        raise ScenarioError("scenario data nested too deeply") from None
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, BaseModel):
+        return obj.model_dump()
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    if hasattr(obj, "tolist"):  # NumPy arrays and scalars
+        return obj.tolist()
+    if hasattr(obj, "isoformat"):  # TOML dates and times
+        return obj.isoformat()
+    if isinstance(obj, (set, frozenset)):
+        return sorted(obj, key=repr)
+    return repr(obj)
+
+
+# --------------------------------------------------------------------------- loading
 
 def shipped_scenarios() -> list[str]:
     """Names of the scenarios shipped in the package."""
@@ -213,51 +423,330 @@ def shipped_scenarios() -> list[str]:
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a scenario from a path, or by the name of a shipped scenario (``"exp1_case1"``)."""
+    shipped = ", ".join(shipped_scenarios())
+    if not str(name_or_path).strip():
+        raise ScenarioError(f"empty scenario path: give a .toml file or a shipped name ({shipped})")
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
         if str(name_or_path) in shipped_scenarios():
             res = resources.files("etsmc") / "scenarios" / f"{name_or_path}.toml"
-            return parse_scenario(res.read_text(), source=f"<shipped {name_or_path}>")
+            return parse_scenario(res.read_bytes(), source=f"<shipped {name_or_path}>")
         raise ScenarioError(f"{name_or_path}: no such file and no shipped scenario of that name "
-                            f"(shipped: {', '.join(shipped_scenarios())})")
+                            f"(shipped: {shipped})")
     try:
-        text = path.read_text()
+        if path.is_dir():
+            raise ScenarioError(f"{path}: is a directory, not a scenario file")
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(f"{path}: {size:,} bytes, too large for a scenario file (at most "
+                                f"{MAX_FILE_BYTES:,})")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ScenarioError(f"{path}: file not found") from None
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
-    return parse_scenario(text, source=str(path))
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    return parse_scenario(raw, source=str(path))
 
 
-def parse_scenario(text: str, source: str = "<string>") -> Scenario:
-    """Parse and validate TOML text; errors name ``source``."""
+def parse_scenario(text: str | bytes, source: str = "<string>") -> Scenario:
+    """Parse and validate TOML text (``bytes`` must be UTF-8); errors name ``source``."""
+    if isinstance(text, (bytes, bytearray)):
+        text = _decode(bytes(text), source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: malformed TOML: nested too deeply") from None
     try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError(f"{source}: {format_validation_error(exc)}") from None
+        return _validated(data, source)
+    except ScenarioError as exc:
+        if str(exc).startswith(source):
+            raise
+        raise ScenarioError(f"{source}: {exc}") from None
 
+
+def _decode(raw: bytes, source: str) -> str:
+    """UTF-8 text of a scenario file (a leading byte-order mark is dropped)."""
+    if b"\x00" in raw:
+        raise ScenarioError(f"{source}: a binary file, not TOML text (it holds NUL bytes)")
+    raw = raw.removeprefix(codecs.BOM_UTF8)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ScenarioError(f"{source}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at line "
+                            f"{line}, column {column}); save the file as UTF-8") from None
+
+
+# --------------------------------------------------------------------------- messages
 
 def format_validation_error(exc: ValidationError) -> str:
-    """One line per problem, joined by ``; ``: ``key.path: message (got value)``."""
+    """One clause per problem, joined by ``; ``: ``key must satisfy <range>, got <value>``,
+    ``key is not a key of [section]; allowed: ...`` and so on."""
     parts = []
     for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"] if not _is_union_tag(p))
-        msg = err["msg"]
-        if err["type"] in ("extra_forbidden", "unexpected_keyword_argument"):
-            msg = "unknown key"
-        elif err["type"] == "union_tag_invalid":
-            msg = f"unknown kind; allowed: {err['ctx']['expected_tags']}"
-        got = err.get("input")
-        shown = "" if err["type"] in ("missing",) or isinstance(got, dict) else f" (got {got!r})"
-        parts.append(f"{loc or '<top>'}: {msg}{shown}")
+        field = _field_at(err["loc"])
+        key = field.key
+        msg = err["msg"].removeprefix("Value error, ")
+        kind, got = err["type"], err.get("input")
+        rng = field.range_text()
+        if kind == "extra_forbidden" or kind == "unexpected_keyword_argument":
+            parent = _field_at(err["loc"][:-1])
+            names = parent.field_names()
+            where = f"[{parent.key}]" if parent.key else "a scenario"
+            text = f"is not a key of {where}" + (f"; allowed: {', '.join(names)}" if names else "")
+        elif kind in ("missing", "missing_keyword_argument") and isinstance(err["loc"][-1], int):
+            field = _field_at(err["loc"][:-1])  # a short array: name the array, not its item
+            key = field.key
+            text = f"must be an array of {field.tuple_length()} numbers, got {_show(got)}"
+        elif kind in ("missing", "missing_keyword_argument"):
+            text = "is required"
+        elif kind == "union_tag_invalid":
+            key = f"{key}.kind" if key else "kind"
+            text = f"must be one of {err['ctx']['expected_tags']}, got {_show(got.get('kind'))}"
+        elif kind in ("dataclass_exact_type", "tuple_type") and isinstance(got, (dict, list)):
+            # Python construction (Scenario(...)) takes records and tuples, not plain data.
+            what = "tuple" if kind == "tuple_type" else f"{field.annotation.__name__} record"
+            text = (f"must be a {what}, got {_show(got)} (plain data goes through "
+                    "Scenario.model_validate or Scenario.replace)")
+        elif kind in ("union_tag_not_found", "model_type", "model_attributes_type",
+                      "dataclass_type", "dataclass_exact_type", "dict_type"):
+            text = f"must be a table, got {_show(got)}"
+        elif kind == "finite_number":
+            text = f"must be a finite number{' satisfying ' + rng if rng else ''}, got {_show(got)}"
+        elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+            text = f"must satisfy {rng or msg}, got {_show(got)}"
+        elif kind in ("float_type", "float_parsing"):
+            text = f"must be a number{' satisfying ' + rng if rng else ''}, got {_show(got)}"
+        elif kind in ("int_type", "int_parsing", "int_from_float"):
+            shown = repr(got) if isinstance(got, float) else _show(got)  # 1.0, not 1
+            text = f"must be an integer{' satisfying ' + rng if rng else ''}, got {shown}"
+        elif kind in ("string_type", "str_type"):
+            text = f"must be a string, got {_show(got)}"
+        elif kind == "literal_error":
+            allowed = field.literal_values() or err.get("ctx", {}).get("expected", "")
+            text = f"must be one of {allowed}, got {_show(got)}"
+        elif kind in ("tuple_type", "list_type", "too_long", "too_short"):
+            n = field.tuple_length()
+            text = (f"must be an array of {n} numbers" if n else "must be an array") \
+                + f", got {_show(got)}"
+        elif kind == "value_error":
+            text = msg
+            if key and not msg.startswith(key):
+                text = f"{key}: {msg}"
+            parts.append(text)
+            continue
+        else:
+            text = f"{msg}, got {_show(got)}"
+        parts.append(f"{key or '<top>'} {text}")
     return "; ".join(parts)
 
 
-def _is_union_tag(part) -> bool:
-    """Location parts that pydantic adds for union members and validators, not user keys."""
-    return isinstance(part, str) and (part in set(OBSERVERS) | set(CONTROLLERS) | set(TRIGGERS)
-                                      or part.startswith("function-"))
+def _num(x: float | int) -> str:
+    """A number as a person would write it: ``0``, ``1``, ``0.5``, ``1e-09``."""
+    if isinstance(x, bool):
+        return str(x).lower()
+    if isinstance(x, float) and x.is_integer() and abs(x) < 1e15:
+        return str(int(x))
+    return repr(x) if isinstance(x, (int, float)) else str(x)
+
+
+def _bytes(n: float) -> str:
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n / 1e3:.3g} kB"
+
+
+def _show(value: Any) -> str:
+    """A value as it would appear in a TOML file, with its type when that is the problem."""
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
+    if isinstance(value, (int, float)):
+        return {math.inf: "inf", -math.inf: "-inf"}.get(value, "nan" if value != value
+                                                        else _num(value))
+    if isinstance(value, str):
+        return f"{value!r} (a string)"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        text = json.dumps(value)
+        return text if len(text) <= 60 else text[:57] + "..."
+    return repr(value)
+
+
+@dataclasses.dataclass
+class _Field:
+    """What a validation-error location points at in the schema."""
+
+    key: str
+    annotation: Any = None
+    metadata: list = dataclasses.field(default_factory=list)
+
+    def bounds(self) -> dict[str, float]:
+        out = {}
+        for m in self.metadata:
+            for name in ("gt", "ge", "lt", "le"):
+                if isinstance(m, getattr(annotated_types, name.capitalize())):
+                    out[name] = getattr(m, name)
+        return out
+
+    def range_text(self) -> str:
+        """``0 < xi < 1``, ``k > 0``, ``0 <= loss <= 1``; empty when unbounded."""
+        b = self.bounds()
+        name = next((p for p in reversed(self.key.split(".")) if not p.isdigit()), self.key)
+        lower = (f"{_num(b['gt'])} < " if "gt" in b else f"{_num(b['ge'])} <= " if "ge" in b
+                 else "")
+        upper = (f" < {_num(b['lt'])}" if "lt" in b else f" <= {_num(b['le'])}" if "le" in b
+                 else "")
+        if not lower and not upper:
+            return ""
+        if lower and not upper:  # "k > 0" reads better than "0 < k"
+            op = ">" if "gt" in b else ">="
+            return f"{name} {op} {_num(b.get('gt', b.get('ge')))}"
+        return f"{lower}{name}{upper}"
+
+    def contains(self, x: float) -> bool:
+        b = self.bounds()
+        return (("gt" not in b or x > b["gt"]) and ("ge" not in b or x >= b["ge"])
+                and ("lt" not in b or x < b["lt"]) and ("le" not in b or x <= b["le"]))
+
+    def field_names(self) -> list[str]:
+        return list(_fields_of(self.annotation))
+
+    def literal_values(self) -> str:
+        if get_origin(self.annotation) is Literal:
+            return ", ".join(repr(v) for v in get_args(self.annotation))
+        return ""
+
+    def tuple_length(self) -> int:
+        args = get_args(self.annotation)
+        return len(args) if get_origin(self.annotation) is tuple and ... not in args else 0
+
+
+def _fields_of(tp: Any) -> dict[str, FieldInfo]:
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return dict(tp.model_fields)
+    return dict(getattr(tp, "__pydantic_fields__", {}) or {})
+
+
+def _unwrap(tp: Any, metadata: list) -> Any:
+    """Strip ``Annotated`` (collecting its constraints into ``metadata``) and ``X | None``."""
+    while True:
+        if get_origin(tp) is Annotated:
+            tp, *extra = get_args(tp)
+            for m in extra:
+                metadata.extend(m.metadata if isinstance(m, FieldInfo) else [m])
+            continue
+        if _is_union(tp):
+            members = [a for a in get_args(tp) if a is not type(None)]
+            if len(members) == 1:
+                tp = members[0]
+                continue
+        return tp
+
+
+def _is_union(tp: Any) -> bool:
+    return get_origin(tp) in (Union, types.UnionType)
+
+
+def _field_at(loc: tuple) -> _Field:
+    """The schema item at a validation-error location; union tags (``controller.proposed.k``)
+    are dropped from the key (``controller.k``)."""
+    tp: Any = Scenario
+    metadata: list = []
+    key: list[str] = []
+    for part in loc:
+        tp = _unwrap(tp, metadata)
+        if _is_union(tp):  # a discriminated component: the part is its tag
+            tp = next((m for m in (_unwrap(a, []) for a in get_args(tp))
+                       if getattr(m, "kind", None) == part), None)
+            if tp is None:
+                return _Field(".".join([*key, str(part)]))
+            continue
+        key.append(str(part))
+        metadata = []
+        if isinstance(part, int) or (isinstance(part, str) and part.isdigit()):
+            args = get_args(tp)
+            if get_origin(tp) is tuple and args:
+                tp = args[0] if ... in args else args[min(int(part), len(args) - 1)]
+            elif args:
+                tp = args[0]
+            else:
+                return _Field(".".join(key))
+            continue
+        info = _fields_of(tp).get(part)
+        if info is None:
+            return _Field(".".join(key))
+        tp, metadata = info.annotation, list(info.metadata)
+    tp = _unwrap(tp, metadata)
+    return _Field(".".join(key), tp, metadata)
+
+
+# --------------------------------------------------------------------------- Monte Carlo
+
+def _check_variation(sc: Scenario, i: int, v: Variation) -> None:
+    """Variation ``i`` names a real-valued key outside the fixed sections and keeps it within its
+    allowed range over the whole support of its distribution."""
+    at = f"montecarlo.vary.{i}.key = {v.key!r}"
+    keys = v.key.split(".")
+    if keys[0] in FIXED_SECTIONS or keys[-1] == "kind":
+        raise ValueError(f"{at}: the reference, the simulation grid, the study and component "
+                         "kinds cannot vary")
+    loc: list[Any] = []
+    node: Any = sc
+    for k in keys:
+        if isinstance(node, (list, tuple)):
+            if not (k.isdigit() and int(k) < len(node)):
+                raise ValueError(f"{at}: no such key in the scenario ({'.'.join(loc)} has "
+                                 f"{len(node)} item(s))")
+            node = node[int(k)]
+        elif k in _fields_of(type(node)):
+            if keys[0] in DEFAULT_KINDS and len(loc) == 1:
+                loc.append(node.kind)
+            node = getattr(node, k)
+        else:
+            raise ValueError(f"{at}: no such key in the scenario")
+        loc.append(k)
+    if v.dist == "disc_pose":
+        return
+    if isinstance(node, bool) or not isinstance(node, float):
+        what = ("an integer: only real-valued keys can vary" if isinstance(node, int)
+                and not isinstance(node, bool) else "not a number")
+        raise ValueError(f"{at}: {what}")
+    field = _field_at(tuple(loc))
+    lo, hi = v.support(node)
+    rng = field.range_text()
+    drawn = (f"{v.dist}(mean {_num(v.mean)}, std {_num(v.std)})" if v.dist == "normal"
+             else f"{v.dist} on [{_num(v.low)}, {_num(v.high)}]")
+    if v.dist == "normal" and v.std > 0.0 and (v.low is not None or v.high is not None):
+        drawn += f" truncated to [{_num(lo if v.low is not None else -math.inf)}, " \
+                 f"{_num(v.high if v.high is not None else math.inf)}]"
+    how = {"set": "", "scale": f" times the nominal {_num(node)}",
+           "offset": f" plus the nominal {_num(node)}"}[v.mode]
+    span = f"[{_show(lo)}, {_show(hi)}]"
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        if rng:
+            raise ValueError(f"{at}: {drawn}{how} is unbounded ({span}) but "
+                             f"{field.key} must satisfy {rng}; give low/high to truncate it")
+        if v.dist != "normal":
+            raise ValueError(f"{at}: {drawn}{how} reaches {span}, not finite numbers")
+        return
+    if not (field.contains(lo) and field.contains(hi)):
+        raise ValueError(f"{at}: {drawn}{how} gives values in {span}, leaving {rng}")
+
+
+__all__ = [
+    "BYTES_PER_STEP",
+    "MAX_FILE_BYTES",
+    "MAX_STEPS",
+    "Scenario",
+    "ScenarioError",
+    "Variation",
+    "format_validation_error",
+    "load_scenario",
+    "parse_scenario",
+    "shipped_scenarios",
+]
