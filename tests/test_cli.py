@@ -17,7 +17,8 @@ def etsmc(*args, cwd=None):
 def test_run_writes_result_metrics_and_figures(tmp_path):
     p = etsmc("run", "exp1_case1", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
-    for name in ("result.npz", "result.json", "metrics.json", "errors.png", "inputs.png"):
+    for name in ("result.npz", "result.json", "result_events.csv", "metrics.json", "errors.png",
+                 "inputs.png"):
         assert (tmp_path / name).exists()
     meta = json.loads((tmp_path / "result.json").read_text())
     assert meta["status"] == "ok" and meta["etsmc_version"]
@@ -25,8 +26,14 @@ def test_run_writes_result_metrics_and_figures(tmp_path):
     res = Result.load(tmp_path)
     assert res.E.shape == (6001, 3) and res.r.shape == (6001, 2)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert set(metrics) == {"E_x", "E_y", "E_theta", "energy", "transmissions"}
+    assert set(metrics) == {"E_x", "E_y", "E_theta", "energy", "transmissions", "status",
+                            "diagnostics"}
     assert metrics["transmissions"]["events"] == 6001 == metrics["transmissions"]["continuous"]
+    assert "event_times" not in metrics["transmissions"]  # per-event data: result_events.csv
+    assert metrics["status"] == "ok" and metrics["diagnostics"]["run"] == []
+    # the article's observer gains violate Theorem 1's condition: said before the run
+    assert "theorem1.kappa1" in {v["key"] for v in metrics["diagnostics"]["violated"]}
+    assert "Theorem 1" in p.stderr
 
 
 def test_bad_input_exit_2_one_line(tmp_path):
@@ -55,3 +62,61 @@ def test_divergence_exit_3_keeps_partial_result(tmp_path):
     assert res.status == "diverged" and 1 < len(res.t) < 301
     assert np.all(np.isfinite(res.E))
     assert np.max(np.abs(res.E[-1, :2])) > 10.0
+
+
+def test_usage_errors_are_one_line(tmp_path):
+    for args in (("run",), ("run", "exp1_case1", "--bogus"), ("montecarlo", "x", "--runs", "0"),
+                 ("nosuchcommand",), ("check",)):
+        p = etsmc(*args)
+        assert p.returncode == 2, args
+        assert p.stderr.count("\n") == 1 and p.stderr.startswith("etsmc: error: "), p.stderr
+        assert "Traceback" not in p.stderr
+
+
+def test_version_schema_and_scenarios(tmp_path):
+    from etsmc import __version__
+
+    p = etsmc("--version")
+    assert p.returncode == 0 and p.stdout.strip() == f"etsmc {__version__}"
+    p = etsmc("schema", "--out", str(tmp_path / "schema.json"))
+    assert p.returncode == 0
+    schema = json.loads((tmp_path / "schema.json").read_text())
+    assert {"simulation", "controller", "trigger"} <= set(schema["properties"])
+    p = etsmc("scenarios")
+    assert p.returncode == 0 and "exp1_case1" in p.stdout and "exp1_case1.toml" in p.stdout
+    p = etsmc("scenarios", "--copy", "exp2_proposed_et", str(tmp_path))
+    assert p.returncode == 0
+    copied = tmp_path / "exp2_proposed_et.toml"
+    assert "delta" in copied.read_text()
+    p = etsmc("scenarios", "--copy", "exp2_proposed_et", str(tmp_path))
+    assert p.returncode == 2 and "already exists" in p.stderr
+    p = etsmc("scenarios", "--copy", "nope", str(tmp_path))
+    assert p.returncode == 2 and "no shipped scenario" in p.stderr
+    p = etsmc("montecarlo", "--help")
+    assert "[montecarlo]" in p.stdout
+
+
+def test_unwritable_output_is_one_line(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    p = etsmc("run", "exp1_case1", "--out", str(blocker / "sub"), "--no-figures")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+    p = etsmc("run", "exp1_case1", "--out", str(blocker), "--no-figures")
+    assert p.returncode == 2 and "not a directory" in p.stderr
+
+
+def test_full_disk_is_one_line(tmp_path, monkeypatch):
+    """A write that fails half-way (disk full) is one line and exit 2, not a traceback."""
+    import errno
+
+    from typer.testing import CliRunner
+
+    from etsmc import cli, result
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(result.Result, "save", full)
+    out = CliRunner().invoke(cli.app, ["run", "exp1_case1", "--out", str(tmp_path), "--no-figures"])
+    assert out.exit_code == 2
+    assert "No space left on device" in out.output and "Traceback" not in out.output

@@ -76,6 +76,10 @@ class Row:
     values: dict = field(default_factory=dict)
     """The numbers behind ``required`` and ``actual`` (JSON-safe)."""
 
+    def __post_init__(self):
+        if self.holds is not None:  # a NumPy bool would escape ``holds is False``
+            object.__setattr__(self, "holds", bool(self.holds))
+
     def warning(self) -> str:
         """The one-line warning of a violated condition."""
         return (f"{self.condition} ({self.equation}) violated: required {self.required}, "
@@ -322,17 +326,28 @@ def _trigger_rows(sc: Scenario, b: Bounds, gamma, rows: list[Row]) -> None:
                     ok, "the weight of E_y in (3.43) is smaller than Theorem 4 assumes",
                     {"required": b.omega_m, "actual": trig.omega_m}))
     if ctrl.name == "proposed_et" and gamma is not None:
+        ends = {}
         for ex_k in (0.0, b.x_m):
-            eb = et_gain_bounds(surf, v_m=b.v_m, omega_m=b.omega_m, omega_dot_m=b.omega_dot_m,
-                                x_m=b.x_m, y_m=b.y_m, k_s=ctrl.k_s, delta=trig.delta,
-                                gamma1=float(gamma[0]), gamma2=float(gamma[1]), ex_k=ex_k,
-                                beta1=ex_k + ctrl.beta3, beta2=ctrl.beta2, beta3=ctrl.beta3)
+            ends[ex_k] = eb = et_gain_bounds(
+                surf, v_m=b.v_m, omega_m=b.omega_m, omega_dot_m=b.omega_dot_m, x_m=b.x_m,
+                y_m=b.y_m, k_s=ctrl.k_s, delta=trig.delta, gamma1=float(gamma[0]),
+                gamma2=float(gamma[1]), ex_k=ex_k, beta1=ex_k + ctrl.beta3, beta2=ctrl.beta2,
+                beta3=ctrl.beta3)
+        # both sides of the beta_1 condition are affine in |E_x_k|: beta_1 = |E_x_k| + beta_3
+        # meets the bound A delta + beta_3 + slope |E_x_k| only where |E_x_k| >= A delta / (1 - slope)
+        slope = (ends[b.x_m].beta1_min - ends[0.0].beta1_min) / b.x_m
+        e_star = ((ends[0.0].beta1_min - ctrl.beta3) / (1.0 - slope) if slope < 1.0
+                  else math.inf)
+        why = (f"with beta_1 = |E_x_k| + beta_3 the condition holds only for |E_x_k| >= "
+               f"{_g(e_star)} m, whatever beta_3: near E_x = 0 Theorem 4's stability guarantee "
+               "does not apply")
+        for ex_k, eb in ends.items():
             rows.append(Row(f"theorem4.beta1.{'0' if ex_k == 0 else 'x_m'}",
                             f"Theorem 4: beta_1 at |E_x_k| = {ex_k:.3g}", "(3.45)",
                             f"beta_1 >= {_g(eb.beta1_min)}", f"beta_1 = |E_x_k| + beta_3 = "
-                            f"{ex_k + ctrl.beta3:.4g}", bool(eb.satisfied["beta1"]),
-                            "a sufficient condition: Theorem 4's stability guarantee does not "
-                            "apply", {"required": eb.beta1_min, "actual": ex_k + ctrl.beta3}))
+                            f"{ex_k + ctrl.beta3:.4g}", bool(eb.satisfied["beta1"]), why,
+                            {"required": eb.beta1_min, "actual": ex_k + ctrl.beta3,
+                             "E_x_min": e_star}))
         rows.append(Row("theorem4.beta2", "Theorem 4: beta_2", "(3.45)",
                         f"beta_2 >= {_g(eb.beta2_min)}", f"beta_2 = {ctrl.beta2:g}",
                         bool(eb.satisfied["beta2"]), "a sufficient condition: Theorem 4's "

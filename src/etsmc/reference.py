@@ -36,7 +36,9 @@ class Reference:
         out[:, 4] = self.omega.values(t)[:, 0]
         out[:, 5] = self.v.rates(t)[:, 0]
         out[:, 6] = self.omega.rates(t)[:, 0]
-        if self.v.is_constant and self.omega.is_constant:
+        if len(t) == 1 and t[0] == 0.0:
+            out[:, :3] = self.q0
+        elif self.v.is_constant and self.omega.is_constant:
             out[:, :3] = _arc(self.q0, float(out[0, 3]), float(out[0, 4]), t)
         else:
             def rhs(tt, q):
