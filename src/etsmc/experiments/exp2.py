@@ -248,8 +248,8 @@ def channel_study(log) -> list[dict]:
     rows = []
 
     def row(loss, delay, runs):
-        errs = np.array([position_error(sc, res) if res.ok else np.nan for sc, res in runs])
-        ok = sum(res.ok for _, res in runs)
+        errs = np.array([position_error(sc, res) if res.finished else np.nan for sc, res in runs])
+        statuses = [res.status for _, res in runs]
         evs = [event_metrics(res) for _, res in runs]
         finite = errs[np.isfinite(errs)]
         return {"loss": loss, "delay_steps": delay, "runs": len(runs),
@@ -258,7 +258,8 @@ def channel_study(log) -> list[dict]:
                 "position_error": float(np.median(finite)) if finite.size else float("nan"),
                 "position_error_min": float(finite.min()) if finite.size else float("nan"),
                 "position_error_max": float(finite.max()) if finite.size else float("nan"),
-                "status": "ok" if ok == len(runs) else f"{len(runs) - ok} of {len(runs)} diverged"}
+                "status": "ok" if set(statuses) == {"ok"} else ", ".join(
+                    f"{statuses.count(st)} of {len(runs)} {st}" for st in sorted(set(statuses)))}
 
     for loss in LOSSES:
         seeds = LOSS_SEEDS if loss > 0.0 else LOSS_SEEDS[:1]
@@ -389,7 +390,8 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
                       f"seeds {LOSS_SEEDS[0]}-{LOSS_SEEDS[-1]}: median events, losses and "
                       "position error, and the error's range over the seeds) and a fixed delay "
                       f"in steps of {sc_p.simulation.dt:g} s (one run each). Position error as in "
-                      "the trade-off study, over the runs that did not diverge.\n\n" + _md(ch))
+                      "the trade-off study, over the runs that finished (status ok, or degraded: "
+                      "finished with the tracking error outside Remark 8's set).\n\n" + _md(ch))
     log(f"exp2: wrote {directory}")
     return metrics
 
