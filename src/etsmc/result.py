@@ -14,8 +14,6 @@ Output files: every JSON file is standard JSON (:func:`dumps_json`: ``NaN`` and 
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import os
@@ -162,14 +160,12 @@ def write_events_csv(result: Result, path: str | Path) -> Path:
     sent sample; empty for the first) and ``lost`` (0/1); written atomically."""
     ks = np.flatnonzero(np.asarray(result.event, dtype=bool))
     times = result.t[ks]
-    lost = np.asarray(result.lost, dtype=bool)[ks] if len(result.lost) else np.zeros(len(ks), bool)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["k", "t", "interval", "lost"])
-    for j, (k, tk) in enumerate(zip(ks, times, strict=True)):
-        gap = "" if j == 0 else repr(float(tk - times[j - 1]))
-        writer.writerow([int(k), repr(float(tk)), gap, int(lost[j])])
-    return write_text_atomic(path, buf.getvalue())
+    lost = (np.asarray(result.lost, dtype=bool)[ks] if len(result.lost)
+            else np.zeros(len(ks), dtype=bool))
+    gaps = [""] + [repr(g) for g in np.diff(times).tolist()]
+    rows = (f"{k},{tk!r},{g},{int(lk)}" for k, tk, g, lk in
+            zip(ks.tolist(), times.tolist(), gaps[:len(ks)], lost.tolist(), strict=True))
+    return write_text_atomic(path, "k,t,interval,lost\n" + "".join(r + "\n" for r in rows))
 
 
 def _json_default(obj):
