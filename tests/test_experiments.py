@@ -1,7 +1,6 @@
 """Experiment 1 end to end: files, shapes, regression values, agreement with Table 2."""
 
 import json
-import math
 from pathlib import Path
 
 import pytest
@@ -38,8 +37,10 @@ def test_metrics_json_shape(out):
         for entry in case.values():
             assert set(entry) == {"E_x", "E_y", "E_theta", "energy"}
             for err in ("E_x", "E_y", "E_theta"):
-                assert set(entry[err]) == {"iae", "max", "settling_time"}
-                assert all(isinstance(v, float) for v in entry[err].values())
+                assert set(entry[err]) == {"iae", "max", "settling_time", "settled"}
+                assert isinstance(entry[err]["iae"], float) and isinstance(entry[err]["max"], float)
+                assert isinstance(entry[err]["settled"], bool)
+                assert (entry[err]["settling_time"] is None) == (not entry[err]["settled"])
 
 
 def test_tables_show_article_values_beside_ours(out):
@@ -56,7 +57,9 @@ def test_ablation_covers_every_pair(out):
     pairs = {(r["case"], r["variant"]) for r in rows}
     assert len(pairs) == 2 * 4 * 4
     assert ("case2", "fc+none") in pairs and ("case1", "fsmc_bl+do2") in pairs
-    assert all(r["status"] == "ok" for r in rows)
+    # a run that finished but left Remark 8's set (or whose observer broke down) is degraded
+    assert all(r["status"] in ("ok", "degraded") for r in rows)
+    assert all(r["status"] == "ok" for r in rows if r["variant"] == "proposed+adaptive")
     claims = (out / "claims.md").read_text()
     assert claims.count("| holds |") + claims.count("| partly |") + claims.count(
         "| does not hold |") == 11
@@ -72,8 +75,8 @@ def test_regression_values(out):
             assert got["energy"] == pytest.approx(entry["energy"], rel=1e-6)
             for err in ("E_x", "E_y", "E_theta"):
                 for key, val in entry[err].items():
-                    if math.isnan(val):
-                        assert math.isnan(got[err][key])
+                    if val is None:
+                        assert got[err][key] is None
                     else:
                         assert got[err][key] == pytest.approx(val, rel=1e-6, abs=1e-12)
 

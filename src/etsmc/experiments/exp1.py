@@ -7,7 +7,6 @@ that turn the scenario into that controller's run. Runner: simulate each, comput
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from etsmc.experiments import article_values
 from etsmc.experiments.claims import claim_check
 from etsmc.experiments.tables import LABELS, comparison_rows, write_ablation, write_tables
 from etsmc.metrics import chattering, estimation_metrics, tracking_metrics
-from etsmc.result import Result, write_text_atomic
+from etsmc.result import Result, write_json_atomic, write_text_atomic
 from etsmc.simulate import simulate
 
 CASES = {"case1": "exp1_case1", "case2": "exp1_case2"}
@@ -108,7 +107,8 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
                      "fc_do2": grid["fc+do2"]}
         metrics[case] = {label: tracking_metrics(res, sc.metrics)
                          for label, (sc, res) in runs_case.items()}
-        runs[case] = {label: {"status": res.status, "message": res.message}
+        runs[case] = {label: {"status": res.status, "message": res.message,
+                              "diagnostics": res.diagnostics}
                       for label, (_, res) in runs_case.items()}
         for label, (_, res) in runs_case.items():
             res.save(directory / "results", f"{case}_{label}")
@@ -130,7 +130,7 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
     write_text_atomic(directory / "claims.md", claim_check(metrics, ablation))
     plots.save(plots.figure_psi(), directory / "figure01_psi.png")
     plots.save(plots.figure_psi(derivative=True), directory / "figure02_psi_derivative.png")
-    write_text_atomic(directory / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    write_text_atomic(directory / "runs.json", json.dumps(runs, indent=2) + "\n")
+    write_json_atomic(directory / "metrics.json", metrics)
+    write_json_atomic(directory / "runs.json", runs)
     log(f"exp1: wrote {directory}")
     return metrics
