@@ -397,7 +397,8 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
 
 
 GAIN_NAMES = {"theorem4.beta1.0": "beta_1 at E_x_k = 0", "theorem4.beta1.x_m": "beta_1 at "
-              "|E_x_k| = x_m", "theorem4.beta2": "beta_2", "theorem4.beta3": "beta_3"}
+              "abs(E_x_k) = x_m", "theorem4.beta2": "beta_2", "theorem4.beta3": "beta_3"}
+"""Names of the (3.45) rows of :func:`etsmc.checks.check` (no ``|``: they go in Markdown cells)."""
 
 
 def _verdict(flags: list[bool]) -> str:
