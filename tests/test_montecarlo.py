@@ -1,16 +1,24 @@
-"""Monte Carlo: reproducibility across workers and chunking, resume after a kill, Dask."""
+"""Monte Carlo: reproducibility across workers and chunking, resume after a kill or Ctrl-C,
+variations checked over their whole support, Dask."""
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from etsmc import load_scenario
-from etsmc.montecarlo import MonteCarloError, read_table, run_montecarlo
+from etsmc import ScenarioError, load_scenario
+from etsmc.montecarlo import (
+    MonteCarloError,
+    MonteCarloInterrupted,
+    read_table,
+    run_montecarlo,
+)
 
 SCENARIO = "mc_exp1_robustness"
 
@@ -90,16 +98,143 @@ def test_resume_with_other_settings_refused(tmp_path):
         run_montecarlo(sc, 6, 2, tmp_path, workers=1, resume=True, progress=False)
 
 
-@pytest.mark.parametrize("vary, fragment", [
-    ([], "nothing to sample"),
-    ([{"key": "controller.nope"}], "no such key"),
-    ([{"key": "simulation.dt"}], "cannot vary"),
-    ([{"key": "controller.k", "dist": "uniform", "low": -2.0, "high": -1.0}], "out of range"),
-])
-def test_bad_variations(tmp_path, vary, fragment):
-    sc = load_scenario(SCENARIO).replace(**{"montecarlo.vary": vary})
-    with pytest.raises(MonteCarloError, match=fragment):
+def test_no_variation_nothing_to_sample(tmp_path):
+    sc = load_scenario(SCENARIO).replace(**{"montecarlo.vary": []})
+    with pytest.raises(MonteCarloError, match="nothing to sample"):
         run_montecarlo(sc, 4, 0, tmp_path, workers=1, progress=False)
+    assert not (tmp_path / "manifest.json").exists()
+
+
+@pytest.mark.parametrize("vary, fragment", [
+    ({"key": "controller.nope"}, "montecarlo.vary.0.key = 'controller.nope': no such key"),
+    ({"key": "simulation.dt"}, "'simulation.dt': the reference, the simulation grid, the study "
+                               "and component kinds cannot vary"),
+    ({"key": "controller.kind"}, "cannot vary"),
+    ({"key": "channel.delay_steps"}, "an integer: only real-valued keys can vary"),
+    ({"key": "metrics.settle_band"}, "not a number"),
+    ({"key": "disturbance.d1.sinusoids.3.amplitude"}, "no such key in the scenario "
+                                                       "(disturbance.d1.sinusoids has 1 item(s))"),
+    # the whole support, both ends
+    ({"key": "controller.k", "low": -2.0, "high": -1.0},
+     "'controller.k': uniform on [-2, -1] gives values in [-2, -1], leaving k > 0"),
+    ({"key": "surface.xi", "low": 0.5, "high": 1.5},
+     "uniform on [0.5, 1.5] gives values in [0.5, 1.5], leaving 0 < xi < 1"),
+    ({"key": "surface.xi", "low": 0.0, "high": 0.5}, "leaving 0 < xi < 1"),  # the low end
+    ({"key": "controller.k", "mode": "scale", "dist": "loguniform", "low": 0.5, "high": 2.0,
+      "std": 1.0}, None),  # valid: [0.5, 2] times k = 1
+    ({"key": "surface.xi", "mode": "scale", "low": 0.5, "high": 2.5},
+     "uniform on [0.5, 2.5] times the nominal 0.5 gives values in [0.25, 1.25], leaving "
+     "0 < xi < 1"),
+    ({"key": "surface.xi", "mode": "offset", "low": -0.6, "high": 0.1},
+     "uniform on [-0.6, 0.1] plus the nominal 0.5 gives values in [-0.1, 0.6]"),
+    ({"key": "observer.mu3.1", "low": 0.5, "high": 1.0}, "leaving 0 < mu3 < 1"),
+    # normal: unbounded unless truncated
+    ({"key": "surface.xi", "dist": "normal", "mean": 0.5, "std": 0.1},
+     "normal(mean 0.5, std 0.1) is unbounded ([-inf, inf]) but surface.xi must satisfy "
+     "0 < xi < 1; give low/high to truncate it"),
+    ({"key": "controller.k", "dist": "normal", "mean": 1.0, "std": 0.1, "low": 0.5}, None),
+    ({"key": "controller.k", "dist": "normal", "mean": 1.0, "std": 0.1, "high": 2.0},
+     "normal(mean 1, std 0.1) truncated to [-inf, 2] is unbounded"),
+    ({"key": "robot.initial_pose.2", "dist": "normal", "mean": 0.0, "std": 1.0}, None),
+    ({"key": "robot.initial_pose", "dist": "disc_pose", "radius": 1.0, "low": 0.0,
+      "high": "inf"}, "montecarlo.vary.0.high must be a number"),
+])
+def test_variations_checked_over_their_whole_support_at_load(vary, fragment):
+    base = load_scenario(SCENARIO)
+    if fragment is None:
+        assert base.replace(**{"montecarlo.vary": [vary]}).montecarlo.vary[0].key == vary["key"]
+        return
+    with pytest.raises(ScenarioError) as info:
+        base.replace(**{"montecarlo.vary": [vary]})
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_truncated_normal_draws_stay_within_bounds(tmp_path):
+    sc = short().replace(**{"montecarlo.vary": [
+        {"key": "surface.xi", "dist": "normal", "mean": 0.5, "std": 0.3, "low": 0.2,
+         "high": 0.8}]})
+    run_montecarlo(sc, 60, 2, tmp_path, workers=1, progress=False, log=lambda _: None)
+    header, t = table(tmp_path)
+    xi = t[:, header.index("surface.xi")]
+    assert np.all((xi >= 0.2) & (xi <= 0.8)) and xi.std() > 0.1
+    assert np.any(xi < 0.3) and np.any(xi > 0.7)  # both tails reached, not clipped to the mean
+
+
+def _children(pid):
+    """Process ids whose parent is ``pid`` (Linux /proc)."""
+    kids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            with contextlib.suppress(OSError, IndexError, ValueError):
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    kids.append(int(d.name))
+    return kids
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
+    runs, chunk = 1000, 20  # 50 chunks of about 40 ms each over 2 workers
+    out = tmp_path / "part"
+    cmd = [sys.executable, "-m", "etsmc.cli", "montecarlo", SCENARIO, "--runs", str(runs),
+           "--seed", "4", "--out", str(out), "--workers", "2", "--chunk-size", str(chunk),
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    chunks = out / "chunks"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if chunks.exists() and len(list(chunks.glob("chunk_*.csv"))) >= 2:
+            break
+        time.sleep(0.002)
+    assert proc.poll() is None, "the study finished before it could be interrupted"
+    workers = _children(proc.pid)
+    assert len(workers) == 2
+    t0 = time.time()
+    os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C does: the whole process group
+    _, err = proc.communicate(timeout=30)
+    elapsed = time.time() - t0
+    assert elapsed < 5.0, f"took {elapsed:.1f} s to stop"
+    assert proc.returncode != 0 and "Traceback" not in err
+    errors = [line for line in err.splitlines() if not line.startswith("warning: ")]
+    assert len(errors) == 1, err
+    written = len(list(chunks.glob("chunk_*.csv")))
+    assert errors[0] == (f"etsmc: error: {out}: interrupted after {written * chunk} of {runs} "
+                         f"runs (kept in {chunks}); rerun with --resume to finish")
+    assert 2 <= written < runs // chunk and not (out / "runs.csv").exists()
+    assert not list(chunks.glob("*.tmp")) and not list(chunks.glob(".*"))
+    time.sleep(0.1)
+    assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
+    done = subprocess.run([*cmd, "--resume"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    full = tmp_path / "full"
+    run_montecarlo(load_scenario(SCENARIO), runs, 4, full, workers=1, chunk_size=chunk,
+                   progress=False, log=lambda _: None)
+    hf, f = table(full)
+    hp, p = table(out)
+    assert hf == hp and np.array_equal(f, p, equal_nan=True)
+
+
+def test_interrupt_in_process_raises_and_keeps_chunks(tmp_path, monkeypatch):
+    import etsmc.montecarlo as mc
+
+    real, calls = mc.run_chunk, []
+
+    def interrupted_third(*args):
+        calls.append(args)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(mc, "run_chunk", interrupted_third)
+    sc = short()
+    with pytest.raises(MonteCarloInterrupted, match=r"interrupted after 8 of 20 runs"):
+        run_montecarlo(sc, 20, 1, tmp_path, workers=1, chunk_size=4, progress=False,
+                       log=lambda _: None)
+    assert len(list((tmp_path / "chunks").glob("chunk_*.csv"))) == 2
+    monkeypatch.setattr(mc, "run_chunk", real)
+    run_montecarlo(sc, 20, 1, tmp_path, workers=1, chunk_size=4, resume=True, progress=False,
+                   log=lambda _: None)
+    assert list(table(tmp_path)[1][:, 0]) == list(range(20))
 
 
 def test_dask_cluster_gives_the_local_numbers(tmp_path):

@@ -553,6 +553,11 @@ def _num(x: float | int) -> str:
     return repr(x) if isinstance(x, (int, float)) else str(x)
 
 
+def _round(x: float) -> float:
+    """``x`` to 12 significant digits (``-0.1``, not ``-0.09999999999999998``)."""
+    return float(f"{x:.12g}")
+
+
 def _bytes(n: float) -> str:
     for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
         if n >= size:
@@ -722,20 +727,19 @@ def _check_variation(sc: Scenario, i: int, v: Variation) -> None:
     drawn = (f"{v.dist}(mean {_num(v.mean)}, std {_num(v.std)})" if v.dist == "normal"
              else f"{v.dist} on [{_num(v.low)}, {_num(v.high)}]")
     if v.dist == "normal" and v.std > 0.0 and (v.low is not None or v.high is not None):
-        drawn += f" truncated to [{_num(lo if v.low is not None else -math.inf)}, " \
-                 f"{_num(v.high if v.high is not None else math.inf)}]"
+        a, b = v.draw_support()
+        drawn += f" truncated to [{_show(a)}, {_show(b)}]"
     how = {"set": "", "scale": f" times the nominal {_num(node)}",
            "offset": f" plus the nominal {_num(node)}"}[v.mode]
-    span = f"[{_show(lo)}, {_show(hi)}]"
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        if rng:
-            raise ValueError(f"{at}: {drawn}{how} is unbounded ({span}) but "
-                             f"{field.key} must satisfy {rng}; give low/high to truncate it")
-        if v.dist != "normal":
-            raise ValueError(f"{at}: {drawn}{how} reaches {span}, not finite numbers")
-        return
+    span = f"[{_show(_round(lo))}, {_show(_round(hi))}]"
+    finite = math.isfinite(lo) and math.isfinite(hi)
     if not (field.contains(lo) and field.contains(hi)):
+        if not finite:
+            raise ValueError(f"{at}: {drawn}{how} is unbounded ({span}) but {field.key} must "
+                             f"satisfy {rng}; give low/high to truncate it")
         raise ValueError(f"{at}: {drawn}{how} gives values in {span}, leaving {rng}")
+    if not finite and v.dist != "normal":
+        raise ValueError(f"{at}: {drawn}{how} reaches {span}, not finite numbers")
 
 
 __all__ = [

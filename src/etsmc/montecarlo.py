@@ -20,8 +20,11 @@ import json
 import math
 import multiprocessing
 import os
+import signal
+import sys
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from functools import lru_cache
 from pathlib import Path
 
@@ -112,8 +115,10 @@ def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, l
             continue
         if v.dist == "uniform":
             draw = rng.uniform(v.low, v.high)
-        elif v.dist == "normal":
+        elif v.dist == "normal" and v.low is None and v.high is None:
             draw = rng.normal(v.mean, v.std)
+        elif v.dist == "normal":  # truncated to [low, high]: inverse-CDF sampling
+            draw = v.truncated_normal(rng.random())
         else:
             draw = math.exp(rng.uniform(math.log(v.low), math.log(v.high)))
         nominal = _get(base, keys)
@@ -125,31 +130,38 @@ def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, l
 
 
 def check_variations(scenario: Scenario, source: str = "scenario") -> None:
-    """Every key must exist, be a number (or the pose) and keep the scenario valid."""
+    """Refuse a study whose variations could leave a valid scenario, before any run.
+
+    Each key's own range was checked over the whole support of its distribution when the
+    scenario was validated (:class:`etsmc.config.Variation`); here every variation is set, alone,
+    to each end of its support and the scenario re-validated (conditions between keys), and the
+    first two runs' draws are validated together.
+    """
     from pydantic import ValidationError
 
-    base = _listify(scenario.model_dump(mode="json"))
     if not scenario.montecarlo.vary:
         raise MonteCarloError(f"{source}: [montecarlo] has no 'vary' entries: nothing to sample")
+    base = _listify(scenario.model_dump(mode="json"))
+    trials = []
     for i, v in enumerate(scenario.montecarlo.vary):
+        if v.dist == "disc_pose":
+            continue
         keys = v.key.split(".")
-        if keys[0] in ("reference", "simulation", "montecarlo") or keys[-1] == "kind":
-            raise MonteCarloError(f"{source}: montecarlo.vary.{i}.key = {v.key!r}: the reference, "
-                                  "simulation grid and component kinds cannot vary")
-        try:
-            node = _get(base, keys)
-        except (KeyError, IndexError, ValueError, TypeError):
-            raise MonteCarloError(f"{source}: montecarlo.vary.{i}.key = {v.key!r}: no such key "
-                                  "in the scenario") from None
-        if v.dist != "disc_pose" and not isinstance(node, (int, float)):
-            raise MonteCarloError(f"{source}: montecarlo.vary.{i}.key = {v.key!r}: not a number")
-    for run in (0, 1):
-        data, _ = sample(scenario, base, run, 0)
+        for end in v.support(float(_get(base, keys))):
+            if math.isfinite(end):
+                trials.append((f"montecarlo.vary.{i}.key = {v.key!r} at {end!r}",
+                               _with(base, keys, end)))
+    trials += [(f"the draws of run {run}", sample(scenario, base, run, 0)[0]) for run in (0, 1)]
+    for what, data in trials:
         try:
             Scenario.model_validate(data)
         except ValidationError as exc:
-            raise MonteCarloError(f"{source}: a sampled value is out of range: "
+            raise MonteCarloError(f"{source}: {what}: the sampled scenario is invalid: "
                                   f"{format_validation_error(exc)}") from None
+
+
+class MonteCarloInterrupted(MonteCarloError):
+    """The study was interrupted (Ctrl-C); the chunks already written are kept."""
 
 
 # --------------------------------------------------------------------------- compiled batch
@@ -289,7 +301,11 @@ def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, worke
                 "chunk_size": chunk_size, "columns": header}
     mpath = out / "manifest.json"
     if mpath.exists():
-        old = json.loads(mpath.read_text())
+        try:
+            old = json.loads(mpath.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise MonteCarloError(f"{mpath}: unreadable study manifest ({exc}); choose another "
+                                  "--out") from None
         started = any((out / "chunks").glob("chunk_*.csv")) if (out / "chunks").exists() else False
         if not resume and (started or old != manifest):
             raise MonteCarloError(f"{out}: holds a Monte Carlo study already; pass --resume to "
@@ -298,21 +314,43 @@ def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, worke
             raise MonteCarloError(f"{out}: --resume with a different scenario, runs, seed or "
                                   "chunk size than the study there")
     else:
-        out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
+        except OSError as exc:
+            raise MonteCarloError(f"{out}: cannot write the study there "
+                                  f"({exc.strerror or exc})") from None
     todo = [(i, a, b) for i, (a, b) in enumerate(chunks(runs, chunk_size))
             if not _chunk_path(out, i).exists()]
     done_runs = runs - sum(b - a for _, a, b in todo)
     if done_runs:
         log(f"resuming: {done_runs} runs already done, {runs - done_runs} to go")
     bar = _progress(runs, done_runs, progress)
+    results = _execute(todo, scenario_json, seed, workers, scheduler)
     try:
-        for i, rows in _execute(todo, scenario_json, seed, workers, scheduler):
-            _write_rows(_chunk_path(out, i), header, rows)
+        for i, rows in results:
+            try:
+                _write_rows(_chunk_path(out, i), header, rows)
+            except OSError as exc:
+                raise MonteCarloError(
+                    f"{_chunk_path(out, i)}: cannot write ({exc.strerror or exc}); {done_runs} of "
+                    f"{runs} runs are saved: make room and rerun with --resume") from None
+            done_runs += len(rows)
             bar.update(len(rows))
+    except KeyboardInterrupt:
+        results.close()  # cancel what has not started, stop the workers, before saying so
+        raise MonteCarloInterrupted(
+            f"{out}: interrupted after {done_runs} of {runs} runs (kept in {out / 'chunks'}); "
+            "rerun with --resume to finish") from None
     finally:
+        results.close()
         bar.close()
-    return finish(out, scenario, header, runs, chunk_size)
+    try:
+        return finish(out, scenario, header, runs, chunk_size)
+    except OSError as exc:
+        raise MonteCarloError(f"{out}: cannot write the study's tables or figures "
+                              f"({exc.strerror or exc}); every run is saved: make room and rerun "
+                              "with --resume") from None
 
 
 def _progress(total: int, initial: int, enabled: bool):
@@ -323,26 +361,17 @@ def _progress(total: int, initial: int, enabled: bool):
 
 
 def _execute(todo, scenario_json, seed, workers, scheduler):
-    """Yield ``(chunk index, rows)`` as chunks complete."""
+    """Yield ``(chunk index, rows)`` as chunks complete.
+
+    Closing the generator, or an exception in it (Ctrl-C included), cancels the chunks not yet
+    started and stops the local worker processes; they ignore Ctrl-C themselves (the study
+    handles it once) and, on Linux, are killed by the kernel if the study's process dies, so
+    that no worker outlives it.
+    """
     if not todo:
         return
     if scheduler:
-        try:
-            from dask.distributed import Client
-            from dask.distributed import as_completed as dask_completed
-        except ImportError:
-            raise MonteCarloError("--scheduler needs the Dask extra: pip install 'etsmc[dask]'") \
-                from None
-        try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise MonteCarloError(f"cannot reach the Dask scheduler at {scheduler!r}: "
-                                  f"{str(exc).splitlines()[0]}") from None
-        with client:
-            futures = {client.submit(run_chunk, scenario_json, a, b, seed, pure=False): i
-                       for i, a, b in todo}
-            for fut in dask_completed(futures):
-                yield futures[fut], fut.result()
+        yield from _execute_dask(todo, scenario_json, seed, scheduler)
         return
     workers = min(workers or os.cpu_count() or 1, len(todo))
     if workers == 1:
@@ -352,10 +381,73 @@ def _execute(todo, scenario_json, seed, workers, scheduler):
     # Compile the batch kernel once here (a one-run chunk, discarded); forked workers inherit it.
     run_chunk(scenario_json, todo[0][1], todo[0][1] + 1, seed)
     context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_worker_init, initargs=(os.getpid(),))
+    finished = False
+    try:
         futures = {pool.submit(run_chunk, scenario_json, a, b, seed): i for i, a, b in todo}
         for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+            try:
+                rows = fut.result()
+            except BrokenProcessPool as exc:
+                raise MonteCarloError(f"a worker process died ({exc}); the chunks written are "
+                                      "kept: rerun with --resume") from None
+            yield futures[fut], rows
+        finished = True
+    finally:
+        if finished:
+            pool.shutdown(wait=True)
+        else:
+            pool.shutdown(wait=False, cancel_futures=True)
+            _stop(set(multiprocessing.active_children()) - before)
+
+
+def _execute_dask(todo, scenario_json, seed, scheduler):
+    try:
+        from dask.distributed import Client
+        from dask.distributed import as_completed as dask_completed
+    except ImportError:
+        raise MonteCarloError("--scheduler needs the Dask extra: pip install 'etsmc[dask]'") \
+            from None
+    try:
+        client = Client(scheduler, timeout=10)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise MonteCarloError(f"cannot reach the Dask scheduler at {scheduler!r}: "
+                              f"{str(exc).splitlines()[0]}") from None
+    with client:
+        futures = {client.submit(run_chunk, scenario_json, a, b, seed, pure=False): i
+                   for i, a, b in todo}
+        try:
+            for fut in dask_completed(futures):
+                yield futures[fut], fut.result()
+        finally:
+            client.cancel(list(futures))  # nothing for the finished ones
+
+
+def _worker_init(parent: int) -> None:
+    """Worker start: ignore Ctrl-C (the parent stops the study) and die with the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _stop(processes: set, grace: float = 2.0) -> None:
+    """Terminate ``processes`` and reap them (killed if they outlast ``grace`` seconds)."""
+    for proc in processes:
+        proc.terminate()
+    for proc in processes:
+        proc.join(grace)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
 
 
 def finish(out: Path, scenario: Scenario, header: list[str], runs: int, chunk_size: int) -> dict:
@@ -453,4 +545,4 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     plots.save(fig, out / "scatter.png")
 
 
-__all__ = ["MonteCarloError", "read_table", "run_chunk", "run_montecarlo"]
+__all__ = ["MonteCarloError", "MonteCarloInterrupted", "read_table", "run_chunk", "run_montecarlo"]
