@@ -118,27 +118,6 @@ def et_gain_bounds(surface: SurfaceParams, *, v_m: float, omega_m: float, omega_
                          "beta3": beta3 >= beta3_min})
 
 
-def inter_event_bound(result, surface: SurfaceParams, delta: float, omega_m: float,
-                      after: float = 0.0) -> dict:
-    """Theorem 5's lower bound ``Delta T >= delta / Gamma`` (3.49) evaluated on a run.
-
-    ``Gamma`` is taken as the largest value over ``t >= after`` of
-    ``|E_x'| + w |E_y'| + |E_theta'| + |d_hat_1'| + |d_hat_2'|`` (3.51), rates by first differences
-    of the logged samples, with the weight ``w = 2 lambda omega_m alpha_3 / xi^2`` of (3.43) (the
-    article's (3.50) drops ``omega_m`` from this weight; we keep (3.43)'s so that the bound
-    matches the triggered quantity).
-    """
-    w = 2.0 * surface.lam * omega_m * surface.alpha3 / surface.xi**2
-    dt = result.dt
-    mask = result.t[1:] >= after
-    rates = np.abs(np.diff(result.E, axis=0)) / dt
-    rates[:, 2] = np.abs(np.angle(np.exp(1j * np.diff(result.E[:, 2])))) / dt
-    drates = np.abs(np.diff(result.d_hat, axis=0)) / dt
-    total = rates[:, 0] + w * rates[:, 1] + rates[:, 2] + drates[:, 0] + drates[:, 1]
-    gamma = float(np.max(total[mask]))
-    return {"Gamma": gamma, "bound": delta / gamma}
-
-
 def observer_settling_time(obs: AdaptiveObserver, surface: SurfaceParams, q: np.ndarray,
                            sigma0: np.ndarray, e0: np.ndarray) -> float:
     """Observer settling-time bound ``T_obs <= T_or + T_os`` of Theorem 1, Eq. (3.8).
