@@ -287,13 +287,18 @@ def read_table(path: Path) -> tuple[list[str], np.ndarray]:
 
 def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, workers: int | None = None,
                    scheduler: str | None = None, resume: bool = False, chunk_size: int = 250,
-                   progress: bool = True, log: Callable[[str], None] = print) -> dict:
-    """Run (or finish, with ``resume``) a study; write the table, summary and figures."""
+                   progress: bool = True, log: Callable[[str], None] = print,
+                   source: str | None = None) -> dict:
+    """Run (or finish, with ``resume``) a study; write the table, summary and figures.
+
+    ``source`` names the scenario in error messages (its file; default its name). Ctrl-C stops
+    the study: the chunks written are kept and :class:`MonteCarloInterrupted` says how many runs
+    they hold (``resume`` finishes it)."""
     if runs < 1:
         raise MonteCarloError(f"--runs must be >= 1, got {runs}")
     if seed < 0:
         raise MonteCarloError(f"--seed must be >= 0, got {seed}")
-    check_variations(scenario, scenario.name)
+    check_variations(scenario, source or scenario.name)
     out = Path(out)
     header = ["run", *input_columns(scenario), *OUTCOMES]
     scenario_json = scenario.model_dump_json()

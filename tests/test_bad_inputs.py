@@ -1,0 +1,353 @@
+"""A corpus of bad inputs through the real command line: each one exits 2 with exactly one line
+on stderr, no traceback, and the line names the file, the key and the allowed range or values.
+
+Run with ``-s`` to see each case's message (``case: message``); with ``ETSMC_CORPUS_LOG=FILE``
+the messages are also appended to FILE.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from etsmc.cli import app
+
+# A valid scenario whose theory checks pass (Nath's scheme states no conditions), short enough
+# to run: cases that fail after loading print nothing else.
+QUIET = """\
+name = "quiet"
+[simulation]
+dt = 0.002
+duration = 1.0
+[observer]
+kind = "none"
+[controller]
+kind = "nath"
+[trigger]
+kind = "nath"
+"""
+
+
+@dataclass
+class Case:
+    """One bad input: the scenario text (or bytes, or a setup), the command, what the line says."""
+
+    text: str | bytes | None
+    expect: list[str]
+    command: str = "run"
+    args: list[str] = field(default_factory=list)
+    names: str = "file"
+    """What the line must name besides the key: the scenario ``file``, the ``out`` folder, or
+    nothing more (``none``: usage errors name the option, a missing name the shipped ones)."""
+
+
+def vary(lines: str) -> str:
+    return QUIET + "[[montecarlo.vary]]\n" + lines + "\n"
+
+
+CASES: dict[str, Case] = {
+    # NaN and infinity, wherever a number goes
+    "nan_float": Case("[surface]\nxi = nan\n", ["surface.xi", "finite number", "0 < xi < 1",
+                                                 "got nan"]),
+    "inf_float": Case("[simulation]\ndt = inf\n", ["simulation.dt", "dt > 0", "got inf"]),
+    "neg_inf_in_pose": Case("[robot]\ninitial_pose = [0, -inf, 0]\n",
+                            ["robot.initial_pose.1", "finite number", "got -inf"]),
+    "nan_in_sinusoid": Case("[disturbance.d1]\nsinusoids = [{amplitude = nan, frequency = 1}]\n",
+                            ["disturbance.d1.sinusoids.0.amplitude", "finite number"]),
+    "inf_in_gain_pair": Case("[controller]\nbeta = [3, inf]\n",
+                             ["controller.beta.1", "beta > 0", "got inf"]),
+    "nan_max_error": Case("[simulation]\nmax_error = nan\n",
+                          ["simulation.max_error", "max_error > 0", "got nan"]),
+    "nan_variation_bound": Case(vary("key = 'controller.k'\nlow = nan"),
+                                ["montecarlo.vary.0.low", "finite number", "got nan"]),
+    # strict types
+    "string_for_float": Case("[surface]\nxi = '0.5'\n",
+                             ["surface.xi", "must be a number", "0 < xi < 1", "'0.5' (a string)"]),
+    "bool_for_float": Case("[controller]\nk = true\n",
+                           ["controller.k", "must be a number", "k > 0", "true (a boolean)"]),
+    "string_in_pair": Case("[observer]\nmu1 = ['10', 10]\n",
+                           ["observer.mu1.0", "must be a number", "mu1 > 0"]),
+    "bool_for_int": Case("[channel]\nseed = false\n",
+                         ["channel.seed", "must be an integer", "seed >= 0", "false"]),
+    "number_for_string": Case("name = 3\n", ["name", "must be a string", "got 3"]),
+    "date_for_float": Case("[simulation]\nduration = 1979-05-27\n",
+                           ["simulation.duration", "duration > 0", "'1979-05-27'"]),
+    "table_for_number": Case("[simulation]\ndt = { a = 1 }\n",
+                             ["simulation.dt", "dt > 0", "a table"]),
+    "float_for_int": Case("[channel]\ndelay_steps = 1.5\n",
+                          ["channel.delay_steps", "must be an integer", "delay_steps >= 0",
+                           "got 1.5"]),
+    "integral_float_for_int": Case("[channel]\nseed = 2.0\n",
+                                   ["channel.seed", "must be an integer", "got 2.0"]),
+    # out of range, every section
+    "simulation_dt": Case("[simulation]\ndt = -0.01\n", ["simulation.dt", "dt > 0", "-0.01"]),
+    "simulation_duration": Case("[simulation]\nduration = 0\n",
+                                ["simulation.duration", "duration > 0", "got 0"]),
+    "simulation_max_error": Case("[simulation]\nmax_error = -1\n",
+                                 ["simulation.max_error", "max_error > 0", "got -1"]),
+    "reference_frequency": Case("[reference.v]\nsinusoids = [{amplitude = 1, frequency = -1}]\n",
+                                ["reference.v.sinusoids.0.frequency", "frequency >= 0"]),
+    "disturbance_frequency": Case("[disturbance.d2]\nsinusoids = [{amplitude = 1, "
+                                  "frequency = -2}]\n",
+                                  ["disturbance.d2.sinusoids.0.frequency", "frequency >= 0"]),
+    "surface_xi": Case("[surface]\nxi = 1.2\n", ["surface.xi must satisfy 0 < xi < 1, got 1.2"]),
+    "surface_lam": Case("[surface]\nlam = 0\n", ["surface.lam", "lam > 0", "got 0"]),
+    "surface_k1": Case("[surface]\nk1 = -0.5\n", ["surface.k1", "k1 >= 0", "got -0.5"]),
+    "observer_adaptive_mu3": Case("[observer]\nmu3 = [0.1, 1.5]\n",
+                                  ["observer.mu3.1", "0 < mu3 < 1", "got 1.5"]),
+    "observer_adaptive_rho0": Case("[observer]\nrho0 = [-1, 0]\n",
+                                   ["observer.rho0.0", "rho0 >= 0", "got -1"]),
+    "observer_do1_lambda2": Case("[observer]\nkind = 'do1'\nlambda2 = 0\n",
+                                 ["observer.lambda2", "lambda2 > 0"]),
+    "observer_do2_a": Case("[observer]\nkind = 'do2'\na = 0.4\n",
+                           ["observer.a", "0.5 < a < 1", "got 0.4"]),
+    "observer_do2_b": Case("[observer]\nkind = 'do2'\nb = 2\n", ["observer.b", "1 < b < 1.5"]),
+    "controller_proposed_lambda_s": Case("[controller]\nlambda_s = -0.1\n",
+                                         ["controller.lambda_s", "lambda_s >= 0"]),
+    "controller_fc_gamma": Case("[controller]\nkind = 'fc'\ngamma = 1\n",
+                                ["controller.gamma", "0 < gamma < 1", "got 1"]),
+    "controller_fsmc_det_min": Case("[controller]\nkind = 'fsmc'\ndet_min = 0\n",
+                                    ["controller.det_min", "det_min > 0"]),
+    "controller_nath_d_m": Case("[controller]\nkind = 'nath'\nd_m = -1\n",
+                                ["controller.d_m", "d_m > 0"]),
+    "controller_proposed_et_beta3": Case("[controller]\nkind = 'proposed_et'\nbeta3 = 0\n",
+                                         ["controller.beta3", "beta3 > 0"]),
+    "trigger_periodic_period": Case("[trigger]\nkind = 'periodic'\nperiod = 0\n",
+                                    ["trigger.period", "period > 0"]),
+    "trigger_article_delta": Case("[trigger]\nkind = 'article'\ndelta = -0.02\n",
+                                  ["trigger.delta", "delta > 0", "-0.02"]),
+    "trigger_nath_varpi": Case("[trigger]\nkind = 'nath'\nvarpi = -1\n",
+                               ["trigger.varpi", "varpi >= 0"]),
+    "channel_loss": Case("[channel]\nloss = 1.5\n", ["channel.loss", "0 <= loss <= 1", "1.5"]),
+    "metrics_settle_fraction": Case("[metrics]\nsettle_fraction = 0\n",
+                                    ["metrics.settle_fraction", "0 < settle_fraction < 1"]),
+    "metrics_steady_start": Case("[metrics]\nsteady_start = -1\n",
+                                 ["metrics.steady_start", "steady_start >= 0"]),
+    "metrics_settle_band": Case("[metrics]\nsettle_band = 0\n",
+                                ["metrics.settle_band", "settle_band > 0"]),
+    "montecarlo_max_position_error": Case("[montecarlo]\nmax_position_error = 0\n",
+                                          ["montecarlo.max_position_error",
+                                           "max_position_error > 0"]),
+    # unknown keys, kinds and values
+    "unknown_key": Case("[controller]\nbogus = 1\n",
+                        ["controller.bogus", "not a key of [controller]", "allowed: kind, beta"]),
+    "unknown_section": Case("[nonsense]\na = 1\n", ["nonsense", "allowed: name, description"]),
+    "misspelt_top_key": Case("nmae = 'x'\n", ["nmae", "allowed: name"]),
+    "key_of_another_kind": Case("[controller]\nkind = 'fsmc'\nbeta = [1, 2]\n",
+                                ["controller.beta", "allowed: kind, k1, k2"]),
+    "unknown_observer_kind": Case("[observer]\nkind = 'magic'\n",
+                                  ["observer.kind", "'adaptive', 'do1', 'do2', 'none'",
+                                   "'magic'"]),
+    "unknown_trigger_kind": Case("[trigger]\nkind = 'sometimes'\n",
+                                 ["trigger.kind", "'every_step', 'periodic', 'article', 'nath'"]),
+    "kind_not_a_string": Case("[controller]\nkind = 3\n", ["controller.kind", "'proposed'"]),
+    "unknown_integrator": Case("[simulation]\nintegrator = 'rk45'\n",
+                               ["simulation.integrator", "'euler', 'rk4'", "'rk45'"]),
+    "unknown_switching": Case("[controller]\nswitching = 'sigmoid'\n",
+                              ["controller.switching", "'sign', 'boundary_layer', 'tanh'"]),
+    "unknown_on_violation": Case("[simulation]\non_violation = 'ignore'\n",
+                                 ["simulation.on_violation", "'warn', 'error'"]),
+    # shapes
+    "short_pose": Case("[robot]\ninitial_pose = [1, 2]\n",
+                       ["robot.initial_pose", "array of 3 numbers", "got [1, 2]"]),
+    "long_pair": Case("[controller]\nbeta = [1, 2, 3]\n",
+                      ["controller.beta", "array of 2 numbers"]),
+    "scalar_for_pose": Case("[robot]\ninitial_pose = 3\n",
+                            ["robot.initial_pose", "array of 3 numbers", "got 3"]),
+    "value_for_section": Case("simulation = 3\n", ["simulation", "must be a table", "got 3"]),
+    "missing_required": Case("[disturbance.d1]\nsinusoids = [{amplitude = 1}]\n",
+                             ["disturbance.d1.sinusoids.0.frequency", "is required"]),
+    # the grid
+    "too_many_steps": Case("[simulation]\ndt = 1e-7\nduration = 60\n",
+                           ["simulation", "6e+08 steps", "limit of 10,000,000 steps",
+                            "GB of memory"]),
+    "delay_too_long": Case("[simulation]\ndt = 0.01\nduration = 1\n[channel]\n"
+                           "delay_steps = 500\n",
+                           ["channel.delay_steps", "0 <= delay_steps <= 100", "got 500"]),
+    "dt_exceeds_duration": Case("[simulation]\ndt = 2\nduration = 1\n",
+                                ["simulation.dt", "0 < dt <= duration = 1", "got 2"]),
+    # files
+    "malformed_toml": Case("[simulation\n", ["malformed TOML", "line 1"]),
+    "duplicate_key": Case("name = 'a'\nname = 'b'\n", ["malformed TOML", "line 2"]),
+    "binary_file": Case(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", ["a binary file, not TOML text"]),
+    "non_utf8_file": Case("name = 'caf\xe9'\n".encode("latin-1"),
+                          ["not UTF-8 text", "byte 0xe9 at line 1, column 12"]),
+    "too_large_file": Case(b"#" * 1_000_001, ["too large for a scenario file", "1,000,000"]),
+    "missing_file": Case(None, ["file not found"]),
+    "directory_as_scenario": Case(None, ["is a directory, not a scenario file"]),
+    "empty_path": Case(None, ["empty scenario path", "exp1_case1"], names="none"),
+    "unknown_shipped_name": Case(None, ["exp9", "no shipped scenario", "exp1_case1"],
+                                 names="none"),
+    # Monte Carlo variations, through etsmc montecarlo
+    "mc_no_such_key": Case(vary("key = 'controller.nope'"),
+                           ["montecarlo.vary.0.key = 'controller.nope'", "no such key"],
+                           command="montecarlo"),
+    "mc_fixed_section": Case(vary("key = 'simulation.dt'"),
+                             ["montecarlo.vary.0.key = 'simulation.dt'", "cannot vary"],
+                             command="montecarlo"),
+    "mc_integer_key": Case(vary("key = 'channel.delay_steps'"),
+                           ["montecarlo.vary.0.key", "only real-valued keys can vary"],
+                           command="montecarlo"),
+    "mc_uniform_leaves_range": Case(vary("key = 'surface.xi'\nlow = 0.5\nhigh = 1.5"),
+                                    ["montecarlo.vary.0.key = 'surface.xi'",
+                                     "gives values in [0.5, 1.5]", "0 < xi < 1"],
+                                    command="montecarlo"),
+    "mc_low_end_leaves_range": Case(vary("key = 'surface.xi'\nlow = 0\nhigh = 0.5"),
+                                    ["montecarlo.vary.0.key = 'surface.xi'",
+                                     "gives values in [0, 0.5]", "0 < xi < 1"],
+                                    command="montecarlo"),
+    "mc_scale_leaves_range": Case(vary("key = 'controller.lam'\nmode = 'scale'\nlow = -1\n"
+                                       "high = 2"),
+                                  ["montecarlo.vary.0.key = 'controller.lam'",
+                                   "times the nominal 1", "[-1, 2]", "lam > 0"],
+                                  command="montecarlo"),
+    "mc_offset_leaves_range": Case(vary("key = 'channel.loss'\nmode = 'offset'\nlow = 0\n"
+                                        "high = 2"),
+                                   ["montecarlo.vary.0.key = 'channel.loss'", "[0, 2]",
+                                    "0 <= loss <= 1"], command="montecarlo"),
+    "mc_normal_unbounded": Case(vary("key = 'surface.xi'\ndist = 'normal'\nmean = 0.5\n"
+                                     "std = 0.1"),
+                                ["montecarlo.vary.0.key = 'surface.xi'", "is unbounded",
+                                 "0 < xi < 1", "give low/high to truncate it"],
+                                command="montecarlo"),
+    "mc_loguniform_low_zero": Case(vary("key = 'controller.lam'\ndist = 'loguniform'\nlow = 0\n"
+                                        "high = 1"),
+                                   ["montecarlo.vary.0", "loguniform needs 0 < low <= high"],
+                                   command="montecarlo"),
+    "mc_low_above_high": Case(vary("key = 'controller.lam'\nlow = 2\nhigh = 1"),
+                              ["montecarlo.vary.0", "low = 2 must not exceed high = 1"],
+                              command="montecarlo"),
+    "mc_disc_pose_wrong_key": Case(vary("key = 'controller.lam'\ndist = 'disc_pose'"),
+                                   ["montecarlo.vary.0", "disc_pose applies to key = "
+                                    "'robot.initial_pose' only"], command="montecarlo"),
+    "mc_heading_not_finite": Case(vary("key = 'robot.initial_pose'\ndist = 'disc_pose'\n"
+                                       "high = inf"),
+                                  ["montecarlo.vary.0.high", "finite number", "got inf"],
+                                  command="montecarlo"),
+    "mc_unknown_dist": Case(vary("key = 'controller.lam'\ndist = 'cauchy'"),
+                            ["montecarlo.vary.0.dist", "'uniform', 'normal', 'loguniform', "
+                             "'disc_pose'"], command="montecarlo"),
+    "mc_nothing_to_sample": Case(QUIET + "[montecarlo]\nmax_position_error = 0.01\n",
+                                 ["[montecarlo] has no 'vary' entries"], command="montecarlo"),
+    # usage errors
+    "usage_missing_argument": Case(None, ["run", "Missing argument", "scenario"], args=["run"],
+                                   names="none"),
+    "usage_unknown_option": Case(QUIET, ["run", "No such option", "--bogus"], args=["--bogus"],
+                                 names="none"),
+    "usage_bad_integer": Case(QUIET, ["montecarlo", "--runs", "valid integer"],
+                              command="montecarlo", args=["--runs", "abc"], names="none"),
+    "usage_runs_zero": Case(QUIET, ["montecarlo", "--runs", "greater than or equal to 1"],
+                            command="montecarlo", args=["--runs", "0"], names="none"),
+    "usage_unknown_command": Case(None, ["No such command", "frobnicate"], args=["frobnicate"],
+                                  names="none"),
+    # output folders
+    "out_is_a_file": Case(QUIET, ["not a directory"], names="out"),
+    "out_under_a_file": Case(QUIET, ["cannot create output directory", "Not a directory"],
+                             names="out"),
+    "out_read_only": Case(QUIET, ["not writable"], names="out"),
+    "out_full": Case(QUIET, ["cannot write", "No space left on device"], names="out"),
+}
+
+
+def _invoke(name: str, case: Case, tmp_path: Path, monkeypatch) -> tuple[object, Path, Path]:
+    """Set the case up, run the command line in-process; the result, scenario path and out."""
+    path = tmp_path / f"{name}.toml"
+    out = tmp_path / "out"
+    if isinstance(case.text, bytes):
+        path.write_bytes(case.text)
+    elif case.text is not None:
+        path.write_text(case.text, encoding="utf-8")
+    if name == "directory_as_scenario":
+        path.mkdir()
+    elif name == "empty_path":
+        path = Path("")
+    elif name == "unknown_shipped_name":
+        path = Path("exp9")
+    elif name == "out_is_a_file":
+        out.write_text("x")
+    elif name == "out_under_a_file":
+        (tmp_path / "file").write_text("x")
+        out = tmp_path / "file" / "out"
+    elif name == "out_read_only":
+        if os.geteuid() == 0:
+            pytest.skip("root can write to a read-only folder")
+        out.mkdir()
+        out.chmod(0o500)
+    elif name == "out_full":
+        def full(*args, **kwargs):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+        monkeypatch.setattr("etsmc.result.Result.save", full)
+    if name.startswith("usage_") and case.text is None:
+        argv = case.args
+    else:
+        argv = [case.command, str(path) if name != "empty_path" else "", "--out", str(out),
+                *(["--no-figures"] if case.command == "run" else
+                  ["--workers", "1", "--no-progress"]), *case.args]
+        if case.command == "montecarlo" and "--runs" not in case.args:
+            argv += ["--runs", "4"]
+    result = CliRunner().invoke(app, argv, catch_exceptions=True)
+    return result, path, out
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_bad_input_exit_2_one_line(name, tmp_path, monkeypatch):
+    case = CASES[name]
+    try:
+        result, path, out = _invoke(name, case, tmp_path, monkeypatch)
+    finally:
+        if (tmp_path / "out").is_dir():
+            (tmp_path / "out").chmod(0o700)
+    err = result.stderr
+    print(f"\n{name}: {err.strip()}")
+    if os.environ.get("ETSMC_CORPUS_LOG"):
+        with open(os.environ["ETSMC_CORPUS_LOG"], "a", encoding="utf-8") as fh:
+            fh.write(f"{name}\t{result.exit_code}\t{err.strip()}\n")
+    assert result.exception is None or isinstance(result.exception, SystemExit), \
+        f"uncaught {type(result.exception).__name__}: {result.exception}"
+    assert "Traceback" not in result.output
+    assert result.exit_code == 2, (result.exit_code, result.output)
+    assert err.endswith("\n") and err.count("\n") == 1, f"not one line: {err!r}"
+    if case.names != "none":
+        named = path if case.names == "file" else out
+        assert str(named) in err, f"{named} is not named: {err!r}"
+    for fragment in case.expect:
+        assert fragment in err, f"{fragment!r} missing from {err!r}"
+
+
+def test_corpus_is_large_and_covers_every_kind_of_input():
+    assert len(CASES) >= 40
+    commands = {c.command for c in CASES.values()}
+    assert commands == {"run", "montecarlo"}
+    for prefix in ("nan_", "inf_", "string_", "bool_", "float_for_int", "unknown_", "mc_",
+                   "usage_", "out_", "too_many_steps", "delay_too_long", "binary_file",
+                   "non_utf8_file", "missing_file", "directory_as_scenario", "malformed_toml"):
+        assert any(name.startswith(prefix) for name in CASES), prefix
+
+
+@pytest.mark.parametrize("name", ["nan_float", "binary_file", "directory_as_scenario",
+                                  "mc_normal_unbounded", "usage_unknown_option"])
+def test_a_few_through_a_real_process(name, tmp_path):
+    """The same cases through the installed entry point, as a user runs it."""
+    case = CASES[name]
+    path = tmp_path / f"{name}.toml"
+    if name == "directory_as_scenario":
+        path.mkdir()
+    elif isinstance(case.text, bytes):
+        path.write_bytes(case.text)
+    else:
+        path.write_text(case.text, encoding="utf-8")
+    extra = ["--no-figures"] if case.command == "run" else ["--runs", "4", "--no-progress"]
+    p = subprocess.run([sys.executable, "-m", "etsmc.cli", case.command, str(path), "--out",
+                        str(tmp_path / "out"), *extra, *case.args],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.count("\n") == 1 and p.stderr.endswith("\n"), p.stderr
+    assert all(fragment in p.stderr for fragment in case.expect), p.stderr
