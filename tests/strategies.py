@@ -30,7 +30,7 @@ from etsmc.observers import OBSERVERS
 from etsmc.surface import SurfaceParams
 from etsmc.triggers import TRIGGERS
 
-MAX_STEPS = 300_000
+MAX_STEPS = 100_000
 """Upper bound on ``duration / dt`` so that one drawn run stays well under a second."""
 DURATION = (1.0, 600.0)
 DT = (1e-4, 0.1)
@@ -207,7 +207,8 @@ def simulation(draw: st.DrawFn) -> dict[str, Any]:
     table |= draw(st.fixed_dictionaries({}, optional={
         "integrator": annotation_strategy(fields["integrator"].annotation),
         "on_violation": annotation_strategy(fields["on_violation"].annotation),
-        "max_error": _log_uniform(1e-2, 1e4),
+        # up to 1e300: the run goes on until the values themselves overflow
+        "max_error": st.sampled_from([1e300]) | _log_uniform(1e-2, 1e6),
     }))
     return table
 

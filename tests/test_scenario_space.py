@@ -3,10 +3,11 @@
 Every scenario the schema accepts (any duration from 1 s to 600 s, step, integrator, reference,
 disturbance, observer, controller, trigger, switching function, channel, metrics parameters,
 name, initial pose) must end honestly: exit 0 (ok, or degraded with a warning line) or 3
-(diverged or singular; 2 only when the scenario asks ``on_violation = "error"``), no traceback, standard JSON in every ``*.json``, a
-loadable ``result.npz`` with arrays of one length, the printed status equal to ``result.json``'s,
-a warning when the reference violates Assumption 1, and every figure written readable or skipped
-with a reason. The strategies are in ``strategies.py``; the known nasty cases are ``@example``s.
+(diverged or singular; 2 only when the scenario asks ``on_violation = "error"``), no traceback,
+standard JSON in every ``*.json``, a loadable ``result.npz`` with arrays of one length, the
+printed status equal to ``result.json``'s, a warning when the reference violates Assumption 1,
+and every figure written readable or skipped with a reason. The strategies are in
+``strategies.py``; the known nasty cases are ``@example``s.
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ DIVERGING = {"robot": {"initial_pose": [-1.0, -1.0, 0.0]},
              "simulation": {"max_error": 10.0, "dt": 0.1, "duration": 30.0}}
 TEX_NAME = {"name": "50$ and $", "simulation": {"duration": 2.0}}
 LONG_RUN = {"simulation": {"duration": 600.0, "dt": 0.01}}
+LARGEST = {"simulation": {"duration": 600.0, "dt": 0.002},
+           "reference": {"v": {"constant": 0.7, "sinusoids": [{"amplitude": 0.1, "frequency": 0.5}]}}}
+"""300,000 steps, the most the test runs (drawn scenarios stay below ``strategies.MAX_STEPS``)."""
 
 
 def _strict_constant(token: str) -> Any:
@@ -96,9 +100,15 @@ def omega_violates_assumption1(sc: Scenario) -> bool:
     return bool(np.min(np.abs(w)) == 0.0 or np.any(w[:-1] * w[1:] <= 0.0))
 
 
-def warns_about_assumption1(output: str) -> bool:
-    return any(re.search(r"warn", line, re.I) and re.search(r"Assumption 1|omega|E_y", line)
-               for line in output.splitlines())
+def warning_lines(output: str, name: str) -> list[str]:
+    """Lines of ``output`` that carry a warning, the scenario's name (which may hold line breaks)
+    replaced by ``<name>``."""
+    text = output.replace(name, "<name>") if name else output
+    return [line for line in text.splitlines() if re.search(r"warn", line, re.I)]
+
+
+def warns_about_assumption1(output: str, name: str) -> bool:
+    return any(re.search(r"Assumption 1|omega|E_y", line) for line in warning_lines(output, name))
 
 
 def run_cli(data: dict[str, Any], out: Path, figures: bool) -> tuple[Any, str]:
@@ -153,8 +163,8 @@ def check_run(data: dict[str, Any], figures: bool) -> None:
             f"exit {result.exit_code} with status {meta['status']}{context}"
         if meta["status"] == "degraded":
             assert meta["message"] and any(
-                re.search(r"warn", line, re.I) and "degraded" in line
-                for line in result.output.splitlines()), f"degraded without a warning{context}"
+                "degraded" in line for line in warning_lines(result.output, sc.name)), \
+                f"degraded without a warning{context}"
 
         with np.load(out / "result.npz") as npz:
             arrays = {name: npz[name] for name in npz.files}
@@ -183,7 +193,7 @@ def check_run(data: dict[str, Any], figures: bool) -> None:
         assert int(printed.group(2)) == n - 1, context
 
         if finished and omega_violates_assumption1(sc):
-            assert warns_about_assumption1(result.output), \
+            assert warns_about_assumption1(result.output, sc.name), \
                 f"omega_r reaches zero (Assumption 1) but no warning{context}"
 
         if figures:
@@ -207,6 +217,7 @@ def check_run(data: dict[str, Any], figures: bool) -> None:
 @example(data=ONE_SECOND)
 @example(data=DIVERGING)
 @example(data=LONG_RUN)
+@example(data=LARGEST)
 def test_run_ends_honestly(data: dict[str, Any]) -> None:
     check_run(data, figures=False)
 
@@ -227,7 +238,7 @@ def test_straight_line_warns_about_assumption_1(tmp_path: Path) -> None:
     result, _ = run_cli(STRAIGHT_LINE, tmp_path / "out", figures=False)
     assert result.exception is None or isinstance(result.exception, SystemExit), result.output
     assert result.exit_code in (0, 2, 3), result.output
-    assert warns_about_assumption1(result.output), \
+    assert warns_about_assumption1(result.output, "scenario"), \
         f"no warning about Assumption 1 for omega_r = 0:\n{result.output}"
 
 
