@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import codecs
 import dataclasses
+import functools
 import json
 import math
 import tomllib
@@ -582,13 +583,13 @@ def _show(value: Any) -> str:
     return repr(value)
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class _Field:
     """What a validation-error location points at in the schema."""
 
     key: str
     annotation: Any = None
-    metadata: list = dataclasses.field(default_factory=list)
+    metadata: tuple = ()
 
     def bounds(self) -> dict[str, float]:
         out = {}
@@ -631,6 +632,7 @@ class _Field:
         return len(args) if get_origin(self.annotation) is tuple and ... not in args else 0
 
 
+@functools.lru_cache(maxsize=256)
 def _fields_of(tp: Any) -> dict[str, FieldInfo]:
     if isinstance(tp, type) and issubclass(tp, BaseModel):
         return dict(tp.model_fields)
@@ -657,6 +659,7 @@ def _is_union(tp: Any) -> bool:
     return get_origin(tp) in (Union, types.UnionType)
 
 
+@functools.lru_cache(maxsize=1024)
 def _field_at(loc: tuple) -> _Field:
     """The schema item at a validation-error location; union tags (``controller.proposed.k``)
     are dropped from the key (``controller.k``)."""
@@ -687,7 +690,7 @@ def _field_at(loc: tuple) -> _Field:
             return _Field(".".join(key))
         tp, metadata = info.annotation, list(info.metadata)
     tp = _unwrap(tp, metadata)
-    return _Field(".".join(key), tp, metadata)
+    return _Field(".".join(key), tp, tuple(metadata))
 
 
 # --------------------------------------------------------------------------- Monte Carlo
@@ -723,6 +726,11 @@ def _check_variation(sc: Scenario, i: int, v: Variation) -> None:
         raise ValueError(f"{at}: {what}")
     field = _field_at(tuple(loc))
     lo, hi = v.support(node)
+    finite = math.isfinite(lo) and math.isfinite(hi)
+    inside = field.contains(lo) and field.contains(hi)
+    if inside and (finite or v.dist == "normal"):
+        return
+    # The message, built only on failure (this check runs for every Monte Carlo run).
     rng = field.range_text()
     drawn = (f"{v.dist}(mean {_num(v.mean)}, std {_num(v.std)})" if v.dist == "normal"
              else f"{v.dist} on [{_num(v.low)}, {_num(v.high)}]")
@@ -732,14 +740,12 @@ def _check_variation(sc: Scenario, i: int, v: Variation) -> None:
     how = {"set": "", "scale": f" times the nominal {_num(node)}",
            "offset": f" plus the nominal {_num(node)}"}[v.mode]
     span = f"[{_show(_round(lo))}, {_show(_round(hi))}]"
-    finite = math.isfinite(lo) and math.isfinite(hi)
-    if not (field.contains(lo) and field.contains(hi)):
-        if not finite:
-            raise ValueError(f"{at}: {drawn}{how} is unbounded ({span}) but {field.key} must "
-                             f"satisfy {rng}; give low/high to truncate it")
-        raise ValueError(f"{at}: {drawn}{how} gives values in {span}, leaving {rng}")
-    if not finite and v.dist != "normal":
+    if inside:
         raise ValueError(f"{at}: {drawn}{how} reaches {span}, not finite numbers")
+    if not finite:
+        raise ValueError(f"{at}: {drawn}{how} is unbounded ({span}) but {field.key} must "
+                         f"satisfy {rng}; give low/high to truncate it")
+    raise ValueError(f"{at}: {drawn}{how} gives values in {span}, leaving {rng}")
 
 
 __all__ = [
