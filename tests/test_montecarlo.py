@@ -214,6 +214,32 @@ def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
     assert hf == hp and np.array_equal(f, p, equal_nan=True)
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_die_with_a_killed_parent(tmp_path):
+    """SIGKILL leaves the study no chance to clean up: the kernel stops the workers."""
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "etsmc.cli", "montecarlo", SCENARIO, "--runs", "1000",
+           "--out", str(out), "--workers", "2", "--chunk-size", "20", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if (out / "chunks").exists() and any((out / "chunks").glob("chunk_*.csv")):
+            break
+        time.sleep(0.002)
+    workers = _children(proc.pid)
+    assert proc.poll() is None and len(workers) == 2
+    proc.kill()  # the parent only, not its process group
+    proc.wait()
+    deadline = time.time() + 5
+    while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
+        time.sleep(0.01)
+    alive = [pid for pid in workers if Path(f"/proc/{pid}").exists()]
+    for pid in alive:  # do not leave them behind if the test fails
+        os.kill(pid, signal.SIGKILL)
+    assert alive == []
+
+
 def test_interrupt_in_process_raises_and_keeps_chunks(tmp_path, monkeypatch):
     import etsmc.montecarlo as mc
 
