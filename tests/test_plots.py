@@ -3,6 +3,7 @@
 import resource
 import time
 
+import matplotlib
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
@@ -62,8 +63,8 @@ def _check_png(path) -> None:
     assert path.stat().st_size > 0
     img = mpimg.imread(path)
     assert img.ndim == 3 and img.shape[0] > 50 and img.shape[1] > 50
-    # a figure larger than MAX_INCHES at 120 dpi would mean an unbounded bounding box
-    assert max(img.shape[:2]) <= plots.MAX_INCHES * 120 + 50
+    # a figure larger than MAX_INCHES at the dpi would mean an unbounded bounding box
+    assert max(img.shape[:2]) <= plots.MAX_INCHES * plots.DEFAULT_DPI + 50
 
 
 def _draw_all(results: dict, tmp_path, title: str = "run") -> None:
@@ -226,5 +227,144 @@ def test_save_ignores_an_unbounded_tight_box(tmp_path):
     rss0 = _max_rss_mb()
     path = plots.save(fig, tmp_path / "far.png")
     _check_png(path)
-    assert mpimg.imread(path).shape[:2] == (360, 480)  # the figure's own 4 x 3 in at 120 dpi
+    # the figure's own 4 x 3 in at the default dpi
+    assert mpimg.imread(path).shape[:2] == (3 * plots.DEFAULT_DPI, 4 * plots.DEFAULT_DPI)
     assert _max_rss_mb() - rss0 < RSS_BUDGET_MB
+
+
+# --------------------------------------------------------------------------- style
+
+def _axis_texts(fig) -> list[str]:
+    return [t for ax in fig.axes for t in (ax.get_xlabel(), ax.get_ylabel()) if t]
+
+
+def test_every_axis_has_mathematics_and_units():
+    events = np.zeros(1000, bool)
+    events[::9] = True
+    res = {"proposed_et": synthetic(1000, events=events), "nath_et": synthetic(1000)}
+    for fn in RUN_FIGURES:
+        fig = fn(res, "t")
+        labels = _axis_texts(fig)
+        assert labels, fn.__name__
+        for text in labels:
+            assert "(" in text and text.endswith(")"), (fn.__name__, text)  # a unit
+            assert "_" not in text.replace("$", "").split("(")[0] or "$" in text, text
+        for code in ("t_{k+1}", "d_hat", "E_theta", "omega (", "dPsi"):
+            assert not any(code in t and "$" not in t for t in labels), (fn.__name__, labels)
+        plots.plt.close(fig)
+
+
+def test_errors_figure_has_a_logarithmic_panel_showing_the_steady_state():
+    res = synthetic(6001)  # E_x decays to exp(-60) ~ 1e-26: invisible on a linear axis
+    fig = plots.figure_errors({"proposed": res}, "t")
+    logs = [ax for ax in fig.axes if ax.get_yscale() == "log"]
+    assert len(logs) == 3
+    assert logs[0].get_ylabel() == "$|E_x|$ (m)"
+    lo, hi = logs[0].get_ylim()
+    assert lo < 1e-10 and hi >= 0.9  # the transient and the steady state on the same panel
+    plots.plt.close(fig)
+
+
+def test_schemes_keep_name_and_colour_in_every_figure():
+    events = np.zeros(600, bool)
+    events[::5] = True
+    res = {"nath_et": synthetic(600, events=events), "proposed_et": synthetic(600, events=events)}
+    want = {plots.SCHEMES[k].name: plots.SCHEMES[k].color for k in res}
+    for fn in (plots.figure_position, plots.figure_errors, plots.figure_inputs,
+               plots.figure_event_count, plots.figure_intervals):
+        fig = fn(res, "t")
+        legend = fig.axes[0].get_legend()
+        for text, handle in zip(legend.get_texts(), legend.legend_handles, strict=True):
+            name = text.get_text().split(":")[0]
+            if name in want:
+                assert matplotlib.colors.same_color(handle.get_color(), want[name]), name
+        assert {t.get_text().split(":")[0] for t in legend.get_texts()} >= set(want)
+        plots.plt.close(fig)
+    # older spellings name the same scheme
+    assert plots.scheme_of("Nath et al. (reconstruction)") is plots.SCHEMES["nath_et"]
+    assert plots.scheme_of("FSMC+Do1") is plots.SCHEMES["fsmc_do1"]
+    assert plots.scheme_of("something else") is None
+
+
+def test_chattering_is_drawn_under_and_faint():
+    smooth, rough = synthetic(2000), synthetic(2000)
+    rough.V[:, 0] = 1.0 + 0.5 * np.sign(np.sin(900 * rough.t))
+    fig = plots.figure_inputs({"fsmc_do1": rough, "proposed": smooth}, "t")
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    fsmc, prop = lines[plots.SCHEMES["fsmc_do1"].name], lines[plots.SCHEMES["proposed"].name]
+    assert fsmc.get_zorder() < prop.get_zorder()
+    assert fsmc.get_alpha() is not None and fsmc.get_alpha() < 1.0 and prop.get_alpha() is None
+    plots.plt.close(fig)
+
+
+def test_gains_legend_lists_only_runs_with_gains():
+    without = synthetic(500)
+    without.r[:] = np.nan
+    fig = plots.figure_gains({"proposed": synthetic(500), "fsmc_do1": without}, "t")
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend == [plots.SCHEMES["proposed"].name]
+    assert any("not drawn" in t.get_text() and "FSMC" in t.get_text() for t in fig.axes[-1].texts)
+    plots.plt.close(fig)
+    with pytest.raises(ValueError, match="no run has adaptive gains"):
+        plots.figure_gains({"fsmc_do1": without}, "t")
+
+
+def test_tradeoff_labels_thresholds_and_marks_the_article_point():
+    rows = [{"scheme": "proposed_et", "threshold": d, "events": 3000 / d ** 0.3,
+             "position_error": d / 10, "status": "ok"} for d in (0.005, 0.01, 0.02)]
+    rows += [{"scheme": "periodic", "threshold": p, "events": 60 / p, "position_error": p,
+              "status": "ok"} for p in (0.01, 0.05)]
+    fig = plots.figure_tradeoff(rows, "t", article={"proposed_et": (362, 0.0177, "article")},
+                                duration=60.0)
+    ax = fig.axes[0]
+    notes = [t.get_text() for t in ax.texts]
+    assert r"$\delta$=0.02" in notes and "$T$=0.05" in notes
+    stars = [line for line in ax.get_lines() if line.get_marker() == "*"]
+    assert len(stars) == 1 and stars[0].get_xdata()[0] == 362
+    assert ax.get_xlabel() == "transmissions in 60 s (count)"
+    plots.plt.close(fig)
+
+
+# --------------------------------------------------------------------------- formats
+
+def test_save_writes_each_format_at_the_dpi(tmp_path):
+    fig = plots.figure_errors({"proposed": synthetic(300)}, "Figure 6. errors")
+    first = plots.save(fig, tmp_path / "f.png", formats="png,pdf,svg", dpi=72)
+    assert first == tmp_path / "f.png"
+    assert (tmp_path / "f.pdf").read_bytes().startswith(b"%PDF")
+    svg = (tmp_path / "f.svg").read_text()
+    assert "<svg" in svg and "Figure 6. errors" in svg
+    from PIL import Image
+
+    with Image.open(tmp_path / "f.png") as img:
+        assert img.text.get("Title") == "Figure 6. errors"
+        small = img.size
+    plots.save(plots.figure_errors({"proposed": synthetic(300)}, "t"), tmp_path / "g.png", dpi=144)
+    with Image.open(tmp_path / "g.png") as img:
+        assert img.size[0] == pytest.approx(2 * small[0], rel=0.05)
+
+
+def test_output_options_and_bad_formats(tmp_path):
+    with plots.output_options(formats=["svg"], dpi=50):
+        out = plots.save_all({"proposed": synthetic(300)}, tmp_path, "run")
+    assert {p.suffix for p, _ in out} == {".svg"} and all(r is None for _, r in out)
+    assert not list(tmp_path.glob("*.png"))
+    assert plots.current_formats() == ("png",)
+    with pytest.raises(ValueError, match="allowed: png, pdf, svg"):
+        plots.parse_formats("png,jpeg")
+    with pytest.raises(ValueError, match="dpi"):
+        plots.check_dpi(0)
+
+
+@pytest.mark.parametrize("kind", ["short", "long", "diverged", "event"])
+def test_every_figure_in_every_format(tmp_path, kind):
+    events = np.zeros(3000, bool)
+    events[::13] = True
+    res = {"short": synthetic(3), "long": synthetic(60_001, dt=0.001),
+           "diverged": diverged("mixed"), "event": synthetic(3000, events=events)}[kind]
+    out = plots.save_all({"proposed_et": res, "nath_et": synthetic(len(res.t), res.dt)},
+                         tmp_path, kind, events=True, formats=plots.FORMATS)
+    assert all(reason is None for _, reason in out), out
+    assert len(out) == 7 * len(plots.FORMATS)
+    for path, _ in out:
+        assert path.stat().st_size > 500
