@@ -244,7 +244,7 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
                progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True) -> None:
     """Monte Carlo study: RUNS runs of SCENARIO with the inputs its [montecarlo] section varies.
     The theory checks of the nominal scenario run first."""
-    from etsmc.montecarlo import MonteCarloError, run_montecarlo
+    from etsmc.montecarlo import MonteCarloError, MonteCarloInterrupted, run_montecarlo
 
     sc = _load(scenario)
     _check_writable(out)
@@ -253,7 +253,9 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
     try:
         summary = run_montecarlo(sc, runs, seed, out, workers=workers, scheduler=scheduler,
                                  resume=resume, chunk_size=chunk_size, progress=progress,
-                                 log=typer.echo)
+                                 log=typer.echo, source=scenario)
+    except MonteCarloInterrupted as exc:
+        fail(str(exc), EXIT_INTERRUPTED)
     except MonteCarloError as exc:
         fail(str(exc))
     except OSError as exc:
