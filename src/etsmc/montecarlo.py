@@ -383,9 +383,10 @@ def _execute(todo, scenario_json, seed, workers, scheduler):
         for i, a, b in todo:
             yield i, run_chunk(scenario_json, a, b, seed)
         return
-    # Compile the batch kernel once here (a one-run chunk, discarded); forked workers inherit it.
+    # Compile the batch kernel once here (a one-run chunk, discarded): numba's on-disk cache
+    # then gives it to every worker without compiling again.
     run_chunk(scenario_json, todo[0][1], todo[0][1] + 1, seed)
-    context = multiprocessing.get_context("fork")
+    context = multiprocessing.get_context(START_METHOD)
     before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                initializer=_worker_init, initargs=(os.getpid(),))
@@ -428,6 +429,13 @@ def _execute_dask(todo, scenario_json, seed, scheduler):
                 yield futures[fut], fut.result()
         finally:
             client.cancel(list(futures))  # nothing for the finished ones
+
+
+START_METHOD = "spawn"
+"""How local workers start: ``spawn`` works on every platform (``fork`` fails on Windows and is
+fragile on macOS) and keeps each worker a direct child of the study, which the Ctrl-C handling
+and the death signal rely on; the numbers do not depend on it (each run draws from
+``default_rng([seed, run])``)."""
 
 
 def _worker_init(parent: int) -> None:
@@ -515,38 +523,66 @@ def summary_markdown(s: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+AXIS_NAMES = {"settling_time_x": "settling time of $E_x$ (s)",
+              "iae_x": "IAE of $E_x$ (m s)", "energy": "control energy (4.9)",
+              "position_error": r"$\log_{10}$ steady-state position error (m)"}
+"""Axis names of the histograms."""
+
+
+def axis_name(key: str) -> str:
+    """A readable axis name for an input column: ``disturbance.d1.sinusoids.0.amplitude`` ->
+    ``d1 sinusoid 0 amplitude``, ``robot.initial_pose.theta`` -> ``initial pose theta``."""
+    parts = [p for p in key.split(".") if p not in ("robot", "disturbance", "controller",
+                                                    "observer", "trigger", "simulation")]
+    words = " ".join(p.rstrip("s") if p == "sinusoids" else p for p in parts).replace("_", " ")
+    return words or key
+
+
 def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario) -> None:
+    import textwrap
+
     from etsmc import plots
 
     col = {name: table[:, header.index(name)] for name in header}
     ok = col["status"] == 0
-    fig, axes = plots.plt.subplots(2, 2, figsize=(9, 6))
+    color = plots.SCHEMES["proposed"].color
+    fig, axes = plots.plt.subplots(2, 2, figsize=(9, 6.5))
     keys = ("settling_time_x", "iae_x", "energy", "position_error")
     for ax, key in zip(axes.ravel(), keys, strict=True):
         vals = col[key][ok & np.isfinite(col[key])]
         if key == "position_error" and len(vals):
             vals = np.log10(np.maximum(vals, 1e-12))
-            key = "log10 position_error (m)"
-        ax.hist(vals, bins=50)
-        ax.set_xlabel(key)
+        ax.hist(vals, bins=50, color=color)
+        ax.set_xlabel(AXIS_NAMES[key])
+        ax.set_ylabel("runs (count)")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{scenario.name}: {len(table)} runs")
+    fig.suptitle(plots.escape(f"{scenario.name}: {len(table)} runs, {int(ok.sum())} finished"))
+    fig.tight_layout()
     plots.save(fig, out / "histograms.png")
     inputs = header[1:header.index("status")]
     n = len(inputs)
-    fig, axes = plots.plt.subplots(1, n, figsize=(3.2 * n, 3.2), squeeze=False)
+    ncols = min(3, n)
+    nrows = -(-n // ncols)
+    fig, axes = plots.plt.subplots(nrows, ncols, figsize=(4.0 * ncols, 3.4 * nrows),
+                                   squeeze=False, sharey=True)
     y = np.where(np.isfinite(col["position_error"]), col["position_error"], np.nan)
-    for ax, name in zip(axes[0], inputs, strict=True):
-        good = col["success"] == 1
-        ax.semilogy(col[name][good], y[good], ".", ms=2, label="success")
-        ax.semilogy(col[name][~good], np.where(np.isnan(y[~good]), np.nanmax(y) if
-                                               np.any(np.isfinite(y)) else 1.0, y[~good]),
-                    "x", ms=3, color="C3", label="failure")
-        ax.axhline(scenario.montecarlo.max_position_error, color="0.5", ls="--", lw=0.8)
-        ax.set_xlabel(name, fontsize=7)
+    good = col["success"] == 1
+    top = np.nanmax(y) if np.any(np.isfinite(y)) else 1.0
+    for ax, name in zip(axes.ravel(), inputs, strict=False):
+        ax.semilogy(col[name][good], y[good], ".", ms=2, color=color, label="success")
+        ax.semilogy(col[name][~good], np.where(np.isnan(y[~good]), top, y[~good]),
+                    "x", ms=3, color="#D55E00", label="failure (diverged drawn at the top)")
+        ax.axhline(scenario.montecarlo.max_position_error, color="0.5", ls="--", lw=0.8,
+                   label="success threshold")
+        ax.set_xlabel("\n".join(textwrap.wrap(plots.escape(axis_name(name)), 30)))
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("steady-state position error (m)")
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    for row in axes:
+        row[0].set_ylabel("steady-state position error (m)")
     axes[0][0].legend(fontsize=7)
+    fig.suptitle(plots.escape(f"{scenario.name}: position error against each varied input"))
+    fig.tight_layout()
     plots.save(fig, out / "scatter.png")
 
 
