@@ -14,7 +14,7 @@ from etsmc import plots
 from etsmc.config import Scenario, load_scenario
 from etsmc.experiments import article_values
 from etsmc.experiments.claims import claim_check
-from etsmc.experiments.tables import LABELS, comparison_rows, write_ablation, write_tables
+from etsmc.experiments.tables import comparison_rows, write_ablation, write_tables
 from etsmc.metrics import chattering, estimation_metrics, tracking_metrics
 from etsmc.result import Result, write_json_atomic, write_text_atomic
 from etsmc.simulate import simulate
@@ -119,12 +119,13 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
         write_tables(comparison_rows(metrics[case], published[case]), directory, table,
                      f"Table {number}. Tracking performance in {case.replace('case', 'Case ')} "
                      "(ours beside the article's)", metric_notes(sc0))
-        results = {LABELS[label]: res for label, (_, res) in runs_case.items()}
+        results = {label: res for label, (_, res) in runs_case.items()}  # plots.SCHEMES keys
         for key, fig_fn in FIGURES.items():
             n = FIGURE_NUMBERS[case][key]
             title = f"Figure {n}. {CAPTIONS[key]} in {case.replace('case', 'Case ')}"
             plots.save(fig_fn(results, title), directory / f"figure{n:02d}_{key}_{case}.png")
-        plots.save(plots.figure_gains(results, f"Adaptive gains r(t) in {case}"),
+        plots.save(plots.figure_gains(results, "Adaptive gains $r(t)$ of (3.23) in "
+                                          f"{case.replace('case', 'Case ')}"),
                    directory / f"gains_{case}.png")
     write_ablation(ablation, directory)
     write_text_atomic(directory / "claims.md", claim_check(metrics, ablation))

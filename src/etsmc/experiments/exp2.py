@@ -26,7 +26,7 @@ from etsmc.result import Result, write_text_atomic
 from etsmc.simulate import reference_of, simulate
 from etsmc.theory import et_gain_bounds
 
-LABELS = {"proposed_et": "Proposed ET (3.42)-(3.44)", "nath_et": "Nath et al. (reconstruction)"}
+LABELS = {key: plots.SCHEMES[key].name for key in ("proposed_et", "nath_et")}
 SWITCHINGS = ("sign", "boundary_layer")
 """The two readings of ``sign(s_k)`` in (3.42): literal, and the boundary layer (deviation D16)."""
 DEFAULT_SWITCHING = "boundary_layer"
@@ -339,12 +339,12 @@ def run_choice(switching: str, directory: Path, log: Callable[[str], None]) -> t
                 "lost": {"proposed_et": int(res_p.lost.sum()), "nath_et": int(res_n.lost.sum())},
                 "max_abs_E_theta_whole_run": {k: float(np.max(np.abs(r.E[:, 2])))
                                               for k, (_, r) in runs.items()}}
-    return metrics, analysis, {LABELS["proposed_et"]: res_p, LABELS["nath_et"]: res_n}
+    return metrics, analysis, {"proposed_et": res_p, "nath_et": res_n}  # plots.SCHEMES keys
 
 
 FIGURES = ((14, "position", plots.figure_position, "Robot position"),
            (15, "errors", plots.figure_errors, "Robot posture tracking error"),
-           (16, "sliding", plots.figure_sliding, "Sliding variable (Nath: reconstructed surface)"),
+           (16, "sliding", plots.figure_sliding, "Sliding variable (Nath et al.: reconstructed surface)"),
            (17, "inputs", plots.figure_inputs, "Control input"),
            (18, "intervals", plots.figure_intervals, "Time between two triggering executions"),
            (19, "events", plots.figure_event_count, "Triggered times"))
@@ -380,7 +380,10 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
                       "at each proposed-ET run's average rate. Position error: max "
                       f"sqrt(E_x^2 + E_y^2) over t >= {sc_p.metrics.steady_start:g} s.\n\n"
                       f"{verdict}\n\n" + _md(rows))
-    plots.save(plots.figure_tradeoff(rows, "Transmissions against steady-state error"),
+    plots.save(plots.figure_tradeoff(rows, "Transmissions against steady-state error, "
+                                     f"{SWITCHING_NAMES[DEFAULT_SWITCHING]}",
+                                     article=article_points(published),
+                                     duration=sc_p.simulation.duration),
                directory / "tradeoff.png")
     ch = channel_study(log)
     write_text_atomic(directory / "channel.csv", _csv(ch))
@@ -394,6 +397,21 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
                       "finished with the tracking error outside Remark 8's set).\n\n" + _md(ch))
     log(f"exp2: wrote {directory}")
     return metrics
+
+
+def article_points(published: dict) -> dict:
+    """The article's operating points for the trade-off figure: ``{scheme: (transmissions,
+    position error, label)}``; the error is ``hypot`` of its max ``|E_x|``, ``|E_y|`` (it gives no
+    position error: this bounds it from above)."""
+    out = {}
+    for scheme, what in (("proposed_et", "delta = 0.02"), ("nath_et", "Nath et al.")):
+        p = published.get(scheme, {})
+        err = p.get("max_abs_error", {})
+        if "events" in p and "E_x" in err and "E_y" in err:
+            out[scheme] = (p["events"], float(np.hypot(err["E_x"], err["E_y"])),
+                           f"article, {what}: {p['events']} transmissions "
+                           "(error: hypot of its max |E_x|, |E_y|)")
+    return out
 
 
 GAIN_NAMES = {"theorem4.beta1.0": "beta_1 at E_x_k = 0", "theorem4.beta1.x_m": "beta_1 at "
