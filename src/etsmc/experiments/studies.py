@@ -56,17 +56,19 @@ def _width_figure(by_case: dict[str, list[dict]], path: Path) -> None:
         sign_row, layer = rows[0], rows[1:1 + len(WIDTHS)]
         for err, style in (("E_x", "-o"), ("E_y", "-s")):
             line, = axes[0].loglog(WIDTHS, [r[err]["max"] for r in layer], style, ms=3,
-                                   label=f"{case} {err}")
+                                   label=f"{case.replace('case', 'Case ')} ${err}$")
             axes[0].axhline(sign_row[err]["max"], color=line.get_color(), ls="--", lw=0.8)
             axes[1].semilogx(WIDTHS, [r[err]["iae"] for r in layer], style, ms=3,
                              color=line.get_color())
             axes[1].axhline(sign_row[err]["iae"], color=line.get_color(), ls="--", lw=0.8)
-    axes[0].set_xlabel("boundary-layer width")
-    axes[0].set_ylabel("MAX over t >= 30 s")
-    axes[1].set_xlabel("boundary-layer width")
-    axes[1].set_ylabel("IAE")
+    for ax in axes:
+        ax.set_xlabel("boundary-layer width of the switching function (units of $s$)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel(r"MAX $|E|$ over $t \geq 30$ s (m)")
+    axes[1].set_ylabel(r"IAE $\int_0^T |E|\,\mathrm{d}t$ (m s)")
     axes[0].legend(fontsize=7)
-    fig.suptitle("Switching function of (3.29): boundary layer (markers) vs literal sign (dashed)")
+    fig.suptitle("Switching function of (3.29): boundary layer (markers) against the literal "
+                 "sign (dashed line of the same colour)")
     plots.save(fig, path)
 
 
