@@ -37,6 +37,24 @@ ARRAYS = {
     "lost": "True where the sent sample was lost by the channel; shape (n,)",
 }
 
+COLUMNS: dict[str, tuple[tuple[str, str], ...]] = {
+    "t": (("t", "s"),),
+    "q": (("x", "m"), ("y", "m"), ("theta", "rad")),
+    "q_ref": (("x_ref", "m"), ("y_ref", "m"), ("theta_ref", "rad")),
+    "E": (("E_x", "m"), ("E_y", "m"), ("E_theta", "rad")),
+    "E_meas": (("E_x_meas", "m"), ("E_y_meas", "m"), ("E_theta_meas", "rad")),
+    "V": (("v", "m/s"), ("omega", "rad/s")),
+    "V_applied": (("v_applied", "m/s"), ("omega_applied", "rad/s")),
+    "s": (("s_1", "m"), ("s_2", "rad")),
+    "d": (("d_1", "m/s"), ("d_2", "rad/s")),
+    "d_hat": (("d_hat_1", "m/s"), ("d_hat_2", "rad/s")),
+    "r": (("r_1", "m/s"), ("r_2", "rad/s")),
+    "event": (("event", ""),),
+    "lost": (("lost", ""),),
+}
+"""Table columns of each array of :data:`ARRAYS`: ``(name, unit)`` per column (``""``: no
+unit). An array not listed here becomes ``name_0, name_1, ...`` without unit."""
+
 STATUS_OK = "ok"
 STATUS_DIVERGED = "diverged"
 STATUS_SINGULAR = "singular"
@@ -108,6 +126,45 @@ class Result:
         if events:
             write_events_csv(self, directory / f"{stem}_events.csv")
         return npz, sidecar
+
+    def columns(self) -> list[tuple[str, str, np.ndarray]]:
+        """``(name, unit, values)`` of every table column (:data:`COLUMNS`), time first."""
+        out = []
+        for key in ARRAYS:
+            arr = np.asarray(getattr(self, key, np.zeros(0)))
+            if arr.shape[:1] != (len(self.t),):
+                continue  # an array a run did not log (an empty "lost", say)
+            cols = arr.reshape(len(self.t), -1)
+            names = COLUMNS.get(key) or tuple((f"{key}_{i}", "") for i in range(cols.shape[1]))
+            if len(names) != cols.shape[1]:
+                names = tuple((f"{key}_{i}", "") for i in range(cols.shape[1]))
+            out += [(name, unit, cols[:, i]) for i, (name, unit) in enumerate(names)]
+        return out
+
+    def to_dataframe(self, units_in_names: bool = True):
+        """The run as a :class:`pandas.DataFrame`, one row per logged instant.
+
+        Column names carry their unit (``"E_x [m]"``, ``"omega [rad/s]"``; without a unit:
+        ``"event"``) unless ``units_in_names=False``; ``df.attrs`` holds ``units`` (column ->
+        unit), ``dt``, ``status``, ``message`` and ``etsmc_version``. Needs pandas
+        (``pip install 'etsmc[tables]'``).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Result.to_dataframe needs pandas: pip install 'etsmc[tables]'") \
+                from None
+        from etsmc import __version__
+
+        data, units = {}, {}
+        for name, unit, values in self.columns():
+            col = f"{name} [{unit}]" if unit and units_in_names else name
+            data[col] = values
+            units[col] = unit
+        df = pd.DataFrame(data)
+        df.attrs.update({"units": units, "dt": self.dt, "status": self.status,
+                         "message": self.message, "etsmc_version": __version__})
+        return df
 
     @classmethod
     def load(cls, directory: str | Path, stem: str = "result") -> Result:
