@@ -45,9 +45,30 @@ class Reference:
                 vr = self.v.value(tt)[0]
                 return [vr * np.cos(q[2]), vr * np.sin(q[2]), self.omega.value(tt)[0]]
 
-            sol = solve_ivp(rhs, (t[0], t[-1]), self.q0, method="DOP853", t_eval=t,
+            if t[0] == 0.0 and np.all(np.diff(t) > 0.0):  # the simulation grid
+                sol = solve_ivp(rhs, (t[0], t[-1]), self.q0, method="DOP853", t_eval=t,
+                                rtol=1e-12, atol=1e-12)
+                out[:, :3] = sol.y.T
+            else:  # any other times: q0 still holds at t = 0
+                out[:, :3] = self._integrated(rhs, t)
+        return out
+
+    def _integrated(self, rhs, t: np.ndarray) -> np.ndarray:
+        """Pose at arbitrary times ``t`` (any order, either sign), integrated from ``q0`` at 0."""
+        out = np.empty((len(t), 3))
+        for side in (t >= 0.0, t < 0.0):
+            if not side.any():
+                continue
+            tu, inv = np.unique(t[side], return_inverse=True)
+            end = float(tu[-1] if tu[0] >= 0.0 else tu[0])
+            order = tu if end >= 0.0 else tu[::-1]
+            if end == 0.0:
+                out[side] = self.q0
+                continue
+            sol = solve_ivp(rhs, (0.0, end), self.q0, method="DOP853", t_eval=order,
                             rtol=1e-12, atol=1e-12)
-            out[:, :3] = sol.y.T
+            y = sol.y.T if end >= 0.0 else sol.y.T[::-1]
+            out[side] = y[inv]
         return out
 
 

@@ -1,0 +1,53 @@
+"""Reference trajectories, one kind per module, each a validated record told apart by ``kind``.
+
+=================  ==========================================================================
+``unicycle``       ``v_r(t)``, ``omega_r(t)`` signals from ``q_r(0)`` (the article's; default)
+``line``           a straight line at constant speed (``omega_r = 0``: fails Assumption 1)
+``figure_eight``   Gerono's lemniscate, every column in closed form
+``waypoints``      a quintic (or cubic) spline through points, timed or at a speed
+``csv``            a recorded ``t, x, y[, theta]`` path, smoothed by a spline
+=================  ==========================================================================
+
+Every kind has ``sample(t) -> (len(t), 7)`` (columns :data:`etsmc.reference.REF_COLUMNS`),
+``end_time``, ``check_horizon(duration)``, ``check_limits(duration, v_max, omega_max)`` and
+``bounds(duration, n)`` (Assumption 1's constants). See ``docs/references.md``.
+"""
+
+from __future__ import annotations
+
+from etsmc.references.base import (
+    ReferenceBounds,
+    ReferenceInputError,
+    check_limits,
+    planar_kinematics,
+    sampled_bounds,
+)
+from etsmc.references.figure_eight import FigureEightReference
+from etsmc.references.line import LineReference
+from etsmc.references.recorded import CsvReference, read_recording
+from etsmc.references.signal_spec import SignalSpec, Sinusoid
+from etsmc.references.unicycle import UnicycleReference
+from etsmc.references.waypoints import WaypointsReference
+
+REFERENCE_KINDS = (UnicycleReference, LineReference, FigureEightReference, WaypointsReference,
+                   CsvReference)
+"""Every reference record, the default (``unicycle``) first."""
+DEFAULT_REFERENCE_KIND = UnicycleReference.kind
+
+__all__ = [
+    "DEFAULT_REFERENCE_KIND",
+    "REFERENCE_KINDS",
+    "CsvReference",
+    "FigureEightReference",
+    "LineReference",
+    "ReferenceBounds",
+    "ReferenceInputError",
+    "SignalSpec",
+    "Sinusoid",
+    "UnicycleReference",
+    "WaypointsReference",
+    "check_limits",
+    "planar_kinematics",
+    "read_recording",
+    "sampled_bounds",
+]

@@ -1,0 +1,151 @@
+"""What every reference kind shares: the planar kinematics of a smooth path, the continuous
+heading, the robot-limit check and Assumption 1's a priori bounds.
+
+A reference is a record with ``sample(t) -> (len(t), 7)`` (columns
+:data:`etsmc.reference.REF_COLUMNS`), ``end_time`` (the last time it is defined, ``inf`` for
+an unending one) and ``check_horizon(duration)``. Every kind obeys the unicycle model of Section 4,
+``x_r' = v_r cos(theta_r)``, ``y_r' = v_r sin(theta_r)``, ``theta_r' = omega_r``, which is what
+the error dynamics (2.3) assume.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+LIMIT_GRID = 20_001
+"""Samples of ``[0, duration]`` on which :func:`check_limits` looks for ``v_max``, ``omega_max``."""
+
+
+class ReferenceInputError(ValueError):
+    """A reference that cannot be used; the message is one line naming the key, file or row."""
+
+
+def planar_kinematics(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndarray:
+    """``v_r``, ``omega_r``, ``v_r'``, ``omega_r'`` of a planar path from its derivatives.
+
+    Parameters
+    ----------
+    d1, d2, d3
+        ``p'``, ``p''``, ``p'''`` of the position ``p(t) = (x_r, y_r)``, shape ``(N, 2)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N, 4)``: ``v_r = |p'|``, ``omega_r = (x' y'' - y' x'') / v_r^2`` (the heading
+        ``atan2(y', x')`` differentiated, so that Section 4's unicycle model holds exactly),
+        ``v_r' = (x' x'' + y' y'') / v_r`` and
+        ``omega_r' = (x' y''' - y' x''') / v_r^2 - 2 omega_r v_r' / v_r``.
+    """
+    v2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+    v = np.sqrt(v2)
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    dot = d1[:, 0] * d2[:, 0] + d1[:, 1] * d2[:, 1]
+    cross_rate = d1[:, 0] * d3[:, 1] - d1[:, 1] * d3[:, 0]
+    omega = cross / v2
+    v_dot = dot / v
+    omega_dot = cross_rate / v2 - 2.0 * omega * dot / v2
+    return np.column_stack([v, omega, v_dot, omega_dot])
+
+
+def heading_table(t: np.ndarray, d1: np.ndarray, theta0: float | None = None) -> np.ndarray:
+    """The continuous (unwrapped) heading ``atan2(y', x')`` on a dense sorted grid ``t``.
+
+    ``theta0`` picks the branch at ``t[0]`` (the ``2 pi`` multiple of ``atan2`` nearest to it);
+    without it the branch at ``t[0]`` is ``(-pi, pi]``. The grid must be dense enough that the
+    heading turns by less than ``pi`` between samples (checked).
+    """
+    raw = np.arctan2(d1[:, 1], d1[:, 0])
+    table = np.unwrap(raw)
+    if theta0 is not None:
+        table += 2.0 * math.pi * round((theta0 - table[0]) / (2.0 * math.pi))
+    jump = float(np.max(np.abs(np.diff(table)))) if len(t) > 1 else 0.0
+    if jump > 1.0:  # pragma: no cover - callers refine the grid or refuse the path first
+        raise ReferenceInputError(f"reference: the heading turns by {jump:.3g} rad between two "
+                                  f"samples near t = {t[int(np.argmax(np.abs(np.diff(table))))]:.4g} s")
+    return table
+
+
+def heading_on_branch(raw: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """``raw`` (``atan2`` values) moved by the multiple of ``2 pi`` that brings each nearest to
+    ``near`` (the interpolated continuous heading, accurate to much less than ``pi``)."""
+    return raw + 2.0 * math.pi * np.round((near - raw) / (2.0 * math.pi))
+
+
+def check_limits(reference, duration: float, v_max: float | None = None,
+                 omega_max: float | None = None, n: int = LIMIT_GRID) -> None:
+    """Refuse a reference that asks more of the robot than it can give.
+
+    Samples ``reference`` on ``n`` points of ``[0, duration]`` and raises
+    :class:`ReferenceInputError` naming the first time at which ``|v_r| > v_max`` or
+    ``|omega_r| > omega_max`` (m/s, rad/s; ``None``: no limit). The reference must cover
+    ``[0, duration]`` (:meth:`check_horizon` first).
+    """
+    reference.check_horizon(duration)
+    t = np.linspace(0.0, duration, max(2, int(n)))
+    s = reference.sample(t)
+    for col, limit, name, unit in ((3, v_max, "v", "m/s"), (4, omega_max, "omega", "rad/s")):
+        if limit is None:
+            continue
+        over = np.flatnonzero(np.abs(s[:, col]) > limit)
+        if over.size:
+            i = int(over[0])
+            peak = int(np.argmax(np.abs(s[:, col])))
+            raise ReferenceInputError(
+                f"reference: |{name}_r| = {abs(s[i, col]):.4g} {unit} at t = {t[i]:.4g} s exceeds "
+                f"the robot's {name}_max = {limit:.4g} {unit} (peak {abs(s[peak, col]):.4g} {unit} "
+                f"at t = {t[peak]:.4g} s); slow the reference down or raise the limit")
+
+
+@dataclass(frozen=True)
+class ReferenceBounds:
+    """Assumption 1's constants for a reference over ``[0, T]`` (Section 3, Assumption 1)."""
+
+    v_m: float
+    """``sup |v_r|``, m/s."""
+    omega_m: float
+    """``sup |omega_r|``, rad/s."""
+    g: float
+    """``inf |omega_r|``, rad/s (Assumption 1 needs ``g > 0``)."""
+    t_g: float
+    """Where ``|omega_r|`` is smallest, s."""
+    omega_dot_m: float
+    """``sup |omega_r'|``, rad/s^2."""
+
+
+def sampled_bounds(reference, duration: float, n: int) -> ReferenceBounds:
+    """Assumption 1's bounds of any reference from ``n`` samples of ``[0, duration]``, each widened
+    by the largest sampled rate times ``h / 2`` (``h`` the grid step; for ``omega_r'`` the rate is
+    the largest sampled difference quotient): bounds to first order in ``h``, not samples."""
+    reference.check_horizon(duration)
+    t = np.linspace(0.0, duration, n)
+    h = duration / (n - 1)
+    s = reference.sample(t)
+    v, w, vd, wd = s[:, 3], s[:, 4], s[:, 5], s[:, 6]
+    vd_bar = float(np.max(np.abs(vd)))
+    wd_bar = float(np.max(np.abs(wd)))
+    wdd_bar = float(np.max(np.abs(np.diff(wd)))) / h if n > 1 else 0.0
+    i_g = int(np.argmin(np.abs(w)))
+    return ReferenceBounds(
+        v_m=float(np.max(np.abs(v))) + vd_bar * h / 2.0,
+        omega_m=float(np.max(np.abs(w))) + wd_bar * h / 2.0,
+        g=max(0.0, float(np.abs(w[i_g])) - wd_bar * h / 2.0),
+        t_g=float(t[i_g]),
+        omega_dot_m=wd_bar + wdd_bar * h / 2.0)
+
+
+def horizon_error(kind: str, end: float, duration: float, hint: str) -> ReferenceInputError:
+    """The one-line error for a simulation longer than a path that ends."""
+    return ReferenceInputError(
+        f"reference: the {kind} path ends at t = {end:.6g} s, before simulation.duration = "
+        f"{duration:.6g} s; {hint}")
+
+
+def check_grid(kind: str, end: float, t: np.ndarray) -> None:
+    """Refuse sample times outside ``[0, end]`` (a path is not extrapolated)."""
+    if len(t) and (float(np.min(t)) < 0.0 or float(np.max(t)) > end * (1.0 + 1e-12) + 1e-12):
+        raise ReferenceInputError(
+            f"reference: the {kind} path is defined on [0, {end:.6g}] s, asked for t in "
+            f"[{float(np.min(t)):.6g}, {float(np.max(t)):.6g}] s (a path is not extrapolated)")

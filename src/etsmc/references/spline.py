@@ -1,0 +1,89 @@
+"""A fitted spline path ``p(t) = (x_r(t), y_r(t))`` and the unicycle reference it defines.
+
+Shared by the waypoint course and the recorded path. The columns come from the spline's own
+derivatives (``p'``, ``p''``, ``p'''``; scipy's :class:`~scipy.interpolate.BSpline`) through
+:func:`etsmc.references.base.planar_kinematics`, so they are exact for the spline; the heading is
+``atan2(y', x')`` put on the branch of a dense unwrapped table (module :mod:`.base`). A quintic
+spline has a continuous ``p'''``, hence a continuous ``omega_r'`` (the ``P`` term of (3.3)); a
+cubic one gives an ``omega_r'`` that jumps at the knots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+from etsmc.references.base import (
+    ReferenceInputError,
+    check_grid,
+    heading_on_branch,
+    heading_table,
+    planar_kinematics,
+)
+
+TABLE_PER_INTERVAL = 32
+"""Samples per knot interval of the heading table (at least :data:`TABLE_MIN`)."""
+TABLE_MIN = 4001
+
+
+@dataclass(frozen=True)
+class SplinePath:
+    """A spline path on ``[0, end]`` (repeated with period ``end`` when ``periodic``)."""
+
+    spline: BSpline
+    """``p(t)``: values of shape ``(N, 2)``."""
+    end: float
+    """Last time of the path (one lap when periodic), s."""
+    periodic: bool
+    table_t: np.ndarray
+    table_theta: np.ndarray
+    """Continuous heading on the dense grid ``table_t`` (rad)."""
+    turn: float
+    """Heading gained over one lap (a multiple of ``2 pi``; zero unless periodic), rad."""
+    kind: str
+
+    @classmethod
+    def fit(cls, spline: BSpline, end: float, periodic: bool, kind: str, min_speed: float,
+            theta0: float | None = None, where=None, at: str = "reference") -> SplinePath:
+        """Build the heading table and refuse a path whose speed falls below ``min_speed``
+        (m/s; the heading, hence ``omega_r``, is undefined where the path stops).
+        ``where(t)`` names a time in the input (a row, a waypoint) and ``at`` the key (and file)
+        for the error message."""
+        intervals = max(1, len(np.unique(spline.t)) - 1)
+        t = np.linspace(0.0, end, max(TABLE_MIN, TABLE_PER_INTERVAL * intervals + 1))
+        d1 = spline(t, 1)
+        speed = np.hypot(d1[:, 0], d1[:, 1])
+        i = int(np.argmin(speed))
+        if not speed[i] >= min_speed:
+            near = f" ({where(float(t[i]))})" if where else ""
+            raise ReferenceInputError(
+                f"{at}: the {kind} spline's speed falls to {speed[i]:.3g} m/s at t = "
+                f"{t[i]:.4g} s{near}, below min_speed = {min_speed:.3g} m/s (the path stops or "
+                "turns back on itself there, and its heading is undefined)")
+        table = heading_table(t, d1, theta0)
+        turn = 0.0
+        if periodic:
+            turn = 2.0 * math.pi * round((table[-1] - table[0]) / (2.0 * math.pi))
+        return cls(spline, float(end), periodic, t, table, turn, kind)
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Shape ``(len(t), 7)``, columns ``REF_COLUMNS``: the pose and rates of the spline."""
+        t = np.asarray(t, dtype=float)
+        if self.periodic:
+            lap = np.floor(t / self.end)
+            tm = np.clip(t - lap * self.end, 0.0, self.end)
+        else:
+            check_grid(self.kind, self.end, t)
+            lap = np.zeros_like(t)
+            tm = np.clip(t, 0.0, self.end)
+        p, d1, d2, d3 = (self.spline(tm, nu) for nu in range(4))
+        out = np.empty((len(t), 7))
+        out[:, :2] = p
+        raw = np.arctan2(d1[:, 1], d1[:, 0])
+        out[:, 2] = heading_on_branch(raw, np.interp(tm, self.table_t, self.table_theta)) \
+            + lap * self.turn
+        out[:, 3:] = planar_kinematics(d1, d2, d3)
+        return out

@@ -1,0 +1,74 @@
+"""The unicycle reference: ``q_r(0)`` and velocity signals ``v_r(t)``, ``omega_r(t)`` (Section 4).
+
+The article's circle (Experiment 1) is ``v_r = 0.7`` m/s, ``omega_r = 0.6`` rad/s from
+``q_r(0) = 0``: the defaults. Sampling delegates to :class:`etsmc.reference.Reference`, so that
+a scenario without ``kind`` gives the same numbers as before the reference kinds existed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic.dataclasses import dataclass
+
+from etsmc.params import STRICT
+from etsmc.reference import Reference
+from etsmc.references.base import ReferenceBounds, check_limits
+from etsmc.references.signal_spec import SignalSpec
+from etsmc.signals import Signal
+
+
+@dataclass(frozen=True, config=STRICT)
+class UnicycleReference:
+    """A unicycle driven by ``v_r(t)``, ``omega_r(t)`` from ``q_r(0)`` (the default kind)."""
+
+    kind: Literal["unicycle"] = "unicycle"
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """``q_r(0) = [x_r, y_r, theta_r]`` (m, m, rad)."""
+    v: SignalSpec = SignalSpec(constant=0.7)
+    """``v_r(t)``, m/s (Section 4: 0.7)."""
+    omega: SignalSpec = SignalSpec(constant=0.6)
+    """``omega_r(t)``, rad/s (Section 4: 0.6)."""
+    name: ClassVar[str] = "unicycle"
+    end_time: ClassVar[float] = math.inf
+
+    def generator(self) -> Reference:
+        """The :class:`etsmc.reference.Reference` this record describes."""
+        return Reference(np.array(self.initial_pose, dtype=float),
+                         Signal.from_channels([self.v.channel()]),
+                         Signal.from_channels([self.omega.channel()]))
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Reference on the grid ``t``: shape ``(len(t), 7)``, columns ``REF_COLUMNS``."""
+        return self.generator().sample(np.asarray(t, dtype=float))
+
+    def check_horizon(self, duration: float) -> None:
+        """An unending reference: any duration."""
+
+    def check_limits(self, duration: float, v_max: float | None = None,
+                     omega_max: float | None = None) -> None:
+        """Refuse a reference beyond the robot's limits (:func:`.base.check_limits`)."""
+        check_limits(self, duration, v_max, omega_max)
+
+    def bounds(self, duration: float, n: int) -> ReferenceBounds:
+        """Assumption 1's bounds over ``[0, duration]`` from ``n`` samples of the signals,
+        widened by the signals' exact rate bounds (sums of ``|amplitude| frequency^k``) times
+        ``h / 2``: true bounds, not samples."""
+        ref = self.generator()
+        t = np.linspace(0.0, duration, n)
+        h = duration / (n - 1)
+        v = ref.v.values(t)[:, 0]
+        w = ref.omega.values(t)[:, 0]
+        wd = ref.omega.rates(t)[:, 0]
+        vd_bar = float(ref.v.rate_bound()[0])
+        wd_bar = float(ref.omega.rate_bound()[0])
+        wdd_bar = float(np.sum(np.abs(ref.omega.amp * ref.omega.freq**2)))
+        i_g = int(np.argmin(np.abs(w)))
+        return ReferenceBounds(
+            v_m=float(np.max(np.abs(v))) + vd_bar * h / 2.0,
+            omega_m=float(np.max(np.abs(w))) + wd_bar * h / 2.0,
+            g=max(0.0, float(np.abs(w[i_g])) - wd_bar * h / 2.0),
+            t_g=float(t[i_g]),
+            omega_dot_m=float(np.max(np.abs(wd))) + wdd_bar * h / 2.0)

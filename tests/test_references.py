@@ -1,0 +1,408 @@
+"""Reference kinds (etsmc.references): each kind's columns against finite differences of its own
+pose, the unicycle kind against etsmc.reference.Reference, the figure-eight's closed forms, the
+spline kinds' interpolation and smoothing, every bad input, the robot limits, and the staged
+scenario files."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydantic import TypeAdapter, ValidationError
+
+import etsmc
+from etsmc.references import (
+    CsvReference,
+    FigureEightReference,
+    LineReference,
+    ReferenceInputError,
+    UnicycleReference,
+    WaypointsReference,
+)
+from etsmc.simulate import reference_of
+
+KINDS = {c.kind: c for c in (UnicycleReference, LineReference, FigureEightReference,
+                             WaypointsReference, CsvReference)}
+PACKAGE = Path(etsmc.__file__).parent
+LOOP_CSV = PACKAGE / "scenarios" / "paths" / "recorded_loop.csv"
+STAGED = Path(__file__).parent / "data" / "references"
+COURSE = ((0.0, 0.0), (3.0, 0.0), (5.0, 1.5), (4.0, 4.0), (1.0, 4.0), (-1.0, 2.0))
+
+
+def validate(table: dict, base_dir: Path | None = None):
+    """A ``[reference]`` table validated as :mod:`etsmc.config` does (JSON mode, by ``kind``)."""
+    cls = KINDS[table.get("kind", "unicycle")]
+    context = {"base_dir": str(base_dir)} if base_dir else None
+    return TypeAdapter(cls).validate_json(json.dumps(table), context=context)
+
+
+def message(exc: pytest.ExceptionInfo) -> str:
+    """The one-line message a reference error carries (pydantic's wrapper stripped)."""
+    err = exc.value
+    text = err.errors()[0]["msg"].removeprefix("Value error, ") if isinstance(
+        err, ValidationError) else str(err)
+    assert "\n" not in text
+    return text
+
+
+def fd_residuals(ref, t: np.ndarray, h: float) -> np.ndarray:
+    """``|column - central difference of the pose/rates|`` at ``t``: the unicycle model
+    (``x' = v cos theta``, ``y' = v sin theta``, ``theta' = omega``) and ``v'``, ``omega'``;
+    shape ``(len(t), 5)``."""
+    s, sp, sm = ref.sample(t), ref.sample(t + h), ref.sample(t - h)
+    d = (sp - sm) / (2.0 * h)
+    return np.abs(np.column_stack([
+        d[:, 0] - s[:, 3] * np.cos(s[:, 2]), d[:, 1] - s[:, 3] * np.sin(s[:, 2]),
+        d[:, 2] - s[:, 4], d[:, 3] - s[:, 5], d[:, 4] - s[:, 6]]))
+
+
+def interior(ref, n: int = 400, margin: float = 0.01) -> np.ndarray:
+    end = ref.end_time if math.isfinite(ref.end_time) else 90.0
+    return np.linspace(margin, end - margin, n)
+
+
+def sinusoidal_unicycle() -> UnicycleReference:
+    return validate({"initial_pose": [1.0, -0.5, 0.3],
+                     "v": {"constant": 0.5, "sinusoids": [{"amplitude": 0.1, "frequency": 0.2}]},
+                     "omega": {"constant": 0.4,
+                               "sinusoids": [{"amplitude": 0.2, "frequency": 0.3}]}})
+
+
+REFS = {
+    "unicycle": sinusoidal_unicycle,
+    "line": lambda: LineReference(start=(1.0, 2.0), heading=0.7, speed=0.8),
+    "figure_eight": lambda: FigureEightReference(centre=(1.0, -1.0), half_width=3.0,
+                                                 half_height=1.2, period=30.0, rotation=0.4),
+    "waypoints_open5": lambda: WaypointsReference(points=COURSE, speed=0.5),
+    "waypoints_times": lambda: WaypointsReference(
+        points=COURSE, times=(0.0, 5.0, 9.0, 15.0, 21.0, 26.0)),
+    "waypoints_closed": lambda: WaypointsReference(points=COURSE, speed=0.5, closed=True),
+    "csv": lambda: CsvReference(file=str(LOOP_CSV)),
+}
+
+
+# --------------------------------------------------------------------------- consistency
+
+@pytest.mark.parametrize("name", sorted(REFS))
+def test_columns_match_finite_differences_of_the_pose(name):
+    """Every kind obeys the unicycle model and its rate columns are the derivatives of its own
+    samples: central differences with h = 1e-4 s agree to 1e-6 (the difference's own error,
+    h^2 f''' / 6, and rounding, 1e-16 / h)."""
+    ref = REFS[name]()
+    t = interior(ref)
+    res = fd_residuals(ref, t, 1e-4)
+    scale = 1.0 + np.abs(ref.sample(t)[:, 3:]).max()
+    assert res.max() < 1e-6 * scale, res.max(axis=0)
+
+
+def test_cubic_waypoint_spline_rates_away_from_the_knots():
+    """Degree 3: omega_r' jumps at the waypoints, so it matches finite differences only between
+    them; x, y, theta and v_r everywhere."""
+    ref = WaypointsReference(points=COURSE, speed=0.5, degree=3)
+    knots = ref.waypoint_times
+    t = interior(ref, 2000)
+    h = 1e-5
+    res = fd_residuals(ref, t, h)
+    assert res[:, :4].max() < 1e-6
+    away = np.min(np.abs(t[:, None] - knots[None]), axis=1) > 2 * h
+    assert res[away, 4].max() < 1e-5
+    s = ref.sample(knots[1:-1] + 1e-9) - ref.sample(knots[1:-1] - 1e-9)
+    assert np.abs(s[:, 6]).max() > 1e-3  # the jump is real
+
+
+def test_unicycle_kind_is_bit_identical_to_reference_for_shipped_scenarios():
+    for name in etsmc.shipped_scenarios():
+        sc = etsmc.load_scenario(name)
+        if getattr(sc.reference, "kind", "unicycle") != "unicycle":
+            continue
+        table = sc.reference.model_dump(mode="json") if hasattr(sc.reference, "model_dump") \
+            else json.loads(json.dumps(sc.reference, default=vars))
+        table.pop("kind", None)
+        spec = validate(table)
+        n = int(round(sc.simulation.duration / sc.simulation.dt))
+        t = np.arange(n + 1) * sc.simulation.dt
+        assert np.array_equal(spec.sample(t), reference_of(sc).sample(t)), name
+        assert np.array_equal(spec.sample(np.array([0.0])), reference_of(sc).sample(
+            np.array([0.0]))), name
+
+
+def test_unicycle_bounds_equal_the_theory_checks():
+    from etsmc import checks
+
+    for name in ("exp1_case1", "exp2_proposed_et"):
+        sc = etsmc.load_scenario(name)
+        b = checks.bounds(sc)
+        T, dt = sc.simulation.duration, sc.simulation.dt
+        n = int(min(checks.MAX_GRID, max(2001, math.ceil(T / dt) + 1)))
+        table = sc.reference.model_dump(mode="json")
+        table.pop("kind", None)
+        rb = validate(table).bounds(T, n)
+        assert (rb.v_m, rb.omega_m, rb.g, rb.t_g, rb.omega_dot_m) == \
+            (b.v_m, b.omega_m, b.g, b.t_g, b.omega_dot_m)
+
+
+# --------------------------------------------------------------------------- figure-eight
+
+def test_figure_eight_closed_forms_against_its_own_samples():
+    """Gerono: x = a sin(wt), y = a sin(wt) cos(wt) for b = a / 2; the path closes after a period,
+    starts at the centre heading atan2(2b, a), never winds, and its derivatives of the pose (not
+    only of the rate columns) match: x'' from differences of x against v' cos - v omega sin."""
+    a, T = 2.0, 40.0
+    ref = FigureEightReference(half_width=a, half_height=a / 2, period=T)
+    t = np.linspace(0.0, 3 * T, 30001)
+    s = ref.sample(t)
+    w = 2 * math.pi / T
+    assert np.allclose(s[:, 0], a * np.sin(w * t), atol=1e-12)
+    assert np.allclose(s[:, 1], a * np.sin(w * t) * np.cos(w * t), atol=1e-12)
+    assert s[0, 2] == pytest.approx(math.atan2(2 * 1.0, a))
+    assert np.abs(np.diff(s[:, 2])).max() < 0.01  # continuous: no 2 pi jumps
+    assert np.allclose(ref.sample(t + T), s, atol=1e-9)  # periodic, heading included
+    assert s[:, 3].min() > 0.0
+    h = t[1] - t[0]
+    x2 = (s[2:, 0] - 2 * s[1:-1, 0] + s[:-2, 0]) / h**2
+    m = s[1:-1]
+    x2_model = m[:, 5] * np.cos(m[:, 2]) - m[:, 3] * m[:, 4] * np.sin(m[:, 2])
+    assert np.abs(x2 - x2_model).max() < 1e-6
+    # omega_r changes sign at the crossing: Assumption 1's g is zero
+    assert ref.bounds(T, 4001).g == 0.0
+
+
+def test_figure_eight_rotation_and_centre_move_the_pose_only():
+    base = FigureEightReference().sample(np.linspace(0, 40, 101))
+    moved = FigureEightReference(centre=(2.0, 3.0), rotation=1.0).sample(np.linspace(0, 40, 101))
+    assert np.allclose(moved[:, 3:], base[:, 3:])
+    assert np.allclose(moved[:, 2], base[:, 2] + 1.0)
+    c, s = math.cos(1.0), math.sin(1.0)
+    assert np.allclose(moved[:, 0], 2.0 + c * base[:, 0] - s * base[:, 1])
+
+
+# --------------------------------------------------------------------------- waypoints
+
+def test_waypoint_spline_passes_through_its_points_at_their_times():
+    times = (0.0, 5.0, 9.0, 15.0, 21.0, 26.0)
+    ref = WaypointsReference(points=COURSE, times=times)
+    assert np.allclose(ref.sample(np.array(times))[:, :2], COURSE, atol=1e-10)
+    closed = WaypointsReference(points=COURSE, speed=0.5, closed=True)
+    at = closed.sample(closed.waypoint_times)
+    assert np.allclose(at[:-1, :2], COURSE, atol=1e-10)
+    assert np.allclose(at[-1, :2], COURSE[0], atol=1e-10)
+
+
+def test_speed_course_runs_near_its_speed():
+    """Times from the fitted arc length: the mean speed over each segment is the requested one
+    (to 1e-6); inside a segment the shipped course's speed stays within 12 % of it (measured:
+    0.444 to 0.554 m/s)."""
+    ref = WaypointsReference(points=COURSE, speed=0.5, closed=True)
+    t = ref.waypoint_times
+    for a, b in itertools.pairwise(t):
+        tt = np.linspace(a, b, 2001)
+        v = ref.sample(tt)[:, 3]
+        mean = np.sum((v[1:] + v[:-1]) / 2 * np.diff(tt)) / (b - a)
+        assert mean == pytest.approx(0.5, rel=1e-6)
+    v = ref.sample(np.linspace(0, t[-1], 5001))[:, 3]
+    assert np.abs(v / 0.5 - 1).max() < 0.12
+
+
+def test_closed_course_repeats_with_a_continuous_heading():
+    ref = WaypointsReference(points=COURSE, speed=0.5, closed=True)
+    lap = ref.path.end
+    t = np.linspace(0, 0.9 * lap, 1001)
+    s, s2 = ref.sample(t), ref.sample(t + 2 * lap)
+    assert np.allclose(s2[:, :2], s[:, :2], atol=1e-9)
+    assert np.allclose(s2[:, 3:], s[:, 3:], atol=1e-9)
+    assert np.allclose(s2[:, 2], s[:, 2] + 2 * 2 * math.pi, atol=1e-9)  # one turn a lap
+    dense = ref.sample(np.linspace(0, 3 * lap, 30001))[:, 2]
+    assert np.abs(np.diff(dense)).max() < 0.05
+    ref.check_horizon(1e6)  # a closed course never ends
+
+
+def test_open_course_ends_and_refuses_a_longer_run():
+    ref = WaypointsReference(points=COURSE, speed=0.5)
+    with pytest.raises(ReferenceInputError) as exc:
+        ref.check_horizon(ref.end_time + 1.0)
+    assert "ends at t =" in message(exc) and "simulation.duration" in message(exc)
+    with pytest.raises(ReferenceInputError, match="not extrapolated"):
+        ref.sample(np.array([0.0, ref.end_time + 0.1]))
+    ref.check_horizon(ref.end_time)
+
+
+@pytest.mark.parametrize(("table", "pattern"), [
+    ({"points": [[0, 0], [1, 0], [2, 1]], "speed": 0.5},
+     r"reference\.points has 3 point\(s\); an open degree-5 spline needs at least 6"),
+    ({"points": [[0, 0], [1, 0], [2, 1]], "speed": 0.5, "degree": 3}, r"needs at least 4"),
+    ({"points": [[0, 0], [1, 0]], "speed": 0.5, "closed": True}, r"closed course needs at least 3"),
+    ({"points": [[0, 0], [1, 0], [1, 0], [2, 1], [3, 1], [4, 0]], "speed": 0.5},
+     r"reference\.points\.2 = \[1, 0\] repeats reference\.points\.1"),
+    ({"points": [[0, 0], [1, 0], [1, 1], [0, 0]], "speed": 0.5, "closed": True},
+     r"reference\.points\.3 repeats reference\.points\.0"),
+    ({"points": [list(p) for p in COURSE], "times": [0, 1, 2, 2, 3, 4]},
+     r"reference\.times\.3 = 2 must exceed reference\.times\.2 = 2"),
+    ({"points": [list(p) for p in COURSE], "times": [0, 1, 2, 3, 4]},
+     r"reference\.times has 5 value\(s\), needs 6"),
+    ({"points": [list(p) for p in COURSE], "times": [1, 2, 3, 4, 5, 6]},
+     r"reference\.times\.0 must be 0"),
+    ({"points": [list(p) for p in COURSE], "times": [0, 1, 2, 3, 4, 5], "speed": 1.0},
+     r"either times .* or speed .*not both"),
+    ({"points": [list(p) for p in COURSE]}, r"not neither"),
+    ({"points": [[0, 0], [1, 0], [2, 0], [1, 0], [0, 0], [-1, 0]], "speed": 0.5},
+     r"speed falls to .* at t = .* \(between reference\.points\.\d and reference\.points\.\d"),
+    ({"points": [list(p) for p in COURSE], "speed": 0.0}, r"greater than 0"),
+])
+def test_bad_waypoints(table, pattern):
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "waypoints", **table})
+    assert re.search(pattern, message(exc)), message(exc)
+
+
+# --------------------------------------------------------------------------- limits
+
+def test_limits_name_the_time_where_they_are_exceeded():
+    ref = FigureEightReference()  # peak speed 0.444 m/s at t = 0, 20, 40 ...
+    ref.check_limits(60.0, v_max=0.5, omega_max=1.0)
+    with pytest.raises(ReferenceInputError) as exc:
+        ref.check_limits(60.0, v_max=0.4)
+    text = message(exc)
+    assert "|v_r| = 0.4443 m/s at t = 0 s exceeds the robot's v_max = 0.4 m/s" in text
+    w_peak = np.abs(ref.sample(np.linspace(0, 40, 40001))[:, 4]).max()
+    with pytest.raises(ReferenceInputError, match=r"\|omega_r\| = .* rad/s at t = .* s exceeds"):
+        ref.check_limits(60.0, omega_max=0.9 * w_peak)
+    course = WaypointsReference(points=COURSE, times=(0.0, 1.0, 2.0, 3.0, 4.0, 5.0))
+    with pytest.raises(ReferenceInputError, match=r"v_max = 1 m/s"):
+        course.check_limits(5.0, v_max=1.0)
+    with pytest.raises(ReferenceInputError, match="ends at t = 5 s"):
+        course.check_limits(6.0, v_max=10.0)
+
+
+# --------------------------------------------------------------------------- CSV
+
+def truth() -> UnicycleReference:
+    """The unicycle that generated recorded_loop.csv (its header comment)."""
+    return sinusoidal_unicycle()
+
+
+def test_recorded_path_recovers_the_generating_unicycle():
+    """2 mm position noise at 20 Hz, smoothing = 2 mm: pose within 3 mm and 0.01 rad, v_r within
+    5 mm/s and omega_r within 0.015 rad/s away from the ends (measured: 1.5 mm, 3.3e-3 rad,
+    1.7 mm/s, 7.1e-3 rad/s); within 0.05 rad/s everywhere (the ends are one-sided)."""
+    ref = CsvReference(file=str(LOOP_CSV))
+    assert ref.end_time == pytest.approx(60.0)
+    t = np.linspace(0.0, 60.0, 6001)
+    err = np.abs(ref.sample(t) - truth().sample(t))
+    mid = (t > 2.0) & (t < 58.0)
+    assert err[mid, :2].max() < 3e-3
+    assert err[mid, 2].max() < 0.01
+    assert err[mid, 3].max() < 5e-3
+    assert err[mid, 4].max() < 0.015
+    assert err[:, 4].max() < 0.05
+
+
+def write(tmp_path: Path, text: str, name: str = "p.csv") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def rows(n: int = 20, dt: float = 0.1, theta: bool = False) -> list[str]:
+    out = []
+    for i in range(n):
+        t = i * dt
+        x, y = math.cos(0.5 * t), math.sin(0.5 * t)
+        out.append(f"{t:g},{x:.6f},{y:.6f}" + (f",{0.5 * t + math.pi / 2:.6f}" if theta else ""))
+    return out
+
+
+def test_csv_header_comments_and_relative_path(tmp_path):
+    path = write(tmp_path, "# comment\n\nt,x,y\n" + "\n".join(rows()) + "\n")
+    ref = validate({"kind": "csv", "file": path.name, "smoothing": 0.0}, base_dir=tmp_path)
+    assert Path(ref.file) == path and ref.end_time == pytest.approx(1.9)
+    assert np.allclose(ref.sample(np.array([0.0]))[0, :3], [1.0, 0.0, math.pi / 2], atol=1e-3)
+    with_theta = write(tmp_path, "\n".join(rows(theta=True)) + "\n", "q.csv")
+    ref = CsvReference(file=str(with_theta), smoothing=0.0)
+    assert ref.sample(np.array([1.0]))[0, 2] == pytest.approx(0.5 + math.pi / 2, abs=1e-4)
+
+
+@pytest.mark.parametrize(("text", "pattern"), [
+    (None, r"p\.csv: file not found"),
+    ("\n".join([*rows()[:5], "0.5,abc,1", *rows()[6:]]),
+     r"p\.csv: line 6: x = 'abc' is not a number"),
+    ("t,x,y\n" + "\n".join([*rows()[:3], "0.3,1,nan", *rows()[4:]]),
+     r"p\.csv: line 5: y = nan is not a finite number"),
+    ("\n".join([*rows()[:3], "0.3,1,2,3,4", *rows()[4:]]),
+     r"line 4: 5 column\(s\), expected 3 \(t, x, y\[, theta\]\)"),
+    ("1,2\n3,4", r"line 1: 2 column\(s\), expected 3 or 4"),
+    ("\n".join([*rows()[:4], rows()[5], rows()[4], *rows()[6:]]),
+     r"line 6: t = 0.4 does not follow t = 0.5 of line 5; rows must be sorted in time"),
+    ("\n".join([*rows()[:4], rows()[3], *rows()[4:]]), r"line 5: t = 0.3 does not follow t = 0.3"),
+    ("\n".join(rows()[:8] + rows()[14:]),
+     r"lines 8-9: a gap of 0.7 s .*more than max_gap = 5 times the median step 0.1 s"),
+    ("\n".join(rows()[:5]), r"5 data row\(s\), a recorded path needs at least 8"),
+    ("\n".join(r.rsplit(",", 1)[0] + "," + r.rsplit(",", 1)[1] + ",3.0" for r in rows()),
+     r"line 1: theta = 3 differs from the smoothed path's heading .* heading_tolerance = 0.5"),
+    ("\n".join(f"{i * 0.1:g},1.0,2.0" for i in range(20)), r"speed falls to .* \(near line \d+\)"),
+])
+def test_bad_csv(tmp_path, text, pattern):
+    path = tmp_path / "p.csv"
+    if text is not None:
+        path.write_text(text + "\n")
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "csv", "file": str(path), "smoothing": 0.0})
+    assert re.search(pattern, message(exc)), message(exc)
+    assert message(exc).startswith(f"reference.file: {path}")
+
+
+def test_csv_directory_and_empty_name(tmp_path):
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "csv", "file": str(tmp_path)})
+    assert "is a directory" in message(exc)
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "csv", "file": " "})
+    assert "must name a CSV file" in message(exc)
+
+
+def test_csv_refuses_a_longer_run():
+    ref = CsvReference(file=str(LOOP_CSV))
+    with pytest.raises(ReferenceInputError, match=r"the csv path ends at t = 60 s"):
+        ref.check_horizon(61.0)
+
+
+# --------------------------------------------------------------------------- staged scenarios
+
+@pytest.mark.parametrize("path", sorted(STAGED.glob("*.toml")), ids=lambda p: p.stem)
+def test_staged_scenarios_reference_tables(path):
+    """The new scenario files (staged until config takes the reference kinds): each [reference]
+    table validates with the CSV resolved against the shipped scenarios' folder, covers the
+    run, and everything outside [reference] loads as today."""
+    data = tomllib.loads(path.read_text())
+    ref = validate(data["reference"], base_dir=PACKAGE / "scenarios")
+    T = data["simulation"]["duration"]
+    ref.check_horizon(T)
+    t = np.arange(int(round(T / data["simulation"]["dt"])) + 1) * data["simulation"]["dt"]
+    s = ref.sample(t)
+    assert s.shape == (len(t), 7) and np.isfinite(s).all()
+    rest = dict(data, reference={})
+    etsmc.parse_scenario(_toml(rest), source=str(path))
+
+
+def _toml(data: dict) -> str:
+    """Minimal TOML writer for the staged files' plain tables (numbers, strings, arrays)."""
+    def value(v):
+        if isinstance(v, bool):
+            return str(v).lower()
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+
+    top = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    tables = [f"[{k}]\n" + "\n".join(f"{kk} = {value(x)}" for kk, x in v.items())
+              for k, v in data.items() if isinstance(v, dict)]
+    return "\n".join(top) + "\n" + "\n\n".join(tables) + "\n"
