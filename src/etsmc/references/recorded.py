@@ -161,7 +161,7 @@ class CsvReference:
             raise ValueError("reference.file must name a CSV file, got ''")
         base = (info.context or {}).get("base_dir") if info is not None else None
         if not path.is_absolute():
-            path = Path(base) / path if base else Path.cwd() / path
+            path = (Path(base) / path if base else path).absolute()
         object.__setattr__(self, "file", str(path))  # frozen record: resolved once, here
         self._fitted  # noqa: B018 (read and fit now: a bad file is refused at construction)
         return self
