@@ -1,0 +1,230 @@
+"""Animation of a run: the robot moving along its reference, beside its error and command.
+
+Left, the plane: the reference path (dashed), the reference point (cross), the robot as a body
+pointing along its heading, the trail of its last ``trail`` seconds, and the link: at every
+frame in which a sample was sent to the actuator (an event of the trigger), the link from the
+reference point to the robot and the robot's outline flash, and the transmission count grows.
+Right, drawn as time advances: the posture errors ``E_x, E_y, E_theta`` and the command
+``v, omega``, with the event instants as ticks.
+
+Written with :class:`matplotlib.animation.FuncAnimation`: GIF through Pillow (a dependency of
+matplotlib), MP4 through ffmpeg (an ``ffmpeg`` on the ``PATH``, or the binary of the
+``imageio-ffmpeg`` package: ``pip install 'etsmc[animate]'``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from etsmc import plots
+from etsmc.plots import plt
+from etsmc.result import Result
+
+SUFFIXES = (".gif", ".mp4")
+BODY = np.array([[1.0, 0.0], [0.3, 0.6], [-0.7, 0.6], [-0.7, -0.6], [0.3, -0.6]])
+"""Outline of the robot in its own frame (front at +x), in units of its size."""
+FLASH = "#D55E00"
+MAX_POINTS = 1200
+"""Most points of a curve drawn per frame (min/max decimation, :func:`etsmc.plots.decimate`)."""
+TRAIL_POINTS = 300
+"""Points of the trail drawn per frame."""
+
+
+class AnimateError(ValueError):
+    """A bad output name, speed or frame rate, a run with nothing to show, or no MP4 encoder."""
+
+
+def ffmpeg_path() -> tuple[str, str] | None:
+    """``(path, where)`` of an ffmpeg binary (on the ``PATH``, else imageio-ffmpeg's), or
+    ``None``."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found, "ffmpeg on the PATH"
+    try:
+        import imageio_ffmpeg
+
+        return imageio_ffmpeg.get_ffmpeg_exe(), "imageio-ffmpeg"
+    except (ImportError, RuntimeError):
+        return None
+
+
+def frame_indices(t: np.ndarray, speed: float, fps: float) -> np.ndarray:
+    """Sample index shown by each frame: frames ``1/fps`` s apart show instants ``speed/fps``
+    s apart of the run, from its first to its last instant (both included)."""
+    span = float(t[-1] - t[0])
+    n = int(np.floor(span * fps / speed + 1e-9)) + 1
+    times = t[0] + np.arange(n) * speed / fps
+    idx = np.searchsorted(t, times, side="right") - 1
+    idx = np.clip(idx, 0, len(t) - 1)
+    if idx[-1] != len(t) - 1:
+        idx = np.append(idx, len(t) - 1)
+    return idx
+
+
+def _finite_rows(res: Result) -> int:
+    """Number of leading samples whose pose is finite (a diverged run stops there)."""
+    bad = ~np.isfinite(res.q).all(axis=1) | ~np.isfinite(res.q_ref).all(axis=1)
+    return int(np.argmax(bad)) if bad.any() else len(res.t)
+
+
+def animate(result: Result, out: str | Path, speed: float = 4.0, fps: float = 15.0,
+            trail: float = 10.0, dpi: float = 80.0, title: str = "") -> dict:
+    """Write an animation of ``result`` to ``out`` (``.gif`` or ``.mp4``); return
+    ``{"path", "frames", "fps", "speed", "writer"}``.
+
+    ``speed`` is the speed-up over real time (1: real time), ``fps`` the frames per second of
+    the file, ``trail`` the seconds of path drawn behind the robot.
+    """
+    out = Path(out)
+    if out.suffix.lower() not in SUFFIXES:
+        raise AnimateError(f"{out}: suffix {out.suffix or '(none)'!r} not supported; allowed: "
+                           f"{', '.join(SUFFIXES)}")
+    for name, value, lo, hi in (("speed", speed, 1e-3, 1e4), ("fps", fps, 1.0, 120.0),
+                                ("trail", trail, 0.0, 1e6), ("dpi", dpi, 20.0, 600.0)):
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise AnimateError(f"{name} {value!r} out of range; allowed: {lo:g} to {hi:g}")
+    n = _finite_rows(result)
+    if n < 2:
+        raise AnimateError("the run has fewer than two samples with a finite pose: nothing to "
+                           "animate")
+    from matplotlib import animation
+
+    if out.suffix.lower() == ".gif":
+        writer, how = animation.PillowWriter(fps=fps), "Pillow (GIF)"
+    else:
+        found = ffmpeg_path()
+        if found is None:
+            raise AnimateError("MP4 needs ffmpeg: pip install 'etsmc[animate]' (imageio-ffmpeg) "
+                               "or install ffmpeg, or write a .gif")
+        plt.rcParams["animation.ffmpeg_path"] = found[0]
+        writer, how = animation.FFMpegWriter(fps=fps, codec="libx264",
+                                             extra_args=["-pix_fmt", "yuv420p"]), \
+            f"ffmpeg ({found[1]})"
+    t = result.t[:n]
+    frames = frame_indices(t, speed, fps)
+    fig, update, moving = _scene(result, n, trail, title)
+    fig.set_dpi(dpi)
+    _freeze_background(fig, moving)
+    anim = animation.FuncAnimation(fig, update, frames=frames, blit=False, repeat=False)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
+    try:
+        anim.save(tmp, writer=writer, dpi=fig.dpi)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
+    return {"path": out, "frames": len(frames), "fps": fps, "speed": speed, "writer": how}
+
+
+def _scene(res: Result, n: int, trail: float, title: str):
+    """The figure and its per-frame update function ``update(k)`` (``k``: sample index)."""
+    t, q, qr = res.t[:n], res.q[:n], res.q_ref[:n]
+    E = np.asarray(res.E[:n], dtype=float)
+    V = np.asarray(res.V[:n], dtype=float)
+    event = np.asarray(res.event[:n], dtype=bool) if len(res.event) >= n else np.ones(n, bool)
+    sent = np.cumsum(event)
+    fig = plt.figure(figsize=(11, 5))
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.1, 1.0], hspace=0.35, wspace=0.25)
+    ax = fig.add_subplot(grid[:, 0])
+    ax_e = fig.add_subplot(grid[0, 1])
+    ax_v = fig.add_subplot(grid[1, 1], sharex=ax_e)
+    color = plots.SCHEMES["proposed"].color
+    pts = np.vstack([q[:, :2], qr[:, :2]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    size = 0.035 * float(max(hi - lo)) or 0.1
+    pad = 3 * size
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal", adjustable="box")
+    path_idx = plots.decimate(qr[:, 0], qr[:, 1], max_points=MAX_POINTS)
+    ax.plot(qr[path_idx, 0], qr[path_idx, 1], label="reference path", **plots.REFERENCE_STYLE)
+    trail_line, = ax.plot([], [], color=color, lw=1.5, alpha=0.8, label=f"trail ({trail:g} s)")
+    link, = ax.plot([], [], color=FLASH, lw=1.2, ls=":")
+    ref_pt, = ax.plot([], [], "x", color="k", ms=8, mew=2, label="reference point")
+    body = plt.Polygon(BODY * size, closed=True, fc=color, ec="k", lw=1.0, zorder=5,
+                       label="robot (front: heading)")
+    ax.add_patch(body)
+    status = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
+                     family="monospace")
+    ax.set_xlabel("$x$ (m)")
+    ax.set_ylabel("$y$ (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(plots.escape(title) if title else "robot and reference", fontsize=10)
+    names = [("$E_x$ (m)", "#0072B2"), ("$E_y$ (m)", "#009E73"), (r"$E_\theta$ (rad)", "#CC79A7")]
+    e_lines = [ax_e.plot([], [], color=c, lw=1.0, label=lab)[0] for lab, c in names]
+    v_lines = [ax_v.plot([], [], color=c, lw=1.0, label=lab)[0]
+               for lab, c in (("$v$ (m/s)", "#0072B2"), (r"$\omega$ (rad/s)", "#E69F00"))]
+    for a, data, label in ((ax_e, E, "posture error"), (ax_v, V, "command")):
+        finite = data[np.isfinite(data)]
+        top = float(np.max(np.abs(finite))) if finite.size else 1.0
+        top = min(top, plots.CLIP) or 1.0
+        a.set_ylim(-1.1 * top, 1.1 * top)
+        a.set_xlim(float(t[0]), float(t[-1]))
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7, loc="upper right", ncol=3)
+        a.set_ylabel(label)
+    ax_v.set_xlabel("$t$ (s)")
+    ev_times = t[event]
+    ticks = ax_v.vlines([], 0, 1, transform=ax_v.get_xaxis_transform(), color=FLASH, lw=0.4,
+                        alpha=0.5)
+    idx = plots.decimate(*E.T, *V.T, max_points=MAX_POINTS)
+    step = max(1, int(round(trail / max(float(np.median(np.diff(t))), 1e-12) / TRAIL_POINTS)))
+    state = {"prev": 0}
+
+    def update(k: int):
+        prev = state["prev"] if state["prev"] <= k else 0
+        state["prev"] = k
+        x, y, th = (float(v) for v in q[k])
+        c, s = np.cos(th), np.sin(th)
+        body.set_xy(BODY * size @ np.array([[c, s], [-s, c]]) + [x, y])
+        flash = bool(event[prev + 1:k + 1].any()) or (k == 0 and bool(event[0]))
+        body.set_edgecolor(FLASH if flash else "k")
+        body.set_linewidth(3.0 if flash else 1.0)
+        link.set_data([qr[k, 0], x], [qr[k, 1], y] if flash else [])
+        if not flash:
+            link.set_data([], [])
+        first = int(np.searchsorted(t, t[k] - trail))
+        trail_line.set_data(np.append(q[first:k + 1:step, 0], x), np.append(q[first:k + 1:step, 1], y))
+        ref_pt.set_data([qr[k, 0]], [qr[k, 1]])
+        shown = idx[idx <= k]
+        for i, line in enumerate(e_lines):
+            line.set_data(t[shown], E[shown, i])
+        for i, line in enumerate(v_lines):
+            line.set_data(t[shown], V[shown, i])
+        past = ev_times[ev_times <= t[k]]
+        ticks.set_segments([[[tk, 0.0], [tk, 0.06]] for tk in past[-2000:]])
+        status.set_text(f"t = {t[k]:6.2f} s\ntransmissions {int(sent[k])}"
+                        + ("\nsample sent" if flash else ""))
+        status.set_color(FLASH if flash else "k")
+        return [body, link, trail_line, ref_pt, *e_lines, *v_lines, ticks, status]
+
+    return fig, update, [body, link, trail_line, ref_pt, *e_lines, *v_lines, ticks, status]
+
+
+def _freeze_background(fig, moving: list) -> None:
+    """Draw everything that does not move (axes, ticks, labels, legends, the reference path)
+    once into an image behind the figure and hide it, so that each frame draws only the moving
+    artists: about ten times faster than drawing the whole figure per frame."""
+    for artist in moving:
+        artist.set_visible(False)
+    fig.canvas.draw()
+    background = np.asarray(fig.canvas.buffer_rgba()).copy()
+    for artist in moving:
+        artist.set_visible(True)
+    for ax in fig.axes:
+        ax.set_axis_off()
+        legend = ax.get_legend()
+        if legend is not None:
+            legend.set_visible(False)
+        for child in (*ax.lines, *ax.texts, *ax.collections, *ax.patches):
+            if child not in moving:
+                child.set_visible(False)
+        ax.title.set_visible(False)
+    fig.patch.set_visible(False)
+    fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-10)
