@@ -131,15 +131,19 @@ def check(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or
 @app.command()
 def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or shipped name.")],
         out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out"),
-        figures: Annotated[bool, typer.Option(help="Write PNG figures.")] = True) -> None:
-    """Simulate one scenario; write result.npz/.json, result_events.csv, metrics.json and
-    figures to OUT. The theory checks run first (see 'etsmc check')."""
+        figures: Annotated[bool, typer.Option(help="Write figures.")] = True,
+        fmt: Annotated[str, typer.Option("--format", help=FORMAT_HELP)] = "png",
+        dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None) -> None:
+    """Simulate one scenario; write result.npz/.json, result_events.csv, metrics.json,
+    figures and an index (index.html, README.md) to OUT. The theory checks run first (see
+    'etsmc check')."""
     from etsmc.checks import CheckWarning
     from etsmc.metrics import event_metrics, tracking_metrics
     from etsmc.result import write_json_atomic
     from etsmc.simulate import attach_diagnostics, simulate
 
     sc = _load(scenario)
+    formats = _formats(fmt, dpi)
     _check_writable(out)
     report = _guard(sc)
     t0 = time.perf_counter()
@@ -156,7 +160,8 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     try:
         res.save(out, events=True)
         write_json_atomic(out / "metrics.json", metrics)
-        skipped = _figures(sc, res, out) if figures else []
+        skipped = _figures(sc, res, out, formats, dpi) if figures else []
+        _index(out)
     except OSError as exc:
         fail(f"{out}: cannot write the results ({exc.strerror or exc})")
     typer.echo(f"{sc.name}: {res.status}, {len(res.t) - 1} steps in {elapsed:.2f} s -> {out}")
@@ -187,19 +192,21 @@ def _num(x, spec: str) -> str:
     return "-" if x is None else format(x, spec)
 
 
-def _figures(sc, res, out: Path) -> list[str]:
+def _figures(sc, res, out: Path, formats: tuple[str, ...] = ("png",),
+             dpi: float | None = None) -> list[str]:
     """The run's figures (:func:`etsmc.plots.save_all`); the reasons of those skipped."""
     from etsmc import plots
 
-    written = plots.save_all({sc.controller.name: res}, out, sc.name)
+    written = plots.save_all({sc.controller.name: res}, out, sc.name, formats=formats, dpi=dpi)
     return [f"figure {path.name} skipped: {reason}" for path, reason in written if reason]
 
 
 @app.command()
 def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
                   help="Experiments to run (default: all of exp1, exp2).")] = None,
-              out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out")
-              ) -> None:
+              out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out"),
+              fmt: Annotated[str, typer.Option("--format", help=FORMAT_HELP)] = "png",
+              dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None) -> None:
     """Reproduce the article's experiments: metrics.json, tables and figures under OUT/<exp>/;
     the theory checks of every run go to OUT/<exp>/diagnostics.json."""
     from etsmc.checks import CheckWarning
@@ -210,13 +217,15 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         fail(f"unknown experiment {unknown[0]!r}; allowed: {', '.join(EXPERIMENTS)}")
+    formats = _formats(fmt, dpi)
     _check_writable(out)
     for name in names:
         t0 = time.perf_counter()
         module = __import__(f"etsmc.experiments.{name}", fromlist=["reproduce"])
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", CheckWarning)
-            module.reproduce(out, log=typer.echo)
+            with _plot_options(formats, dpi):
+                module.reproduce(out, log=typer.echo)
         lines = sorted({str(w.message) for w in caught if issubclass(w.category, CheckWarning)})
         write_json_atomic(out / name / "diagnostics.json", {"violated": lines})
         if lines:
@@ -224,6 +233,7 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
                        f"(the article's gains do not meet some of its own conditions): "
                        f"{out / name / 'diagnostics.json'}")
         typer.echo(f"{name}: done in {time.perf_counter() - t0:.1f} s")
+    _index(out)
 
 
 @app.command()
@@ -262,6 +272,13 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
         fail(f"{out}: cannot write the study ({exc.strerror or exc})")
     typer.echo(f"{sc.name}: {summary['runs']} runs in {time.perf_counter() - t0:.1f} s -> {out}")
     typer.echo(f"  success rate {100 * summary['success_rate']:.2f} % ({summary['criterion']})")
+    from etsmc.export import tables_to_parquet
+
+    try:
+        tables_to_parquet(out)  # runs.parquet beside runs.csv, where pyarrow is installed
+        _index(out)
+    except OSError as exc:
+        fail(f"{out}: cannot write the study's index ({exc.strerror or exc})")
 
 
 @app.command()
@@ -320,7 +337,101 @@ def study(name: Annotated[str, typer.Argument(help="Study to run: exp1-sensitivi
         fail(f"unknown study {name!r}; allowed: {', '.join(studies.STUDIES)}")
     _check_writable(out)
     path = studies.STUDIES[name](out, log=typer.echo)
+    _index(out)
     typer.echo(f"{name}: wrote {path}")
+
+
+FORMAT_HELP = "Figure formats, comma-separated: png, pdf, svg."
+DPI_HELP = "Resolution of PNG figures (default 150)."
+
+
+def _formats(fmt: str, dpi: float | None) -> tuple[str, ...]:
+    """``--format`` and ``--dpi`` checked (exit 2 with the allowed values)."""
+    from etsmc import plots
+
+    try:
+        if dpi is not None:
+            plots.check_dpi(dpi)
+        return plots.parse_formats(fmt)
+    except ValueError as exc:
+        fail(f"--format/--dpi: {exc}")
+
+
+def _plot_options(formats: tuple[str, ...], dpi: float | None):
+    from etsmc import plots
+
+    return plots.output_options(formats=formats, dpi=dpi)
+
+
+def _index(out: Path) -> None:
+    """index.html and README.md of OUT (:func:`etsmc.index.write_index`)."""
+    import shlex
+
+    from etsmc.index import write_index
+
+    write_index(out, command=" ".join(["etsmc", *map(shlex.quote, sys.argv[1:])]))
+
+
+@app.command()
+def animate(result_dir: Annotated[Path, typer.Argument(help="Folder of a run (etsmc run's OUT).")],
+            out: Annotated[Path, typer.Option("--out", "-o", help="Output file: .gif or "
+                                              ".mp4.")] = Path("robot.gif"),
+            speed: Annotated[float, typer.Option(help="Speed-up over real time (1: real "
+                                                 "time).")] = 4.0,
+            fps: Annotated[float, typer.Option(help="Frames per second of the file.")] = 15.0,
+            stem: Annotated[str, typer.Option(help="Run to animate: STEM.npz in "
+                                              "RESULT_DIR.")] = "result",
+            dpi: Annotated[float, typer.Option(help="Pixels per inch of the frames.")] = 80.0
+            ) -> None:
+    """Animate a saved run: the robot, its reference, the trail, the events on the link, the
+    error and the command. GIF through Pillow, MP4 through ffmpeg (or imageio-ffmpeg)."""
+    from etsmc.animate import AnimateError
+    from etsmc.animate import animate as make_animation
+
+    t0 = time.perf_counter()
+    res = _load_result(result_dir, stem)
+    try:
+        info = make_animation(res, out, speed=speed, fps=fps, dpi=dpi,
+                              title=f"{result_dir.name}/{stem}, x{speed:g}")
+    except AnimateError as exc:
+        fail(str(exc))
+    except OSError as exc:
+        fail(f"{out}: cannot write ({exc.strerror or exc})")
+    typer.echo(f"{out}: {info['frames']} frames at {fps:g} fps (x{speed:g} real time) with "
+               f"{info['writer']} in {time.perf_counter() - t0:.1f} s")
+
+
+def _load_result(directory: Path, stem: str):
+    from etsmc.result import Result
+
+    if not (directory / f"{stem}.npz").is_file() or not (directory / f"{stem}.json").is_file():
+        fail(f"{directory}: no saved run {stem}.npz + {stem}.json (write one with 'etsmc run "
+             "SCENARIO --out DIR')")
+    try:
+        return Result.load(directory, stem)
+    except (OSError, ValueError, KeyError) as exc:
+        fail(f"{directory / stem}.npz: cannot read the run ({exc})")
+
+
+@app.command()
+def export(result_dir: Annotated[Path, typer.Argument(help="Output folder of etsmc run, "
+                                                      "reproduce or montecarlo.")],
+           fmt: Annotated[str, typer.Option("--format", help="csv or parquet.")] = "csv",
+           out: Annotated[Path | None, typer.Option("--out", "-o", help="Folder to write into "
+                                                    "(default: beside each run).")] = None
+           ) -> None:
+    """Write the runs of RESULT_DIR (and its results/ folder) as CSV or Parquet tables with
+    units in the column names; with parquet, also a Parquet twin of every CSV table."""
+    from etsmc.export import ExportError, export_results
+
+    try:
+        written = export_results(result_dir, fmt, out)
+    except ExportError as exc:
+        fail(str(exc))
+    except OSError as exc:
+        fail(f"{out or result_dir}: cannot write ({exc.strerror or exc})")
+    for path in written:
+        typer.echo(f"-> {path}")
 
 
 def _check_writable(out: Path) -> None:
