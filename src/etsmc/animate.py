@@ -19,6 +19,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+from matplotlib.artist import Artist
 
 from etsmc import plots
 from etsmc.plots import plt
@@ -72,7 +73,7 @@ def _finite_rows(res: Result) -> int:
 
 
 def animate(result: Result, out: str | Path, speed: float = 4.0, fps: float = 15.0,
-            trail: float = 10.0, dpi: float = 80.0, title: str = "") -> dict:
+            trail: float = 5.0, dpi: float = 80.0, title: str = "") -> dict:
     """Write an animation of ``result`` to ``out`` (``.gif`` or ``.mp4``); return
     ``{"path", "frames", "fps", "speed", "writer"}``.
 
@@ -171,8 +172,8 @@ def _scene(res: Result, n: int, trail: float, title: str):
         a.set_ylabel(label)
     ax_v.set_xlabel("$t$ (s)")
     ev_times = t[event]
-    ticks = ax_v.vlines([], 0, 1, transform=ax_v.get_xaxis_transform(), color=FLASH, lw=0.4,
-                        alpha=0.5)
+    ticks, = ax_v.plot([], [], "|", color=FLASH, ms=6, mew=0.5, alpha=0.6,
+                       transform=ax_v.get_xaxis_transform())
     idx = plots.decimate(*E.T, *V.T, max_points=MAX_POINTS)
     step = max(1, int(round(trail / max(float(np.median(np.diff(t))), 1e-12) / TRAIL_POINTS)))
     state = {"prev": 0}
@@ -198,7 +199,7 @@ def _scene(res: Result, n: int, trail: float, title: str):
         for i, line in enumerate(v_lines):
             line.set_data(t[shown], V[shown, i])
         past = ev_times[ev_times <= t[k]]
-        ticks.set_segments([[[tk, 0.0], [tk, 0.06]] for tk in past[-2000:]])
+        ticks.set_data(past, np.full(len(past), 0.04))
         status.set_text(f"t = {t[k]:6.2f} s\ntransmissions {int(sent[k])}"
                         + ("\nsample sent" if flash else ""))
         status.set_color(FLASH if flash else "k")
@@ -227,4 +228,18 @@ def _freeze_background(fig, moving: list) -> None:
                 child.set_visible(False)
         ax.title.set_visible(False)
     fig.patch.set_visible(False)
-    fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-10)
+    fig.add_artist(_Background(background[::-1].copy()))
+
+
+class _Background(Artist):
+    """A pre-rendered RGBA image of the whole figure, blitted as is (no resampling)."""
+
+    def __init__(self, rgba: np.ndarray):
+        super().__init__()
+        self.rgba = rgba
+        self.set_zorder(-10)
+
+    def draw(self, renderer) -> None:
+        gc = renderer.new_gc()
+        renderer.draw_image(gc, 0, 0, self.rgba)
+        gc.restore()
