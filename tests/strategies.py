@@ -233,6 +233,7 @@ def scenarios(draw: st.DrawFn) -> dict[str, Any]:
         "trigger": component_strategy(TRIGGERS),
         "channel": channel(n_steps),
         "metrics": params_strategy(MetricsParams),
+        "montecarlo": montecarlo(),
     }
     sc |= draw(st.fixed_dictionaries({}, optional=optional))
     return sc
@@ -252,6 +253,21 @@ def channel(draw: st.DrawFn, n_steps: int) -> dict[str, Any]:
         "delay_steps": st.sampled_from([0, 1, min(500, n_steps)]) | st.integers(0, min(500, n_steps)),
         "seed": st.integers(0, 2**63 - 1),
     }))
+
+
+def montecarlo() -> st.SearchStrategy[dict[str, Any]]:
+    """``[montecarlo]`` (read by ``etsmc montecarlo``; ``etsmc run`` must accept and ignore it):
+    a disc of initial poses and an offset of a disturbance constant, keys every scenario has."""
+    heading = st.floats(-math.pi, math.pi)
+    disc = st.tuples(heading, heading, _log_uniform(1e-3, 10.0)).map(
+        lambda x: {"key": "robot.initial_pose", "dist": "disc_pose", "low": min(x[:2]),
+                   "high": max(x[:2]), "radius": x[2]})
+    offset = st.floats(0.0, 1.0).map(
+        lambda std: {"key": "disturbance.d1.constant", "dist": "normal", "mode": "offset",
+                     "std": std})
+    return st.fixed_dictionaries({}, optional={
+        "max_position_error": _log_uniform(1e-4, 10.0),
+        "vary": st.lists(disc | offset, max_size=2)})
 
 
 # --- a small TOML writer (tomli_w is not a dependency) -----------------------------------------

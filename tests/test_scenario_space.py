@@ -13,6 +13,7 @@ and every figure written readable or skipped with a reason. The strategies are i
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 import math
 import re
@@ -147,6 +148,13 @@ def check_run(data: dict[str, Any], figures: bool) -> None:
                 parse_strict_json(f.read_text(encoding="utf-8"))
             except ValueError as err:
                 raise AssertionError(f"{f.name} is not standard JSON: {err}{context}") from err
+        for f in sorted(out.glob("*.csv")) if out.is_dir() else []:
+            rows = list(csv.reader(f.read_text(encoding="utf-8").splitlines()))
+            assert rows and all(len(r) == len(rows[0]) for r in rows), f"{f.name} ragged{context}"
+            for r in rows[1:]:
+                for cell in r:
+                    assert cell == "" or math.isfinite(float(cell)), \
+                        f"{f.name}: non-finite cell {cell!r}{context}"
         leftovers = [f.name for f in out.iterdir() if f.name.endswith(".tmp")] \
             if out.is_dir() else []
         assert not leftovers, f"temporary files left: {leftovers}{context}"
@@ -184,6 +192,12 @@ def check_run(data: dict[str, Any], figures: bool) -> None:
             for name in ("q", "E", "V"):
                 assert np.all(np.isfinite(arrays[name])), f"ok with non-finite {name}{context}"
         assert metrics["transmissions"]["continuous"] == n, context
+        events_csv = out / "result_events.csv"
+        if events_csv.exists():
+            rows = events_csv.read_text(encoding="utf-8").splitlines()[1:]
+            assert len(rows) == int(np.count_nonzero(arrays["event"])), \
+                f"{len(rows)} rows in result_events.csv for {np.count_nonzero(arrays['event'])} " \
+                f"events{context}"
         assert 0 <= metrics["transmissions"]["events"] <= n, context
 
         printed = re.search(r": (\w+), (\d+) steps in ", result.stdout)
