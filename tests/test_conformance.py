@@ -11,9 +11,12 @@ import pytest
 
 from etsmc import dispatch
 from etsmc._kernel import JIT, python_function
+from etsmc.actuators import ACTUATORS
 from etsmc.config import Scenario
 from etsmc.controllers import CONTROLLERS
 from etsmc.observers import OBSERVERS
+from etsmc.plants import COMPILED_PLANTS
+from etsmc.sensors import SENSORS
 from etsmc.surface import SurfaceParams
 from etsmc.triggers import TRIGGERS
 
@@ -128,12 +131,59 @@ def test_every_kernel_has_its_own_code():
     for c in CONTROLLERS.values():
         for o in OBSERVERS.values():
             for t in TRIGGERS.values():
-                assert len(dispatch.codes(c, o, t)) == 5
+                assert len(dispatch.codes(c, o, t)) == dispatch.N_CODES
+    for sen in SENSORS.values():
+        for act in ACTUATORS.values():
+            for plant in COMPILED_PLANTS.values():
+                kc = dispatch.codes(CONTROLLERS["proposed"], OBSERVERS["adaptive"],
+                                    TRIGGERS["every_step"], sen, act, plant)
+                assert kc[5:] == (dispatch.MEASURE.index(sen.measure),
+                                  dispatch.APPLY.index(act.apply), dispatch.STEP.index(plant.step))
+
+
+@pytest.mark.parametrize("name", sorted(SENSORS))
+def test_sensor_contract(name):
+    sen = SENSORS[name]()
+    p, w = sen.pack(0.01), sen.initial_state(np.array([0.1, 0.2, 0.3]))
+    assert p.dtype == np.float64 and w.dtype == np.float64
+    q = (0.4, -0.2, 0.1)
+    qm = sen.measure(p, w.copy(), 0, q, (0.0, 0.0, 0.0))
+    assert np.allclose(qm, q)  # default parameters: no noise, no quantisation
+    dispatch_agrees(dispatch.sensor_measure, dispatch.MEASURE, sen.measure, p, w.copy(), 3, q,
+                    (0.5, -1.0, 2.0), state=1)
+
+
+@pytest.mark.parametrize("name", sorted(ACTUATORS))
+def test_actuator_contract(name):
+    act = ACTUATORS[name]()
+    p, w = act.pack(0.01), act.initial_state()
+    assert p.dtype == np.float64 and w.dtype == np.float64 and p[0] in (0.0, 1.0)
+    V = (0.7, -0.4)
+    assert np.allclose(act.apply(p, w.copy(), 1.0, V, 0.01), V)  # default: no limit, no fault
+    dispatch_agrees(dispatch.actuator_apply, dispatch.APPLY, act.apply, p, w.copy(), 1.0, V,
+                    0.01, state=1)
+
+
+@pytest.mark.parametrize("name", sorted(COMPILED_PLANTS))
+def test_plant_contract(name):
+    from etsmc.integrators import RK4
+
+    plant = COMPILED_PLANTS[name]()
+    p, x = plant.pack(), plant.initial_state(np.array([0.0, 0.0, 0.0]))
+    assert p.dtype == np.float64 and x.dtype == np.float64 and x.shape[0] >= 3
+    dist = np.zeros((2, 2, 4))
+    scratch = np.empty((4, 5))
+    a, b = plant.step, dispatch.plant_step
+    x1, x2 = x.copy(), x.copy()
+    a(p, x1, (0.5, 0.2), 0.01, RK4.a, RK4.b, dist, 0, scratch)
+    b(dispatch.STEP.index(plant.step), p, x2, (0.5, 0.2), 0.01, RK4.a, RK4.b, dist, 0, scratch)
+    assert np.array_equal(x1, x2) and np.all(np.isfinite(x1)) and x1[0] > 0.0
 
 
 def test_every_registered_kind_is_a_scenario_choice():
     for section, registry in (("controller", CONTROLLERS), ("observer", OBSERVERS),
-                              ("trigger", TRIGGERS)):
+                              ("trigger", TRIGGERS), ("sensor", SENSORS),
+                              ("actuator", ACTUATORS), ("plant", COMPILED_PLANTS)):
         for name in registry:
             sc = Scenario.model_validate({section: {"kind": name}})
             assert getattr(sc, section).name == name

@@ -160,6 +160,12 @@ def test_truncated_normal_draws_stay_within_bounds(tmp_path):
     assert np.any(xi < 0.3) and np.any(xi > 0.7)  # both tails reached, not clipped to the mean
 
 
+def _workers(pid):
+    """Child processes of ``pid`` but the resource tracker that the spawn start method adds."""
+    return [c for c in _children(pid)
+            if b"resource_tracker" not in Path(f"/proc/{c}/cmdline").read_bytes()]
+
+
 def _children(pid):
     """Process ids whose parent is ``pid`` (Linux /proc)."""
     kids = []
@@ -187,7 +193,8 @@ def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
             break
         time.sleep(0.002)
     assert proc.poll() is None, "the study finished before it could be interrupted"
-    workers = _children(proc.pid)
+    children = _children(proc.pid)
+    workers = _workers(proc.pid)
     assert len(workers) == 2
     t0 = time.time()
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C does: the whole process group
@@ -204,6 +211,12 @@ def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
     assert not list(chunks.glob("*.tmp")) and not list(chunks.glob(".*"))
     time.sleep(0.1)
     assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
+    alive = lambda: [pid for pid in children if Path(f"/proc/{pid}").exists()
+                     and "Z" not in (Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1][:3])]
+    deadline = time.time() + 5.0  # the resource tracker ends when it reads its parent's exit
+    while alive() and time.time() < deadline:
+        time.sleep(0.05)
+    assert alive() == []
     done = subprocess.run([*cmd, "--resume"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     full = tmp_path / "full"
@@ -227,8 +240,9 @@ def test_workers_die_with_a_killed_parent(tmp_path):
         if (out / "chunks").exists() and any((out / "chunks").glob("chunk_*.csv")):
             break
         time.sleep(0.002)
-    workers = _children(proc.pid)
+    children, workers = _children(proc.pid), _workers(proc.pid)
     assert proc.poll() is None and len(workers) == 2
+    workers = children  # the resource tracker must not outlive its parent either
     proc.kill()  # the parent only, not its process group
     proc.wait()
     deadline = time.time() + 5

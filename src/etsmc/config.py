@@ -50,6 +50,7 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
+from etsmc.actuators import IdealActuator, LimitedActuator
 from etsmc.controllers import (
     FCController,
     FSMCController,
@@ -60,6 +61,9 @@ from etsmc.controllers import (
 from etsmc.metrics import MetricsParams
 from etsmc.observers import AdaptiveObserver, Do1Observer, Do2Observer, NullObserver
 from etsmc.params import Positive
+from etsmc.plants import DynamicPlant, KinematicPlant
+from etsmc.plants.mujoco import MujocoPlantSpec
+from etsmc.sensors import IdealSensor, NoisySensor
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
 from etsmc.triggers import ArticleTrigger, EveryStep, NathTrigger, Periodic
@@ -174,12 +178,16 @@ def _kinds(default: str, *classes) -> Any:
     return Annotated[Union[members], Discriminator(kind)]  # noqa: UP007 (a runtime tuple)
 
 
-DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step"}
+DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step",
+                 "sensor": "ideal", "actuator": "ideal", "plant": "kinematic"}
 ObserverSpec = _kinds(DEFAULT_KINDS["observer"], AdaptiveObserver, Do1Observer, Do2Observer,
                       NullObserver)
 ControllerSpec = _kinds(DEFAULT_KINDS["controller"], ProposedController, ProposedETController,
                         FSMCController, FCController, NathController)
 TriggerSpec = _kinds(DEFAULT_KINDS["trigger"], EveryStep, Periodic, ArticleTrigger, NathTrigger)
+SensorSpec = _kinds(DEFAULT_KINDS["sensor"], IdealSensor, NoisySensor)
+ActuatorSpec = _kinds(DEFAULT_KINDS["actuator"], IdealActuator, LimitedActuator)
+PlantSpec = _kinds(DEFAULT_KINDS["plant"], KinematicPlant, DynamicPlant, MujocoPlantSpec)
 
 
 class ChannelSpec(_Model):
@@ -313,6 +321,12 @@ class Scenario(_Model):
     controller: ControllerSpec = ProposedController()
     trigger: TriggerSpec = EveryStep()
     channel: ChannelSpec = ChannelSpec()
+    sensor: SensorSpec = IdealSensor()
+    """What the robot measures (beyond the article: noise, quantisation, rate)."""
+    actuator: ActuatorSpec = IdealActuator()
+    """What the robot applies (beyond the article: limits, faults)."""
+    plant: PlantSpec = KinematicPlant()
+    """What the robot is: the article's kinematics (2.1), a dynamic model or MuJoCo physics."""
     metrics: MetricsParams = MetricsParams()
     montecarlo: MonteCarloSpec = MonteCarloSpec()
 
@@ -341,6 +355,11 @@ class Scenario(_Model):
                              f"{self.channel.delay_steps:,}")
         for i, v in enumerate(self.montecarlo.vary):
             _check_variation(self, i, v)
+        free = [f for f in getattr(self.actuator, "faults", ()) if f.kind == "free"]
+        if free and self.plant.kind == "kinematic":
+            raise ValueError("actuator.faults: a 'free' (free-spinning) wheel transmits no "
+                             "torque, which a kinematic plant cannot express; use [plant] kind "
+                             "= 'dynamic' (or 'mujoco')")
         return self
 
     def replace(self, **changes: Any) -> Scenario:

@@ -14,6 +14,8 @@ code against its kernel. A new component adds its kernels to the tuples and one 
 from __future__ import annotations
 
 from etsmc._kernel import kernel
+from etsmc.actuators.ideal import ideal_apply
+from etsmc.actuators.limited import limited_apply
 from etsmc.controllers.fc import fc_compute, fc_surface
 from etsmc.controllers.fsmc import fsmc_compute, fsmc_surface
 from etsmc.controllers.nath import nath_compute, nath_surface
@@ -23,6 +25,10 @@ from etsmc.observers.channels import channel_commit
 from etsmc.observers.do1 import do1_estimate
 from etsmc.observers.do2 import do2_estimate
 from etsmc.observers.null import null_commit, null_estimate
+from etsmc.plants.dynamic import dynamic_step
+from etsmc.plants.kinematic import kinematic_step
+from etsmc.sensors.ideal import ideal_measure
+from etsmc.sensors.noisy import noisy_measure
 from etsmc.triggers.article import article_check
 from etsmc.triggers.every_step import every_step_check
 from etsmc.triggers.nath import nath_check
@@ -33,23 +39,35 @@ SURFACE = (proposed_surface, fsmc_surface, fc_surface, nath_surface)
 ESTIMATE = (adaptive_estimate, do1_estimate, do2_estimate, null_estimate)
 COMMIT = (adaptive_commit, channel_commit, null_commit)
 CHECK = (every_step_check, periodic_check, article_check, nath_check)
+MEASURE = (ideal_measure, noisy_measure)
+APPLY = (ideal_apply, limited_apply)
+STEP = (kinematic_step, dynamic_step)
 ROLES = {"controller.compute": COMPUTE, "controller.surface": SURFACE,
-         "observer.estimate": ESTIMATE, "observer.commit": COMMIT, "trigger.check": CHECK}
+         "observer.estimate": ESTIMATE, "observer.commit": COMMIT, "trigger.check": CHECK,
+         "sensor.measure": MEASURE, "actuator.apply": APPLY, "plant.step": STEP}
+N_CODES = len(ROLES)
 
 
-def codes(controller, observer, trigger):
-    """``(compute, surface, estimate, commit, check)`` codes of one combination's kernels."""
+def codes(controller, observer, trigger, sensor=None, actuator=None, plant=None):
+    """``(compute, surface, estimate, commit, check, measure, apply, step)`` codes of one
+    combination's kernels (the ideal sensor and actuator and the kinematic plant by default; a
+    plant without a compiled ``step``, MuJoCo's, gets code -1)."""
     found = []
+    stages = [("sensor.measure", sensor.measure if sensor is not None else ideal_measure),
+              ("actuator.apply", actuator.apply if actuator is not None else ideal_apply)]
     for role, fn in (("controller.compute", controller.compute),
                      ("controller.surface", controller.surface),
                      ("observer.estimate", observer.estimate),
-                     ("observer.commit", observer.commit), ("trigger.check", trigger.check)):
+                     ("observer.commit", observer.commit), ("trigger.check", trigger.check),
+                     *stages):
         table = ROLES[role]
         hits = [i for i, k in enumerate(table) if k is fn]
         if not hits:
             raise ValueError(f"{role} kernel {getattr(fn, '__name__', fn)!r} is not registered in "
                              "etsmc.dispatch; add it there or use engine='reference'")
         found.append(hits[0])
+    step = kinematic_step if plant is None else getattr(plant, "step", None)
+    found.append(STEP.index(step) if step in STEP else -1)
     return tuple(found)
 
 
@@ -109,3 +127,28 @@ def trigger_check(code, p, w, t, E, d_hat, E_sent, d_sent, ref):
     if code == 2:
         return article_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
     return nath_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
+
+
+@kernel
+def sensor_measure(code, p, w, k, q, noise):
+    """The sensor ``measure`` kernel of code ``code`` (see :data:`MEASURE`)."""
+    if code == 0:
+        return ideal_measure(p, w, k, q, noise)
+    return noisy_measure(p, w, k, q, noise)
+
+
+@kernel
+def actuator_apply(code, p, w, t, V, dt):
+    """The actuator ``apply`` kernel of code ``code`` (see :data:`APPLY`)."""
+    if code == 0:
+        return ideal_apply(p, w, t, V, dt)
+    return limited_apply(p, w, t, V, dt)
+
+
+@kernel
+def plant_step(code, p, x, V, dt, a, b, dist, k, scratch):
+    """The plant ``step`` kernel of code ``code`` (see :data:`STEP`)."""
+    if code == 0:
+        kinematic_step(p, x, V, dt, a, b, dist, k, scratch)
+    else:
+        dynamic_step(p, x, V, dt, a, b, dist, k, scratch)

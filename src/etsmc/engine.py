@@ -1,28 +1,45 @@
-"""The engine: one fixed-step loop for any controller / observer / trigger combination.
+"""The engine: one fixed-step loop for any sensor / trigger / observer / controller / actuator /
+plant combination.
 
-Order of operations at each instant ``t_k = k dt`` (``k = 0 .. N``):
+The loop has explicit stages (``docs/stages.md``):
 
-1. **measure**: the error ``E_k`` (2.2) from the pose ``q_k`` and the reference row ``ref_k``;
+```
+reference -> sensor -> trigger -(packet)-> observer + controller -> hold -> actuator -> plant
+```
+
+Order of operations at each instant ``t_k = k dt`` (``k = 0 .. N``), written once in
+:func:`control_step`:
+
+1. **measure**: the sensor's pose ``q_m`` from the true pose ``q_k`` (noise, quantisation, rate);
+   the error ``E_k`` (2.2) of ``q_m`` from the reference row ``ref_k`` (and, for the log and the
+   metrics, the true error);
 2. **estimate**: the observer's ``d_hat_k`` from its state (robot side, every step);
 3. **trigger**: decide whether the sensor side sends ``(E_k, d_hat_k)``; always at ``k = 0``;
 4. **compute**: on an event whose packet is not lost, the controller computes a new command
    ``V`` from the sent values; it takes effect ``delay`` steps later (0 by default). Otherwise
    the last command is held (zero-order hold);
-5. **log** every quantity of :class:`etsmc.result.Result` at ``t_k``;
-6. **check** for divergence (non-finite values or ``|E_x|``, ``|E_y|`` above ``max_error``) and for
-   a singular controller (a non-finite command from finite inputs): stop and keep what was
-   computed (status ``"diverged"`` or ``"singular"``);
-7. **integrate** the plant over ``[t_k, t_k + dt)`` with ``V`` held (Euler or RK4) and **advance**
-   the observer by one forward-Euler step (prepared by ``estimate`` in 2, completed with ``V`` by
-   ``commit``).
+5. **actuate**: the actuator turns the held command into the applied one (limits, faults);
+6. **log** every quantity of :class:`etsmc.result.Result` at ``t_k``;
+7. **check** for divergence (non-finite values or ``|E_x|``, ``|E_y|`` of the true error above
+   ``max_error``) and for a singular controller (a non-finite command from finite inputs): stop
+   and keep what was computed (status ``"diverged"`` or ``"singular"``);
 
-The engine never names a controller: it sees only the kernels of the contracts in
-``etsmc.controllers.base``, ``etsmc.observers.base`` and ``etsmc.triggers``, reached by their
-codes through :mod:`etsmc.dispatch`. The loop itself, :func:`run_loop`, is written once on plain
-arrays; the reference engine runs it in Python and the compiled engine is the very same function
+then the driver **integrates** the plant over ``[t_k, t_k + dt)`` with the applied command held
+and **advances** the observer by one forward-Euler step (prepared by ``estimate`` in 2,
+completed by ``commit`` with the applied or the commanded command, as the actuator's
+``observer_sees`` says).
+
+Three drivers share :func:`control_step` and differ only in who owns time and the plant:
+:func:`run_loop` (compiled, the plant a compiled kernel), :func:`run_stepped` (a plant stepped
+from Python, such as MuJoCo's) and :class:`etsmc.online.Tracker` (a robot's measurements).
+
+The engine never names a component: it sees only the kernels of the contracts in
+``etsmc.controllers.base``, ``etsmc.observers.base``, ``etsmc.triggers``, ``etsmc.sensors``,
+``etsmc.actuators`` and ``etsmc.plants``, reached by their codes through :mod:`etsmc.dispatch`.
+The reference engine runs the same loop in Python; the compiled engine is the very same function
 compiled by numba once for every combination (cached on disk, every component kernel inlined,
 no reference counting). The disturbance is sampled at every stage time before the loop starts
-(:func:`etsmc.signals.sample_stages`), as the reference is.
+(:func:`etsmc.signals.sample_stages`), as the reference and the sensor noise are.
 
 Channel model (deviation D14): the sensor does not learn that a packet was lost, so the trigger's
 "last sent" values are updated on every transmission attempt; a lost packet never reaches the
@@ -31,20 +48,23 @@ controller, whose state and command stay as they were.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from etsmc._kernel import kernel, python_function
 from etsmc.dispatch import (
+    actuator_apply,
     codes,
     controller_compute,
     controller_surface,
     observer_commit,
     observer_estimate,
+    plant_step,
+    sensor_measure,
     trigger_check,
 )
-from etsmc.integrators import Tableau, rk_step
+from etsmc.integrators import Tableau
 from etsmc.plant import posture_error
 from etsmc.result import STATUS_DIVERGED, STATUS_OK, STATUS_SINGULAR, Result
 from etsmc.signals import Signal, sample_stages
@@ -74,105 +94,176 @@ class Loop:
     max_error: float
     delay: int = 0
     lost: np.ndarray | None = None  # (n_steps + 1,) bool: packet of step k lost if sent
+    sensor: object = None
+    sensor_p: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sensor_w0: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    noise: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
+    """Standard-normal draws of the sensor, ``(n_steps + 1, 3)``, or one row of zeros."""
+    actuator: object = None
+    actuator_p: np.ndarray = field(default_factory=lambda: np.ones(1))
+    actuator_w0: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    plant: object = None
+    plant_p: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    plant_x0: np.ndarray | None = None
+    """Initial plant state (the pose first); ``None``: the pose ``q0``."""
+
+    def kernel_codes(self) -> np.ndarray:
+        return np.array(codes(self.controller, self.observer, self.trigger, self.sensor,
+                              self.actuator, self.plant), dtype=np.int64)
+
+    def plant_state(self) -> np.ndarray:
+        return np.array(self.q0 if self.plant_x0 is None else self.plant_x0, dtype=np.float64)
 
 
+MEMORY = 10
+"""Length of the loop memory tuple of :func:`control_step`:
+``(V_1, V_2, s_1, s_2, E_sent (3), d_sent (2), t_last)``."""
+
+
+@kernel
+def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states, delay,
+                 max_error, pend, pend_flag, row, logs, flags, log_surface):
+    """Steps 1-7 of the module docstring at instant ``k`` (time ``t``, true pose ``q``, reference
+    row ``r_k``, disturbance ``d_k``, sensor draws ``noise_k``, whether a packet sent now is lost),
+    logged at row ``row`` of the logs.
+
+    ``mem`` is the loop's memory (:data:`MEMORY`), passed in and returned. ``params`` is
+    ``(sensor, controller, observer, trigger, actuator)`` parameter arrays; ``states`` is
+    ``(sensor w, controller x, observer z, observer z_next, trigger w, actuator w)``, updated in
+    place (the observer's prepared step goes to ``z_next``); delayed commands wait in the ring
+    buffers ``pend`` ``(delay + 1, 2)`` / ``pend_flag`` ``(delay + 1,)``. ``logs`` is ``(q, E,
+    E_meas, V, V_applied, s, d, d_hat, r)`` and ``flags`` ``(event, lost)`` (:data:`LOGS`).
+    Grouped in tuples because numba inlines no call of more than about 30 arguments.
+
+    Returns ``(mem, V_applied, V_observer, code)``: the command for the plant, the one the
+    observer's ``commit`` takes, and a ``CODE_*`` status.
+    """
+    ps, pc, po, pt, pa = params[0], params[1], params[2], params[3], params[4]
+    ws, x, z, z_next, w, wa = states[0], states[1], states[2], states[3], states[4], states[5]
+    q_log, E_log, Em_log, V_log, Va_log = logs[0], logs[1], logs[2], logs[3], logs[4]
+    s_log, d_log, dh_log, r_log = logs[5], logs[6], logs[7], logs[8]
+    ev_log, lost_log = flags[0], flags[1]
+    cc, cs, oe, tc, sc, ac = kc[0], kc[1], kc[2], kc[4], kc[5], kc[6]
+    V = (mem[0], mem[1])
+    s = (mem[2], mem[3])
+    E_sent = (mem[4], mem[5], mem[6])
+    d_sent = (mem[7], mem[8])
+    t_last = mem[9]
+    E_true = posture_error(q, r_k)
+    E = E_true
+    if sc != 0:
+        E = posture_error(sensor_measure(sc, ps, ws, k, q, noise_k), r_k)
+    d_hat, r = observer_estimate(oe, po, z, t, E, r_k, dt, z_next)
+    event = True
+    if k > 0:
+        event, w = trigger_check(tc, pt, w, t, E, d_hat, E_sent, d_sent, r_k)
+    if delay > 0:
+        slot = k % (delay + 1)
+        if pend_flag[slot]:
+            V = (pend[slot, 0], pend[slot, 1])
+            pend_flag[slot] = False
+    singular = False
+    fresh_s = False
+    if event:
+        E_sent = E
+        d_sent = d_hat
+        if lost_k:
+            lost_log[row] = True
+        else:
+            Vc, s, x = controller_compute(cc, pc, x, t, t - t_last, E, r_k, d_hat)
+            fresh_s = True
+            t_last = t
+            singular = not (np.isfinite(Vc[0]) and np.isfinite(Vc[1]))
+            if delay == 0:
+                V = Vc
+            else:
+                slot = (k + delay) % (delay + 1)
+                pend[slot, 0] = Vc[0]
+                pend[slot, 1] = Vc[1]
+                pend_flag[slot] = True
+    Va = V
+    if ac != 0:
+        Va = actuator_apply(ac, pa, wa, t, V, dt)
+    for i in range(3):
+        q_log[row, i] = q[i]
+        E_log[row, i] = E_true[i]
+        Em_log[row, i] = E[i]
+    if log_surface:
+        if not fresh_s:  # between events: the sliding variable at the current measurement
+            s = controller_surface(cs, pc, x, E, r_k)
+        s_log[row, 0] = s[0]
+        s_log[row, 1] = s[1]
+    for i in range(2):
+        V_log[row, i] = V[i]
+        Va_log[row, i] = Va[i]
+        d_log[row, i] = d_k[i]
+        dh_log[row, i] = d_hat[i]
+        r_log[row, i] = r[i]
+    ev_log[row] = event
+    mem = (V[0], V[1], s[0], s[1], E_sent[0], E_sent[1], E_sent[2], d_sent[0], d_sent[1],
+           t_last)
+    Vo = Va if pa[0] > 0.0 else V
+    finite_in = (np.isfinite(E[0]) and np.isfinite(E[1]) and np.isfinite(E[2])
+                 and np.isfinite(d_hat[0]) and np.isfinite(d_hat[1]))
+    if singular and finite_in:
+        return mem, Va, Vo, CODE_SINGULAR
+    if not (finite_in and np.isfinite(q[0]) and np.isfinite(q[1]) and np.isfinite(q[2])
+            and np.isfinite(Va[0]) and np.isfinite(Va[1])):
+        return mem, Va, Vo, CODE_NONFINITE
+    if max(abs(E_true[0]), abs(E_true[1])) > max_error:
+        return mem, Va, Vo, CODE_BOUND
+    return mem, Va, Vo, CODE_OK
 @kernel(inline=False, refcount=False)
-def run_loop(n, dt, q0, ref, dist, ta, tb, kernel_codes, pc, x, po, z, z_next, pt, w,
-             max_error, delay, lost, pend, pend_flag, k_scratch, q_log, E_log, V_log, s_log,
-             d_log, dh_log, r_log, ev_log, lost_log, log_surface):
-    """The loop of the module docstring over ``n`` instants; fills the ``*_log`` arrays
-    (``s_log`` only when ``log_surface``: Monte Carlo runs do not need it).
+def run_loop(n, dt, ref, dist, noise, lost, ta, tb, kc, xp, pp, params, ws, x, z, z_next, w,
+             wa, max_error, delay, pend, pend_flag, k_scratch, logs, flags, log_surface):
+    """The compiled driver: :func:`control_step` at each of ``n`` instants, then the plant
+    kernel of code ``kc[7]`` on its state ``xp`` (the pose first) and the observer's ``commit``;
+    fills the ``*_log`` arrays (``s_log`` only when ``log_surface``: Monte Carlo runs do not need
+    it).
 
     ``dist[ch, k, i]`` is channel ``ch`` of the disturbance at the stage time ``t_k + c_i dt`` of
     the tableau ``(ta, tb, c)`` (:func:`etsmc.signals.sample_stages`; ``dist[:, k, 0]`` is
-    ``d(t_k)``, ``c_0 = 0`` for every explicit method); ``kernel_codes`` holds the five kernel codes
-    of :func:`etsmc.dispatch.codes` (controller, observer and trigger kernels).
+    ``d(t_k)``, ``c_0 = 0`` for every explicit method); ``noise`` holds the sensor's draws (one row
+    of zeros for an ideal sensor); ``kc`` the kernel codes of :func:`etsmc.dispatch.codes`;
+    ``params``, ``logs`` and ``flags`` as in :func:`control_step`, the states one by one.
 
-    The loop allocates nothing: the states ``x`` (controller), ``z`` (observer) and ``w``
-    (trigger) hold their initial values and are updated in place, and the work arrays come from
-    the caller (:func:`work_arrays`): ``z_next`` like ``z``, ``pend`` ``(n + delay + 1, 2)`` and
-    ``pend_flag`` ``(n + delay + 1,)`` for delayed commands (``pend_flag`` all false),
-    ``k_scratch`` ``(stages, 3)``. This is what lets it be compiled without numba's reference
-    counting (``refcount=False`` of :func:`etsmc._kernel.kernel`), which made it about 1.7x
-    faster.
+    The loop allocates nothing: every state is updated in place and the work arrays come from the
+    caller (:func:`work_arrays`): ``z_next`` like ``z``, ``pend`` ``(delay + 1, 2)`` and
+    ``pend_flag`` ``(delay + 1,)`` (all false), ``k_scratch`` ``(stages, 5)``. This is what lets
+    it be compiled without numba's reference counting (``refcount=False`` of
+    :func:`etsmc._kernel.kernel`), which made it about 1.7x faster.
 
     Returns ``(code, last)``: a ``CODE_*`` status and the number of instants logged.
     """
-    cc, cs, oe, oc, tc = (kernel_codes[0], kernel_codes[1], kernel_codes[2], kernel_codes[3],
-                          kernel_codes[4])
-    q = (q0[0], q0[1], q0[2])
-    V = (0.0, 0.0)
-    s = (0.0, 0.0)
-    E_sent = (0.0, 0.0, 0.0)
-    d_sent = (0.0, 0.0)
-    t_last = 0.0
+    oc, plc, po = kc[3], kc[7], params[2]
+    mem = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    several = noise.shape[0] > 1
     for k in range(n):
-        t = k * dt
         # the reference row as a tuple: an array view would cost two atomic reference counts
         r_k = (ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3], ref[k, 4], ref[k, 5], ref[k, 6])
-        E = posture_error(q, r_k)
-        d_hat, r = observer_estimate(oe, po, z, t, E, r_k, dt, z_next)
-        event = True
-        if k > 0:
-            event, w = trigger_check(tc, pt, w, t, E, d_hat, E_sent, d_sent, r_k)
-        if pend_flag[k]:
-            V = (pend[k, 0], pend[k, 1])
-        singular = False
-        fresh_s = False
-        if event:
-            E_sent = E
-            d_sent = d_hat
-            if lost[k]:
-                lost_log[k] = True
-            else:
-                Vc, s, x = controller_compute(cc, pc, x, t, t - t_last, E, r_k, d_hat)
-                fresh_s = True
-                t_last = t
-                singular = not (np.isfinite(Vc[0]) and np.isfinite(Vc[1]))
-                if delay == 0:
-                    V = Vc
-                else:
-                    pend[k + delay, 0] = Vc[0]
-                    pend[k + delay, 1] = Vc[1]
-                    pend_flag[k + delay] = True
-        d = (dist[0, k, 0], dist[1, k, 0])
-        for i in range(3):
-            q_log[k, i] = q[i]
-            E_log[k, i] = E[i]
-        if log_surface:
-            if not fresh_s:  # between events: the sliding variable at the current measurement
-                s = controller_surface(cs, pc, x, E, r_k)
-            s_log[k, 0] = s[0]
-            s_log[k, 1] = s[1]
-        for i in range(2):
-            V_log[k, i] = V[i]
-            d_log[k, i] = d[i]
-            dh_log[k, i] = d_hat[i]
-            r_log[k, i] = r[i]
-        ev_log[k] = event
-        finite_in = (np.isfinite(E[0]) and np.isfinite(E[1]) and np.isfinite(E[2])
-                     and np.isfinite(d_hat[0]) and np.isfinite(d_hat[1]))
-        if singular and finite_in:
-            return CODE_SINGULAR, k + 1
-        if not (finite_in and np.isfinite(q[0]) and np.isfinite(q[1]) and np.isfinite(q[2])
-                and np.isfinite(V[0]) and np.isfinite(V[1])):
-            return CODE_NONFINITE, k + 1
-        if max(abs(E[0]), abs(E[1])) > max_error:
-            return CODE_BOUND, k + 1
+        j = k if several else 0
+        mem, Va, Vo, code = control_step(
+            k, k * dt, dt, (xp[0], xp[1], xp[2]), r_k, (dist[0, k, 0], dist[1, k, 0]),
+            (noise[j, 0], noise[j, 1], noise[j, 2]), lost[k], mem, kc, params,
+            (ws, x, z, z_next, w, wa), delay, max_error, pend, pend_flag, k, logs, flags,
+            log_surface)
+        if code != CODE_OK:
+            return code, k + 1
         if k == n - 1:
             break
-        q = rk_step(q, V, dt, ta, tb, dist, k, k_scratch)
-        observer_commit(oc, po, z_next, V, dt)
+        plant_step(plc, pp, xp, Va, dt, ta, tb, dist, k, k_scratch)
+        observer_commit(oc, po, z_next, Vo, dt)
         z, z_next = z_next, z  # two buffers, swapped: no state is allocated per step
     return CODE_OK, n
 
 
 @kernel
 def work_arrays(n: int, delay: int, z0: np.ndarray, stages: int) -> tuple:
-    """``(z_next, pend, pend_flag, k_scratch)`` for :func:`run_loop` over ``n`` instants (the
-    engine's runs and the Monte Carlo batch allocate them here, once per run or per batch)."""
-    return (np.empty_like(z0), np.zeros((n + delay + 1, 2)),
-            np.zeros(n + delay + 1, dtype=np.bool_), np.empty((stages, 3)))
+    """``(z_next, pend, pend_flag, k_scratch)`` for :func:`run_loop` (the engine's runs and the
+    Monte Carlo batch allocate them here, once per run or per batch; ``n`` is unused since the
+    delay line became a ring buffer, kept so that callers need not change)."""
+    return (np.empty_like(z0), np.zeros((delay + 1, 2)), np.zeros(delay + 1, dtype=np.bool_),
+            np.empty((stages, 5)))
 
 
 def disturbance_table(loop: Loop) -> np.ndarray:
@@ -183,6 +274,46 @@ def disturbance_table(loop: Loop) -> np.ndarray:
                          np.empty((2, loop.n_steps + 1, len(tab.c))))
 
 
+LOGS = (("q", 3), ("E", 3), ("E_meas", 3), ("V", 2), ("V_applied", 2), ("s", 2), ("d", 2),
+        ("d_hat", 2), ("r", 2))
+
+
+def _prepare(loop: Loop):
+    """Logs, masks, codes and fresh component states of one run."""
+    n = loop.n_steps + 1
+    logs = {name: np.full((n, m), np.nan) for name, m in LOGS}
+    flags = {"event": np.zeros(n, dtype=np.bool_), "lost": np.zeros(n, dtype=np.bool_)}
+    lost = loop.lost if loop.lost is not None else np.zeros(n, dtype=np.bool_)
+    z = loop.observer_z0.copy()
+    work = work_arrays(n, int(loop.delay), z, len(loop.tableau.b))
+    states = {"x": loop.controller_x0.copy(), "z": z, "w": loop.trigger_w0.copy(),
+              "ws": loop.sensor_w0.copy(), "wa": loop.actuator_w0.copy()}
+    return n, logs, flags, lost, work, states
+
+
+def _params(loop: Loop) -> tuple:
+    """``(sensor, controller, observer, trigger, actuator)`` parameter arrays."""
+    return (loop.sensor_p, loop.controller_p, loop.observer_p, loop.trigger_p, loop.actuator_p)
+
+
+def _result(loop: Loop, code: int, last: int, logs: dict, flags: dict, config) -> Result:
+    t_fail = (last - 1) * loop.dt
+    status, message = {
+        CODE_OK: (STATUS_OK, ""),
+        CODE_NONFINITE: (STATUS_DIVERGED, f"non-finite value at t = {t_fail:.6g} s"),
+        CODE_BOUND: (STATUS_DIVERGED, f"|E_x| or |E_y| exceeded max_error = "
+                                      f"{loop.max_error:g} m at t = {t_fail:.6g} s"),
+        CODE_SINGULAR: (STATUS_SINGULAR, f"controller {loop.controller.name!r} returned a "
+                                         f"non-finite command at t = {t_fail:.6g} s from finite "
+                                         f"inputs (input matrix singular)"),
+    }[int(code)]
+    t_grid = np.arange(loop.n_steps + 1) * loop.dt
+    cut = {name: arr[:last] for name, arr in logs.items()}
+    return Result(t=t_grid[:last], q_ref=loop.ref[:last, :3].copy(), **cut,
+                  event=flags["event"][:last], lost=flags["lost"][:last], dt=loop.dt,
+                  status=status, message=message, config=config or {})
+
+
 def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
     """Run the loop with the ``"compiled"`` engine (default: :func:`run_loop` compiled once by
     numba for every combination, cached on disk; the reference engine when numba is absent or
@@ -190,36 +321,51 @@ def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Res
     through :mod:`etsmc.dispatch`; with ``ETSMC_JIT=0`` nothing at all is compiled)."""
     if engine not in ("compiled", "reference"):
         raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
-    n = loop.n_steps + 1
-    logs = {name: np.full((n, m), np.nan) for name, m in
-            (("q", 3), ("E", 3), ("V", 2), ("s", 2), ("d", 2), ("d_hat", 2), ("r", 2))}
-    event_log = np.zeros(n, dtype=np.bool_)
-    lost_log = np.zeros(n, dtype=np.bool_)
-    lost = loop.lost if loop.lost is not None else np.zeros(n, dtype=np.bool_)
-    ctrl = loop.controller
-    kinds = np.array(codes(ctrl, loop.observer, loop.trigger), dtype=np.int64)
+    n, logs, flags, lost, work, st = _prepare(loop)
+    kinds = loop.kernel_codes()
+    if kinds[7] < 0:
+        raise ValueError(f"plant {getattr(loop.plant, 'name', loop.plant)!r} has no compiled "
+                         "step: use etsmc.engine.run_stepped")
     fn = run_loop if engine == "compiled" else python_function(run_loop)
-    z = loop.observer_z0.copy()
-    work = work_arrays(n, int(loop.delay), z, len(loop.tableau.b))
-    code, last = fn(n, loop.dt, loop.q0.astype(np.float64), loop.ref, disturbance_table(loop),
-                    loop.tableau.a, loop.tableau.b, kinds, loop.controller_p,
-                    loop.controller_x0.copy(), loop.observer_p, z, work[0], loop.trigger_p,
-                    loop.trigger_w0.copy(), float(loop.max_error), int(loop.delay), lost,
-                    work[1], work[2], work[3], logs["q"], logs["E"], logs["V"], logs["s"],
-                    logs["d"], logs["d_hat"], logs["r"], event_log, lost_log, True)
-    t_fail = (last - 1) * loop.dt
-    status, message = {
-        CODE_OK: (STATUS_OK, ""),
-        CODE_NONFINITE: (STATUS_DIVERGED, f"non-finite value at t = {t_fail:.6g} s"),
-        CODE_BOUND: (STATUS_DIVERGED, f"|E_x| or |E_y| exceeded max_error = "
-                                      f"{loop.max_error:g} m at t = {t_fail:.6g} s"),
-        CODE_SINGULAR: (STATUS_SINGULAR, f"controller {ctrl.name!r} returned a non-finite "
-                                         f"command at t = {t_fail:.6g} s from finite inputs "
-                                         f"(input matrix singular)"),
-    }[int(code)]
-    t_grid = np.arange(n) * loop.dt
-    return Result(t=t_grid[:last], q=logs["q"][:last], q_ref=loop.ref[:last, :3].copy(),
-                  E=logs["E"][:last], V=logs["V"][:last], s=logs["s"][:last],
-                  d=logs["d"][:last], d_hat=logs["d_hat"][:last], r=logs["r"][:last],
-                  event=event_log[:last], lost=lost_log[:last], dt=loop.dt, status=status,
-                  message=message, config=config or {})
+    code, last = fn(n, loop.dt, loop.ref, disturbance_table(loop), loop.noise, lost,
+                    loop.tableau.a, loop.tableau.b, kinds, loop.plant_state(), loop.plant_p,
+                    _params(loop), st["ws"], st["x"], st["z"], work[0], st["w"], st["wa"],
+                    float(loop.max_error), int(loop.delay), work[1], work[2], work[3],
+                    tuple(logs[name] for name, _ in LOGS), (flags["event"], flags["lost"]), True)
+    return _result(loop, code, last, logs, flags, config)
+
+
+def run_stepped(loop: Loop, plant, config: dict | None = None) -> Result:
+    """The Python-stepped driver, for a plant that cannot be compiled (MuJoCo's): the same
+    :func:`control_step` (compiled) at each instant, then ``plant.step(V_applied, d, dt)`` and the
+    observer's ``commit``. ``plant`` has ``reset(q0)``, ``pose()`` and ``step(V, d, dt)``; the
+    disturbance is held over each control period."""
+    n, logs, flags, lost, work, st = _prepare(loop)
+    kc = loop.kernel_codes()
+    dist = disturbance_table(loop)
+    noise = loop.noise
+    z, z_next = st["z"], work[0]
+    mem = (0.0,) * MEMORY
+    params = _params(loop)
+    log_t = tuple(logs[name] for name, _ in LOGS)
+    flag_t = (flags["event"], flags["lost"])
+    plant.reset(np.asarray(loop.q0, dtype=float))
+    code, last = CODE_OK, n
+    for k in range(n):
+        r_k = tuple(float(v) for v in loop.ref[k])
+        d_k = (float(dist[0, k, 0]), float(dist[1, k, 0]))
+        j = k if noise.shape[0] > 1 else 0
+        q = tuple(float(v) for v in plant.pose())
+        mem, Va, Vo, code = control_step(
+            k, k * loop.dt, loop.dt, q, r_k, d_k, tuple(float(v) for v in noise[j]),
+            bool(lost[k]), mem, kc, params, (st["ws"], st["x"], z, z_next, st["w"], st["wa"]),
+            int(loop.delay), float(loop.max_error), work[1], work[2], k, log_t, flag_t, True)
+        if code != CODE_OK:
+            last = k + 1
+            break
+        if k == n - 1:
+            break
+        plant.step(Va, d_k, loop.dt)
+        observer_commit(kc[3], loop.observer_p, z_next, Vo, loop.dt)
+        z, z_next = z_next, z
+    return _result(loop, code, last, logs, flags, config)

@@ -32,7 +32,6 @@ import numpy as np
 
 from etsmc._kernel import kernel
 from etsmc.config import Scenario, format_validation_error
-from etsmc.dispatch import codes
 from etsmc.engine import run_loop, work_arrays
 from etsmc.metrics import (
     energy_k,
@@ -139,6 +138,11 @@ def check_variations(scenario: Scenario, source: str = "scenario") -> None:
     """
     from pydantic import ValidationError
 
+    if scenario.plant.kind == "mujoco":
+        raise MonteCarloError(f"{source}: plant.kind = 'mujoco' is stepped from Python, not "
+                              "compiled: a Monte Carlo study needs plant.kind 'kinematic' or "
+                              "'dynamic'")
+
     if not scenario.montecarlo.vary:
         raise MonteCarloError(f"{source}: [montecarlo] has no 'vary' entries: nothing to sample")
     base = _listify(scenario.model_dump(mode="json"))
@@ -167,41 +171,52 @@ class MonteCarloInterrupted(MonteCarloError):
 # --------------------------------------------------------------------------- compiled batch
 
 @kernel(inline=False)
-def batch_metrics(n, dt, ref, q0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc, kernel_codes,
-                  pcs, x0s, pos, z0s, pts, w0s, max_error, delay, losts, steady_start,
-                  settle_fraction, out):
+def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc, kernel_codes,
+                  pps, pss, ws0s, noises, pcs, x0s, pos, z0s, pts, w0s, pas, wa0s, max_error,
+                  delay, losts, steady_start, settle_fraction, out):
     """Run every row of the per-run arrays through :func:`etsmc.engine.run_loop`; write outcomes
     to ``out``.
 
-    ``out[r]`` follows :data:`OUTCOMES` (``success`` is filled by the caller). The logs and the
-    disturbance table are allocated once and reused, so memory does not grow with the number of
-    runs.
+    Per run ``r``: the plant's initial state ``xp0s[r]`` and parameters ``pps[r]``, the sensor's
+    parameters, memory and draws (``pss``, ``ws0s``, ``noises``), the controller's, observer's,
+    trigger's and actuator's parameters and initial states. ``out[r]`` follows :data:`OUTCOMES`
+    (``success`` is filled by the caller). The logs and the disturbance table are allocated once
+    and reused, so memory does not grow with the number of runs.
     """
     dist = np.empty((2, n, tc.shape[0]))
+    xp = np.empty_like(xp0s[0])
     x, z, w = np.empty_like(x0s[0]), np.empty_like(z0s[0]), np.empty_like(w0s[0])
+    ws, wa = np.empty_like(ws0s[0]), np.empty_like(wa0s[0])
     z_next, pend, pend_flag, k_scratch = work_arrays(n, delay, z, tb.shape[0])
     q_log = np.empty((n, 3))
     E_log = np.empty((n, 3))
+    Em_log = np.empty((n, 3))
     V_log = np.empty((n, 2))
+    Va_log = np.empty((n, 2))
     s_log = np.empty((n, 2))
     d_log = np.empty((n, 2))
     dh_log = np.empty((n, 2))
     r_log = np.empty((n, 2))
     ev_log = np.zeros(n, dtype=np.bool_)
     lost_log = np.zeros(n, dtype=np.bool_)
+    logs = (q_log, E_log, Em_log, V_log, Va_log, s_log, d_log, dh_log, r_log)
+    flags = (ev_log, lost_log)
     pos_err = np.empty(n)
-    for r in range(q0s.shape[0]):
+    for r in range(xp0s.shape[0]):
         ev_log[:] = False
         lost_log[:] = False
         sample_stages(dt, tc, d_offs[r], d_amps[r], d_freqs[r], d_phases[r], dist)
+        xp[:] = xp0s[r]
         x[:] = x0s[r]
         z[:] = z0s[r]
         w[:] = w0s[r]
+        ws[:] = ws0s[r]
+        wa[:] = wa0s[r]
         pend_flag[:] = False
-        code, last = run_loop(n, dt, q0s[r], ref, dist, ta, tb, kernel_codes, pcs[r], x, pos[r],
-                              z, z_next, pts[r], w, max_error, delay, losts[r], pend, pend_flag,
-                              k_scratch, q_log, E_log, V_log, s_log, d_log, dh_log, r_log,
-                              ev_log, lost_log, False)
+        params = (pss[r], pcs[r], pos[r], pts[r], pas[r])
+        code, last = run_loop(n, dt, ref, dist, noises[r], losts[r], ta, tb, kernel_codes, xp,
+                              pps[r], params, ws, x, z, z_next, w, wa, max_error, delay, pend,
+                              pend_flag, k_scratch, logs, flags, False)
         for k in range(last):
             pos_err[k] = math.sqrt(E_log[k, 0] ** 2 + E_log[k, 1] ** 2)
         ex = E_log[:last, 0]
@@ -246,12 +261,14 @@ def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list
     n = loop0.n_steps + 1
     out = np.full((len(loops), len(OUTCOMES)), np.nan)
     m = sc.metrics
-    kinds = np.array(codes(loop0.controller, loop0.observer, loop0.trigger), dtype=np.int64)
+    kinds = loop0.kernel_codes()
     tab = loop0.tableau
-    batch_metrics(n, loop0.dt, loop0.ref, stack("q0"), dist("offset"), dist("amp"), dist("freq"),
-                  dist("phase"), tab.a, tab.b, tab.c, kinds, stack("controller_p"),
-                  stack("controller_x0"), stack("observer_p"), stack("observer_z0"),
-                  stack("trigger_p"), stack("trigger_w0"), float(loop0.max_error),
+    batch_metrics(n, loop0.dt, loop0.ref, np.stack([lp.plant_state() for lp in loops]),
+                  dist("offset"), dist("amp"), dist("freq"), dist("phase"), tab.a, tab.b, tab.c,
+                  kinds, stack("plant_p"), stack("sensor_p"), stack("sensor_w0"), stack("noise"),
+                  stack("controller_p"), stack("controller_x0"), stack("observer_p"),
+                  stack("observer_z0"), stack("trigger_p"), stack("trigger_w0"),
+                  stack("actuator_p"), stack("actuator_w0"), float(loop0.max_error),
                   int(loop0.delay), np.stack([lp.lost for lp in loops]),
                   float(m.steady_start), float(m.settle_fraction), out)
     out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)

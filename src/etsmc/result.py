@@ -27,8 +27,10 @@ ARRAYS = {
     "t": "time, s; shape (n,)",
     "q": "pose [x, y, theta] (m, m, rad); shape (n, 3)",
     "q_ref": "reference pose [x_r, y_r, theta_r]; shape (n, 3)",
-    "E": "posture error [E_x, E_y, E_theta] of (2.2); shape (n, 3)",
+    "E": "posture error [E_x, E_y, E_theta] of (2.2) of the true pose; shape (n, 3)",
+    "E_meas": "posture error of the measured pose, as the controller saw it; shape (n, 3)",
     "V": "command [v, omega] (m/s, rad/s) held over [t_k, t_k + dt); shape (n, 2)",
+    "V_applied": "command the actuator applied (limits, faults); shape (n, 2)",
     "s": "controller's sliding variable; shape (n, 2)",
     "d": "disturbance [d_1, d_2] of (2.4); shape (n, 2)",
     "d_hat": "disturbance estimate; shape (n, 2)",
@@ -85,6 +87,16 @@ class Result:
     diagnostics: dict = field(default_factory=dict)
     """What the theory checks found before the run (``"violated"``: the warnings of
     :func:`etsmc.checks.guard`) and after it (``"run"``: :func:`etsmc.checks.diagnose`)."""
+    E_meas: np.ndarray | None = None
+    """The measured error; ``None`` means the same as ``E`` (an ideal sensor)."""
+    V_applied: np.ndarray | None = None
+    """The applied command; ``None`` means the same as ``V`` (an ideal actuator)."""
+
+    def __post_init__(self):
+        if self.E_meas is None:
+            self.E_meas = self.E
+        if self.V_applied is None:
+            self.V_applied = self.V
 
     @property
     def ok(self) -> bool:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from etsmc.config import Scenario
-from etsmc.engine import Loop, run
+from etsmc.engine import Loop, run, run_stepped
 from etsmc.integrators import INTEGRATORS
 from etsmc.plant import posture_error
 from etsmc.reference import Reference
@@ -42,7 +42,13 @@ def build_loop(scenario: Scenario, reference: np.ndarray | None = None) -> Loop:
     E0 = np.array(posture_error(tuple(q0), ref[0]))
     surf = scenario.surface
     ctrl, obs, trig = scenario.controller, scenario.observer, scenario.trigger
+    sen, act, plant = scenario.sensor, scenario.actuator, scenario.plant
     f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
+    plant_p, plant_x0 = np.zeros(0), None
+    if plant.kind != "mujoco":  # MuJoCo's plant is built by its driver (simulate_stepped)
+        free = act.free_wheels() if hasattr(act, "free_wheels") else None
+        plant_p = plant.pack(free) if free is not None and plant.kind == "dynamic" else plant.pack()
+        plant_x0 = f64(plant.initial_state(q0))
     return Loop(dt=sim.dt, n_steps=n, q0=q0, ref=ref, disturbance=scenario.disturbance.signal(),
                 tableau=INTEGRATORS[sim.integrator],
                 controller=ctrl, controller_p=f64(ctrl.pack(surf)),
@@ -52,7 +58,12 @@ def build_loop(scenario: Scenario, reference: np.ndarray | None = None) -> Loop:
                 trigger=trig, trigger_p=f64(trig.pack(sim.dt, surf)),
                 trigger_w0=f64(trig.initial_state()),
                 max_error=sim.max_error, delay=scenario.channel.delay_steps,
-                lost=lost_mask(scenario, n + 1))
+                lost=lost_mask(scenario, n + 1),
+                sensor=sen, sensor_p=f64(sen.pack(sim.dt)), sensor_w0=f64(sen.initial_state(q0)),
+                noise=f64(sen.noise_table(n + 1)),
+                actuator=act, actuator_p=f64(act.pack(sim.dt)),
+                actuator_w0=f64(act.initial_state()),
+                plant=plant, plant_p=f64(plant_p), plant_x0=plant_x0)
 
 
 def lost_mask(scenario: Scenario, n: int) -> np.ndarray:
@@ -67,7 +78,8 @@ def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) 
     """Simulate ``scenario``; the result carries the full configuration.
 
     ``engine="compiled"`` (default; falls back to the reference engine when numba is absent or
-    disabled) or ``"reference"`` (the same loop, run by Python).
+    disabled) or ``"reference"`` (the same loop, run by Python). A MuJoCo plant
+    (``[plant] kind = "mujoco"``) is always stepped from Python (:func:`etsmc.engine.run_stepped`).
 
     With ``checks`` (the default) the theory checks guard the run (:func:`etsmc.checks.guard`):
     each violated condition is a :class:`etsmc.checks.CheckWarning`, and under
@@ -79,7 +91,15 @@ def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) 
     from etsmc import checks as _checks
 
     report = _checks.guard(scenario) if checks else None
-    result = run(build_loop(scenario), config=scenario.model_dump(mode="json"), engine=engine)
+    loop = build_loop(scenario)
+    config = scenario.model_dump(mode="json")
+    if scenario.plant.kind == "mujoco":
+        from etsmc.plants.mujoco import MujocoPlant
+
+        result = run_stepped(loop, MujocoPlant.from_spec(scenario.plant, scenario.simulation.dt),
+                             config=config)
+    else:
+        result = run(loop, config=config, engine=engine)
     if report is not None:
         attach_diagnostics(scenario, result, report)
     return result

@@ -1,0 +1,145 @@
+"""A differential-drive actuator with limits and scheduled faults (beyond the article; faults
+are the future work its Section 5 names).
+
+At each step the held command ``V = (v, omega)`` becomes the applied one in this order:
+
+1. body limits ``|v| <= v_max``, ``|omega| <= omega_max`` (each clipped);
+2. wheel limits: the wheel speeds ``w_R = (v + omega L / 2) / r``, ``w_L = (v - omega L / 2) / r``
+   (wheel radius ``r``, track width ``L``) are scaled together so that both stay within
+   ``wheel_speed_max`` (the turning radius is kept);
+3. acceleration limits ``|v'| <= accel_max``, ``|omega'| <= alpha_max`` against the previous
+   applied command (before faults: the motor set-points are rate-limited);
+4. faults, each from its start time on: ``effectiveness`` (the wheel delivers ``value`` times its
+   speed, ``0 <= value``), ``bias`` (adds ``value`` rad/s to the wheel speed), ``stuck`` (the
+   wheel does not turn). A ``free`` (free-spinning) wheel transmits no torque: that needs a plant
+   with dynamics (``[plant] kind = "dynamic"``), where it is applied.
+
+The applied command is ``v = r (w_R + w_L) / 2``, ``omega = r (w_R - w_L) / L``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.params import STRICT, Positive
+
+FAULT_CODES = {"effectiveness": 0, "bias": 1, "stuck": 2, "free": 3}
+WHEELS = {"right": 0, "left": 1}
+# Packed parameters (names of the offsets):
+P_OBS, P_VMAX, P_WMAX, P_WHEEL, P_R, P_L, P_ACC, P_ALPHA, P_NF, P_F0 = range(10)
+FAULT_WIDTH = 4  # (code, wheel, start, value) per fault, from P_F0 on
+W_V, W_OMEGA, W_STARTED = 0, 1, 2
+
+Limit = Annotated[float, Field(gt=0.0)]
+
+
+@dataclass(frozen=True, config=STRICT)
+class Fault:
+    """One scheduled actuator fault."""
+
+    kind: Literal["effectiveness", "bias", "stuck", "free"]
+    wheel: Literal["right", "left"]
+    start: Annotated[float, Field(ge=0.0)] = 0.0
+    """Time from which the fault acts, s."""
+    value: float = 0.0
+    """``effectiveness``: the factor (``>= 0``; 1 is healthy); ``bias``: rad/s added to the wheel
+    speed; unused by ``stuck`` and ``free``."""
+
+    def __post_init__(self):
+        if self.kind == "effectiveness" and not 0.0 <= self.value:
+            raise ValueError(f"an effectiveness fault needs value >= 0, got {self.value}")
+
+
+@kernel
+def _clip(x: float, lim: float) -> float:
+    return -lim if x < -lim else (lim if x > lim else x)
+
+
+@kernel
+def limited_apply(p: np.ndarray, w: np.ndarray, t: float, V, dt: float):
+    """The applied command of the module docstring; ``w`` holds the previous applied command
+    before faults (updated in place)."""
+    r, L = p[P_R], p[P_L]
+    v = _clip(V[0], p[P_VMAX])
+    om = _clip(V[1], p[P_WMAX])
+    wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
+    big = max(abs(wr), abs(wl))
+    if big > p[P_WHEEL]:
+        wr, wl = wr * p[P_WHEEL] / big, wl * p[P_WHEEL] / big
+        v, om = r * (wr + wl) / 2.0, r * (wr - wl) / L
+    if w[W_STARTED] > 0.0:
+        v = w[W_V] + _clip(v - w[W_V], p[P_ACC] * dt)
+        om = w[W_OMEGA] + _clip(om - w[W_OMEGA], p[P_ALPHA] * dt)
+    w[W_V], w[W_OMEGA], w[W_STARTED] = v, om, 1.0
+    wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
+    for i in range(int(p[P_NF])):
+        j = P_F0 + FAULT_WIDTH * i
+        if t < p[j + 2] - 1e-12:
+            continue
+        code, val = int(p[j]), p[j + 3]
+        right = p[j + 1] == 0.0
+        if code == 0:
+            wr, wl = (wr * val, wl) if right else (wr, wl * val)
+        elif code == 1:
+            wr, wl = (wr + val, wl) if right else (wr, wl + val)
+        elif code == 2:
+            wr, wl = (0.0, wl) if right else (wr, 0.0)
+    return r * (wr + wl) / 2.0, r * (wr - wl) / L
+
+
+@dataclass(frozen=True, config=STRICT)
+class LimitedActuator:
+    """Velocity, wheel-speed and acceleration limits and scheduled faults (module docstring).
+    Defaults: no limit, the geometry of the shipped MuJoCo robot."""
+
+    kind: Literal["limited"] = "limited"
+    v_max: Limit | None = None
+    """Largest ``|v|``, m/s (None: no limit, as for every limit below)."""
+    omega_max: Limit | None = None
+    """Largest ``|omega|``, rad/s."""
+    wheel_speed_max: Limit | None = None
+    """Largest wheel speed, rad/s."""
+    wheel_radius: Positive = 0.05
+    """Wheel radius ``r``, m."""
+    track_width: Positive = 0.3
+    """Distance ``L`` between the wheels, m."""
+    accel_max: Limit | None = None
+    """Largest ``|v'|``, m/s^2."""
+    alpha_max: Limit | None = None
+    """Largest ``|omega'|``, rad/s^2."""
+    faults: tuple[Fault, ...] = ()
+    """Scheduled faults."""
+    observer_sees: Literal["applied", "commanded"] = "applied"
+    """Which command the observer's input term ``B(E) V`` uses: the applied one (the robot
+    measures its wheel speeds) or the commanded one (it does not); docs/actuators.md shows what
+    the choice does under saturation."""
+    name: ClassVar[str] = "limited"
+
+    def pack(self, dt: float) -> np.ndarray:
+        lim = lambda x: math.inf if x is None else x
+        head = [1.0 if self.observer_sees == "applied" else 0.0, lim(self.v_max),
+                lim(self.omega_max), lim(self.wheel_speed_max), self.wheel_radius,
+                self.track_width, lim(self.accel_max), lim(self.alpha_max),
+                float(len(self.faults))]
+        rows = [[float(FAULT_CODES[f.kind]), float(WHEELS[f.wheel]), f.start, f.value]
+                for f in self.faults]
+        return np.array(head + [x for row in rows for x in row], dtype=np.float64)
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(3)
+
+    def free_wheels(self) -> tuple[float, float]:
+        """Start times of ``free`` faults (right, left); ``inf`` where none."""
+        out = [math.inf, math.inf]
+        for f in self.faults:
+            if f.kind == "free":
+                out[WHEELS[f.wheel]] = min(out[WHEELS[f.wheel]], f.start)
+        return out[0], out[1]
+
+    apply = staticmethod(limited_apply)

@@ -1,0 +1,35 @@
+"""The kinematic plant: the unicycle (2.1) with the matched disturbances of (2.4)."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic.dataclasses import dataclass
+
+from etsmc._kernel import kernel
+from etsmc.integrators import rk_step
+from etsmc.params import STRICT
+
+
+@kernel
+def kinematic_step(p: np.ndarray, x: np.ndarray, V, dt: float, a: np.ndarray, b: np.ndarray,
+                   dist: np.ndarray, k: int, scratch: np.ndarray) -> None:
+    """One step of (2.1) with ``V`` held (:func:`etsmc.integrators.rk_step`), in place."""
+    x[0], x[1], x[2] = rk_step((x[0], x[1], x[2]), V, dt, a, b, dist, k, scratch)
+
+
+@dataclass(frozen=True, config=STRICT)
+class KinematicPlant:
+    """The article's plant: the robot follows the applied ``(v, omega)`` exactly."""
+
+    kind: Literal["kinematic"] = "kinematic"
+    name: ClassVar[str] = "kinematic"
+
+    def pack(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+        return np.array(q0, dtype=np.float64)
+
+    step = staticmethod(kinematic_step)

@@ -1,0 +1,19 @@
+"""Sensors: what the robot side measures of the pose (the first stage of the loop).
+
+Contract (same pattern as controllers, observers and triggers): a sensor holds only its
+parameters, packed by ``pack(dt)``; its memory ``w`` (1-D ``float64``, the last measurement)
+starts at ``initial_state(q0)`` and is owned by the engine; the kernel
+
+``measure(p, w, k, q, noise) -> q_meas``
+
+returns the measured pose at step ``k`` from the true pose ``q`` and three standard-normal draws
+``noise`` (sampled before the loop from ``noise_table(n)``, seeded, so a run is reproducible).
+The trigger, the observer and the controller see ``q_meas``; the metrics see the true pose.
+"""
+
+from __future__ import annotations
+
+from etsmc.sensors.ideal import IdealSensor
+from etsmc.sensors.noisy import NoisySensor
+
+SENSORS = {cls.name: cls for cls in (IdealSensor, NoisySensor)}
