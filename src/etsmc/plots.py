@@ -44,6 +44,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -413,8 +414,6 @@ def _stacked(results: dict, key: str, labels: list[str], title: str, transform=N
                       ncol=min(len(results), 3), frameon=False)
     for ax in axes[-1]:
         ax.set_xlabel("$t$ (s)")
-    if log_panel:
-        axes[0, 1].set_title("magnitude, logarithmic axis", fontsize=9)
     return fig
 
 
@@ -581,7 +580,7 @@ def figure_tradeoff(rows: list[dict], title: str, article: dict | None = None,
     labelled by its threshold (``delta``, ``rho``) or period ``T``.
 
     ``article`` is ``{scheme: (transmissions, position error, label)}``: the article's operating
-    points, drawn as stars. ``duration`` (s) names the horizon on the transmissions axis.
+    points, drawn as stars (the label may hold mathtext). ``duration`` (s) names the horizon on the transmissions axis.
     """
     fig, ax = plt.subplots(figsize=(7, 4.8))
     for scheme in ("proposed_et", "periodic", "nath_et"):
@@ -594,14 +593,16 @@ def figure_tradeoff(rows: list[dict], title: str, article: dict | None = None,
         x, y, _ = zip(*pts, strict=True)
         ax.loglog(x, y, linestyle=s.linestyle, marker=s.marker, color=s.color, ms=4,
                   label=s.name)
-        for xi, yi, ti in pts[:: max(1, len(pts) // 8)]:
-            ax.annotate(f"{THRESHOLD_SYMBOLS[scheme]}={ti:.3g}", (xi, yi), fontsize=6,
-                        color=s.color, xytext=(3, 3), textcoords="offset points")
+        below = scheme == "periodic"  # periodic points lie near the proposed ones: label below
+        for xi, yi, ti in _spread(pts, LABELLED_POINTS):
+            ax.annotate(f"{THRESHOLD_SYMBOLS[scheme]}={ti:.3g}", (xi, yi), fontsize=6.5,
+                        color=s.color, xytext=(-4, -9) if below else (4, 3),
+                        ha="right" if below else "left", textcoords="offset points")
     for scheme, (events, err, text) in (article or {}).items():
         if _positive(events) and _positive(err):
             color = SCHEMES[scheme].color if scheme in SCHEMES else "k"
             ax.loglog([events], [err], "*", ms=12, color=color, markeredgecolor="k", zorder=30,
-                      label=escape(text))
+                      label=text)
     if not ax.lines:
         ax.text(0.5, 0.5, "no finished run with a positive count and error",
                 transform=ax.transAxes, ha="center", va="center", fontsize=9)
@@ -609,10 +610,26 @@ def figure_tradeoff(rows: list[dict], title: str, article: dict | None = None,
     _finish_axes(ax, f"transmissions{horizon} (count)",
                  r"steady-state position error $\max\,\sqrt{E_x^2 + E_y^2}$ (m)")
     ax.grid(alpha=0.3, which="both")
+    ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_title(escape(title))
     if ax.lines:
         ax.legend(fontsize=7)
     return fig
+
+
+LABELLED_POINTS = 6
+"""Most points labelled with their threshold per curve of the trade-off figure."""
+
+
+def _spread(pts: list, n: int) -> list:
+    """At most ``n`` of ``pts``, evenly spread, the first and the last included."""
+    if len(pts) <= n:
+        return pts
+    keep = np.unique(np.round(np.linspace(0, len(pts) - 1, n)).astype(int))
+    return [pts[i] for i in keep]
 
 
 def _positive(x) -> bool:

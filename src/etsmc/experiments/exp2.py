@@ -404,13 +404,14 @@ def article_points(published: dict) -> dict:
     position error, label)}``; the error is ``hypot`` of its max ``|E_x|``, ``|E_y|`` (it gives no
     position error: this bounds it from above)."""
     out = {}
-    for scheme, what in (("proposed_et", "delta = 0.02"), ("nath_et", "Nath et al.")):
+    for scheme, what in (("proposed_et", r"proposed ET, $\delta = 0.02$"),
+                         ("nath_et", "Nath et al.")):
         p = published.get(scheme, {})
         err = p.get("max_abs_error", {})
         if "events" in p and "E_x" in err and "E_y" in err:
             out[scheme] = (p["events"], float(np.hypot(err["E_x"], err["E_y"])),
                            f"article, {what}: {p['events']} transmissions "
-                           "(error: hypot of its max |E_x|, |E_y|)")
+                           r"(error: hypot of its max $|E_x|$, $|E_y|$)")
     return out
 
 
