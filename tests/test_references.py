@@ -9,7 +9,6 @@ import itertools
 import json
 import math
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +30,6 @@ KINDS = {c.kind: c for c in (UnicycleReference, LineReference, FigureEightRefere
                              WaypointsReference, CsvReference)}
 PACKAGE = Path(etsmc.__file__).parent
 LOOP_CSV = PACKAGE / "scenarios" / "paths" / "recorded_loop.csv"
-STAGED = Path(__file__).parent / "data" / "references"
 COURSE = ((0.0, 0.0), (3.0, 0.0), (5.0, 1.5), (4.0, 4.0), (1.0, 4.0), (-1.0, 2.0))
 
 
@@ -130,21 +128,6 @@ def test_unicycle_kind_is_bit_identical_to_reference_for_shipped_scenarios():
         assert np.array_equal(spec.sample(t), reference_of(sc).sample(t)), name
         assert np.array_equal(spec.sample(np.array([0.0])), reference_of(sc).sample(
             np.array([0.0]))), name
-
-
-def test_unicycle_bounds_equal_the_theory_checks():
-    from etsmc import checks
-
-    for name in ("exp1_case1", "exp2_proposed_et"):
-        sc = etsmc.load_scenario(name)
-        b = checks.bounds(sc)
-        T, dt = sc.simulation.duration, sc.simulation.dt
-        n = int(min(checks.MAX_GRID, max(2001, math.ceil(T / dt) + 1)))
-        table = sc.reference.model_dump(mode="json")
-        table.pop("kind", None)
-        rb = validate(table).bounds(T, n)
-        assert (rb.v_m, rb.omega_m, rb.g, rb.t_g, rb.omega_dot_m) == \
-            (b.v_m, b.omega_m, b.g, b.t_g, b.omega_dot_m)
 
 
 # --------------------------------------------------------------------------- figure-eight
@@ -373,36 +356,26 @@ def test_csv_refuses_a_longer_run():
 
 # --------------------------------------------------------------------------- staged scenarios
 
-@pytest.mark.parametrize("path", sorted(STAGED.glob("*.toml")), ids=lambda p: p.stem)
-def test_staged_scenarios_reference_tables(path):
-    """The new scenario files (staged until config takes the reference kinds): each [reference]
-    table validates with the CSV resolved against the shipped scenarios' folder, covers the
-    run, and everything outside [reference] loads as today."""
-    data = tomllib.loads(path.read_text())
-    ref = validate(data["reference"], base_dir=PACKAGE / "scenarios")
-    T = data["simulation"]["duration"]
-    ref.check_horizon(T)
-    t = np.arange(int(round(T / data["simulation"]["dt"])) + 1) * data["simulation"]["dt"]
-    s = ref.sample(t)
+@pytest.mark.parametrize("name", ["figure_eight", "waypoints", "line", "recorded"])
+def test_shipped_reference_scenarios_load_and_cover_their_run(name):
+    """The shipped scenarios of each kind load (a recorded path found beside the scenario file),
+    and their reference covers the run."""
+    sc = etsmc.load_scenario(name)
+    T, dt = sc.simulation.duration, sc.simulation.dt
+    t = np.arange(int(round(T / dt)) + 1) * dt
+    s = sc.reference.sample(t)
     assert s.shape == (len(t), 7) and np.isfinite(s).all()
-    rest = dict(data, reference={})
-    etsmc.parse_scenario(_toml(rest), source=str(path))
+    assert sc.reference.kind == {"recorded": "csv"}.get(name, name)
 
 
-def _toml(data: dict) -> str:
-    """Minimal TOML writer for the staged files' plain tables (numbers, strings, arrays)."""
-    def value(v):
-        if isinstance(v, bool):
-            return str(v).lower()
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(v)
+def test_a_relative_path_is_found_beside_the_scenario_file(tmp_path):
+    import shutil
 
-    top = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    tables = [f"[{k}]\n" + "\n".join(f"{kk} = {value(x)}" for kk, x in v.items())
-              for k, v in data.items() if isinstance(v, dict)]
-    return "\n".join(top) + "\n" + "\n\n".join(tables) + "\n"
+    src = PACKAGE / "scenarios"
+    (tmp_path / "paths").mkdir()
+    shutil.copy(src / "paths" / "recorded_loop.csv", tmp_path / "paths")
+    shutil.copy(src / "recorded.toml", tmp_path / "mine.toml")
+    assert etsmc.load_scenario(tmp_path / "mine.toml").reference.kind == "csv"
+    (tmp_path / "paths" / "recorded_loop.csv").unlink()
+    with pytest.raises(etsmc.ScenarioError, match=r"recorded_loop\.csv"):
+        etsmc.load_scenario(tmp_path / "mine.toml")

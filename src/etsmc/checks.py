@@ -159,24 +159,11 @@ def _g(x: float) -> str:
 
 def bounds(sc: Scenario) -> Bounds:
     """The a priori bounds of Assumptions 1-3 for ``sc`` (module docstring)."""
-    from etsmc.simulate import reference_of
-
     T, dt = sc.simulation.duration, sc.simulation.dt
-    ref = reference_of(sc)
+    ref = sc.reference
     n = int(min(MAX_GRID, max(2001, math.ceil(T / dt) + 1)))
-    h = T / (n - 1)
-    t = np.linspace(0.0, T, n)
-    v = ref.v.values(t)[:, 0]
-    w = ref.omega.values(t)[:, 0]
-    wd = ref.omega.rates(t)[:, 0]
-    vd_bar = float(ref.v.rate_bound()[0])
-    wd_bar = float(ref.omega.rate_bound()[0])
-    wdd_bar = float(np.sum(np.abs(ref.omega.amp * ref.omega.freq**2)))
-    i_g = int(np.argmin(np.abs(w)))
-    g = max(0.0, float(np.abs(w[i_g])) - wd_bar * h / 2.0)
-    v_m = float(np.max(np.abs(v))) + vd_bar * h / 2.0
-    omega_m = float(np.max(np.abs(w))) + wd_bar * h / 2.0
-    omega_dot_m = float(np.max(np.abs(wd))) + wdd_bar * h / 2.0
+    rb = ref.bounds(T, n)
+    g, v_m, omega_m, omega_dot_m, t_g = rb.g, rb.v_m, rb.omega_m, rb.omega_dot_m, rb.t_g
     row0 = ref.sample(np.array([0.0]))[0]
     E0 = np.array(posture_error(tuple(sc.robot.initial_pose), row0))
     surf = sc.surface
@@ -187,7 +174,7 @@ def bounds(sc: Scenario) -> Bounds:
     b_bar = b_bound(surf, omega_m, x_m, y_m)
     delta_bar = np.array([d_bar[0] + b_bar * d_bar[1], d_bar[1]])
     s0 = np.array(sliding_variable(tuple(E0), float(row0[4]), surf.pack()))
-    return Bounds(T, dt, v_m, omega_m, g, float(t[i_g]), omega_dot_m, x_m, y_m, d_bar, d_dot_bar,
+    return Bounds(T, dt, v_m, omega_m, g, float(t_g), omega_dot_m, x_m, y_m, d_bar, d_dot_bar,
                   b_bar, delta_bar, E0, s0)
 
 

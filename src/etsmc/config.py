@@ -63,6 +63,12 @@ from etsmc.observers import AdaptiveObserver, Do1Observer, Do2Observer, NullObse
 from etsmc.params import Positive
 from etsmc.plants import DynamicPlant, KinematicPlant
 from etsmc.plants.mujoco import MujocoPlantSpec
+from etsmc.references import (
+    DEFAULT_REFERENCE_KIND,
+    REFERENCE_KINDS,
+    SignalSpec,
+    UnicycleReference,
+)
 from etsmc.sensors import IdealSensor, NoisySensor
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
@@ -84,24 +90,6 @@ class ScenarioError(ValueError):
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
-
-
-class Sinusoid(_Model):
-    """One term ``amplitude sin(frequency t + phase)``."""
-
-    amplitude: float
-    frequency: float = Field(ge=0.0, description="angular frequency, rad/s")
-    phase: float = Field(0.0, description="rad")
-
-
-class SignalSpec(_Model):
-    """A constant plus a sum of sinusoids."""
-
-    constant: float = 0.0
-    sinusoids: list[Sinusoid] = Field(default_factory=list)
-
-    def channel(self) -> tuple[float, list[tuple[float, float, float]]]:
-        return self.constant, [(s.amplitude, s.frequency, s.phase) for s in self.sinusoids]
 
 
 class SimulationSpec(_Model):
@@ -143,15 +131,6 @@ class RobotSpec(_Model):
     """``q(0) = [x, y, theta]`` (m, m, rad)."""
 
 
-class ReferenceSpec(_Model):
-    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    """``q_r(0)`` (m, m, rad)."""
-    v: SignalSpec = SignalSpec(constant=0.7)
-    """``v_r(t)``, m/s."""
-    omega: SignalSpec = SignalSpec(constant=0.6)
-    """``omega_r(t)``, rad/s."""
-
-
 class DisturbanceSpec(_Model):
     d1: SignalSpec = SignalSpec()
     """Disturbance on the linear velocity channel, m/s."""
@@ -178,13 +157,15 @@ def _kinds(default: str, *classes) -> Any:
     return Annotated[Union[members], Discriminator(kind)]  # noqa: UP007 (a runtime tuple)
 
 
-DEFAULT_KINDS = {"observer": "adaptive", "controller": "proposed", "trigger": "every_step",
-                 "sensor": "ideal", "actuator": "ideal", "plant": "kinematic"}
+DEFAULT_KINDS = {"reference": DEFAULT_REFERENCE_KIND, "observer": "adaptive",
+                 "controller": "proposed", "trigger": "every_step", "sensor": "ideal",
+                 "actuator": "ideal", "plant": "kinematic"}
 ObserverSpec = _kinds(DEFAULT_KINDS["observer"], AdaptiveObserver, Do1Observer, Do2Observer,
                       NullObserver)
 ControllerSpec = _kinds(DEFAULT_KINDS["controller"], ProposedController, ProposedETController,
                         FSMCController, FCController, NathController)
 TriggerSpec = _kinds(DEFAULT_KINDS["trigger"], EveryStep, Periodic, ArticleTrigger, NathTrigger)
+ReferenceSpec = _kinds(DEFAULT_KINDS["reference"], *REFERENCE_KINDS)
 SensorSpec = _kinds(DEFAULT_KINDS["sensor"], IdealSensor, NoisySensor)
 ActuatorSpec = _kinds(DEFAULT_KINDS["actuator"], IdealActuator, LimitedActuator)
 PlantSpec = _kinds(DEFAULT_KINDS["plant"], KinematicPlant, DynamicPlant, MujocoPlantSpec)
@@ -314,7 +295,7 @@ class Scenario(_Model):
     description: str = ""
     simulation: SimulationSpec = SimulationSpec()
     robot: RobotSpec = RobotSpec()
-    reference: ReferenceSpec = ReferenceSpec()
+    reference: ReferenceSpec = UnicycleReference()
     disturbance: DisturbanceSpec = DisturbanceSpec()
     surface: SurfaceParams = SurfaceParams()
     observer: ObserverSpec = AdaptiveObserver()
@@ -355,6 +336,10 @@ class Scenario(_Model):
                              f"{self.channel.delay_steps:,}")
         for i, v in enumerate(self.montecarlo.vary):
             _check_variation(self, i, v)
+        self.reference.check_horizon(self.simulation.duration)
+        act = self.actuator
+        if getattr(act, "v_max", None) is not None or getattr(act, "omega_max", None) is not None:
+            self.reference.check_limits(self.simulation.duration, act.v_max, act.omega_max)
         free = [f for f in getattr(self.actuator, "faults", ()) if f.kind == "free"]
         if free and self.plant.kind == "kinematic":
             raise ValueError("actuator.faults: a 'free' (free-spinning) wheel transmits no "
@@ -403,9 +388,9 @@ def _index(node: list, key: str, at: str, where: str) -> int:
                         f"indices 0 to {len(node) - 1}")
 
 
-def _validated(data: Any, source: str) -> Scenario:
+def _validated(data: Any, source: str, base_dir: str | None = None) -> Scenario:
     try:
-        return Scenario.model_validate(data)
+        return Scenario.model_validate(data, context={"base_dir": base_dir} if base_dir else None)
     except ValidationError as exc:
         raise ScenarioError(f"{source}: {format_validation_error(exc)}") from None
 
@@ -450,7 +435,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if path.suffix != ".toml" and not path.exists():
         if str(name_or_path) in shipped_scenarios():
             res = resources.files("etsmc") / "scenarios" / f"{name_or_path}.toml"
-            return parse_scenario(res.read_bytes(), source=f"<shipped {name_or_path}>")
+            return parse_scenario(res.read_bytes(), source=f"<shipped {name_or_path}>",
+                                  base_dir=str(resources.files("etsmc") / "scenarios"))
         raise ScenarioError(f"{name_or_path}: no such file and no shipped scenario of that name "
                             f"(shipped: {shipped})")
     try:
@@ -465,11 +451,13 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: file not found") from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    return parse_scenario(raw, source=str(path))
+    return parse_scenario(raw, source=str(path), base_dir=str(path.resolve().parent))
 
 
-def parse_scenario(text: str | bytes, source: str = "<string>") -> Scenario:
-    """Parse and validate TOML text (``bytes`` must be UTF-8); errors name ``source``."""
+def parse_scenario(text: str | bytes, source: str = "<string>",
+                   base_dir: str | None = None) -> Scenario:
+    """Parse and validate TOML text (``bytes`` must be UTF-8); errors name ``source``; a
+    relative file in the scenario (a recorded path) is found in ``base_dir``."""
     if isinstance(text, (bytes, bytearray)):
         text = _decode(bytes(text), source)
     try:
@@ -479,7 +467,7 @@ def parse_scenario(text: str | bytes, source: str = "<string>") -> Scenario:
     except RecursionError:
         raise ScenarioError(f"{source}: malformed TOML: nested too deeply") from None
     try:
-        return _validated(data, source)
+        return _validated(data, source, base_dir)
     except ScenarioError as exc:
         if str(exc).startswith(source):
             raise

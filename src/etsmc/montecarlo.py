@@ -105,7 +105,7 @@ def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, l
     for v in scenario.montecarlo.vary:
         keys = v.key.split(".")
         if v.dist == "disc_pose":
-            x0, y0 = base["reference"]["initial_pose"][:2]
+            x0, y0 = (float(c) for c in scenario.reference.sample(np.array([0.0]))[0, :2])
             r = v.radius * math.sqrt(rng.random())
             phi = 2.0 * math.pi * rng.random()
             pose = [x0 + r * math.cos(phi), y0 + r * math.sin(phi), rng.uniform(v.low, v.high)]

@@ -8,17 +8,13 @@ from etsmc.config import Scenario
 from etsmc.engine import Loop, run, run_stepped
 from etsmc.integrators import INTEGRATORS
 from etsmc.plant import posture_error
-from etsmc.reference import Reference
 from etsmc.result import STATUS_DEGRADED, STATUS_OK, Result
-from etsmc.signals import Signal
 
 
-def reference_of(scenario: Scenario) -> Reference:
-    """The scenario's reference generator."""
-    spec = scenario.reference
-    return Reference(np.array(spec.initial_pose, dtype=float),
-                     Signal.from_channels([spec.v.channel()]),
-                     Signal.from_channels([spec.omega.channel()]))
+def reference_of(scenario: Scenario):
+    """The scenario's reference (any kind of :mod:`etsmc.references`: ``sample(t)`` gives the
+    ``(len(t), 7)`` array of :data:`etsmc.reference.REF_COLUMNS`)."""
+    return scenario.reference
 
 
 def n_steps(scenario: Scenario) -> int:
