@@ -1,0 +1,215 @@
+"""Generated pages of the documentation site, built by MkDocs through this hook (``hooks:`` in
+``mkdocs.yml``) so that they never go stale:
+
+- ``scenarios.md``: every key of a scenario file, from ``etsmc.config.Scenario``'s JSON Schema;
+- ``equations.md``: each article equation number -> the code that implements it, from the
+  docstrings (a docstring that cites ``(3.29)`` or ``Eqs. (3.1)-(3.4)`` implements them).
+
+``python docs/gen_pages.py DIR`` writes both pages into DIR (to read them without MkDocs).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import pkgutil
+import re
+import sys
+from collections.abc import Iterator
+
+EQUATION = re.compile(r"\((\d)\.(\d{1,2})\)(?:\s*[-\u2013]\s*\((\d)\.(\d{1,2})\))?")
+"""``(3.29)`` or a range ``(3.1)-(3.4)``."""
+
+
+def _key(number: str) -> tuple[int, int]:
+    chapter, eq = number.split(".")
+    return int(chapter), int(eq)
+
+
+def equations_in(text: str) -> list[str]:
+    """Equation numbers cited in ``text``, ranges expanded: ``"(3.1)-(3.3)"`` -> 3.1, 3.2, 3.3."""
+    out = []
+    for m in EQUATION.finditer(text or ""):
+        c1, e1, c2, e2 = m.groups()
+        if c2 is not None and c2 == c1 and int(e2) >= int(e1) and int(e2) - int(e1) <= 10:
+            out += [f"{c1}.{e}" for e in range(int(e1), int(e2) + 1)]
+        else:
+            out.append(f"{c1}.{e1}")
+            if c2 is not None:
+                out.append(f"{c2}.{e2}")
+    return list(dict.fromkeys(out))
+
+
+def documented_objects() -> Iterator[tuple[str, object]]:
+    """``(qualified name, object)`` of every module, class, function and method of etsmc
+    (modules that cannot be imported, such as an optional plant without its package, are
+    skipped)."""
+    import etsmc
+
+    names = ["etsmc"] + [m.name for m in pkgutil.walk_packages(etsmc.__path__, "etsmc.")]
+    for name in sorted(names):
+        try:
+            module = importlib.import_module(name)
+        except Exception:  # an optional dependency missing: that module is not indexed
+            continue
+        yield name, module
+        for attr, obj in sorted(vars(module).items()):
+            if attr.startswith("_") or getattr(obj, "__module__", None) != name:
+                continue
+            if inspect.isclass(obj):
+                yield f"{name}.{attr}", obj
+                for meth, fn in sorted(vars(obj).items()):
+                    if not meth.startswith("_") and inspect.isfunction(fn):
+                        yield f"{name}.{attr}.{meth}", fn
+            elif callable(obj) and (inspect.isfunction(obj) or hasattr(obj, "py_func")):
+                yield f"{name}.{attr}", obj
+
+
+def _doc(obj) -> str:
+    doc = inspect.getdoc(getattr(obj, "py_func", obj)) or ""
+    if inspect.ismodule(obj):
+        return doc
+    return doc.split("\n\n")[0]  # the summary: what the object implements
+
+
+def equation_index() -> dict[str, list[str]]:
+    """``{equation number: [qualified names]}``, sorted by number."""
+    index: dict[str, list[str]] = {}
+    for qualname, obj in documented_objects():
+        for number in equations_in(_doc(obj)):
+            index.setdefault(number, []).append(qualname)
+    return dict(sorted(index.items(), key=lambda kv: _key(kv[0])))
+
+
+def equation_page() -> str:
+    lines = ["# Equation index", "",
+             "Each equation number of the article, and the code whose docstring says it "
+             "implements it (for a module, its docstring; for a function or class, the first "
+             "paragraph of its docstring). Generated from the docstrings when the site is "
+             "built; `tests/test_docs.py` checks that every entry resolves and cites its number.",
+             "", "| Equation | Implemented by |", "|---|---|"]
+    for number, names in equation_index().items():
+        refs = ", ".join(f"[`{n.removeprefix('etsmc.')}`][{n}]" for n in names)
+        lines.append(f"| ({number}) | {refs} |")
+    return "\n".join(lines) + "\n"
+
+
+def _type(prop: dict, defs: dict) -> str:
+    if "$ref" in prop:
+        return prop["$ref"].rsplit("/", 1)[-1]
+    if "const" in prop:
+        return f'`"{prop["const"]}"`'
+    if "enum" in prop:
+        return " or ".join(f"`{json.dumps(v)}`" for v in prop["enum"])
+    for union in ("anyOf", "oneOf"):
+        if union in prop:
+            return " or ".join(_type(p, defs) for p in prop[union])
+    kind = prop.get("type", "")
+    if kind == "array":
+        if "prefixItems" in prop:
+            return "[" + ", ".join(_type(p, defs) for p in prop["prefixItems"]) + "]"
+        return f"list of {_type(prop.get('items', {}), defs)}"
+    return kind or "any"
+
+
+def _range(prop: dict) -> str:
+    parts = []
+    for key, sign in (("minimum", ">="), ("exclusiveMinimum", ">"), ("maximum", "<="),
+                      ("exclusiveMaximum", "<"), ("minItems", "items >="),
+                      ("maxItems", "items <=")):
+        if key in prop:
+            parts.append(f"{sign} {prop[key]:g}" if isinstance(prop[key], float)
+                         else f"{sign} {prop[key]}")
+    return ", ".join(parts)
+
+
+def _cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _table(model: dict, defs: dict) -> list[str]:
+    lines = ["| key | type | default | allowed |", "|---|---|---|---|"]
+    required = set(model.get("required", []))
+    for key, prop in model.get("properties", {}).items():
+        default = "(required)" if key in required else (
+            f"`{_cell(json.dumps(prop['default']))}`" if "default" in prop else "")
+        if len(default) > 60:
+            default = "(see the type)"
+        lines.append(f"| `{key}` | {_cell(_type(prop, defs))} | {default} | "
+                     f"{_cell(_range(prop))} |")
+    return lines
+
+
+def scenario_page() -> str:
+    from etsmc.config import Scenario
+
+    schema = Scenario.model_json_schema()
+    defs = schema.get("$defs", {})
+    lines = ["# Scenario reference", "",
+             "Every key of a scenario file (TOML), generated from the JSON Schema of "
+             "`etsmc.config.Scenario` when the site is built (`etsmc schema` prints the same "
+             "schema for editors). Unknown keys are refused; a value outside its range is a "
+             "one-line error naming the file, the key and the range. Sections with a `kind` "
+             "take the keys of the kind chosen.", "", "## Top level", ""]
+    lines += _table({"properties": {k: v for k, v in schema["properties"].items()
+                                    if "$ref" not in v and "oneOf" not in v}}, defs)
+    for section, prop in schema["properties"].items():
+        refs = ([prop["$ref"]] if "$ref" in prop else
+                [p["$ref"] for p in prop.get("oneOf", prop.get("anyOf", [])) if "$ref" in p])
+        if not refs:
+            continue
+        lines += ["", f"## `[{section}]`", ""]
+        for ref in refs:
+            name = ref.rsplit("/", 1)[-1]
+            model = defs.get(name, {})
+            kind = model.get("properties", {}).get("kind", {}).get("const")
+            if len(refs) > 1:
+                lines += [f"### `kind = \"{kind}\"` ({name})" if kind else f"### {name}", ""]
+            if model.get("description"):
+                lines += [_cell(model["description"]), ""]
+            lines += _table(model, defs)
+            nested = [_type(p, defs) for p in model.get("properties", {}).values()
+                      if "$ref" in p or ("items" in p and "$ref" in p.get("items", {}))]
+            for sub in dict.fromkeys(n.removeprefix("list of ") for n in nested):
+                if sub in defs and sub != name:
+                    lines += ["", f"`{sub}`:", "", *_table(defs[sub], defs)]
+    return "\n".join(lines) + "\n"
+
+
+def api_page() -> str:
+    """The API reference: every module of etsmc, rendered by mkdocstrings from its docstrings
+    (so that the equation index's links resolve)."""
+    import etsmc
+
+    modules = pkgutil.walk_packages(etsmc.__path__, "etsmc.")
+    names = ["etsmc", *sorted(m.name for m in modules
+                              if not m.name.rsplit(".", 1)[-1].startswith("_"))]
+    lines = ["# API reference", "",
+             "Every module of etsmc, from its docstrings (generated when the site is built). "
+             "The [equation index](equations.md) links each article equation here.", ""]
+    for name in names:
+        lines += [f"::: {name}", "    options:", "      show_root_heading: true",
+                  "      show_root_full_path: true", "      heading_level: 2", ""]
+    return "\n".join(lines) + "\n"
+
+
+PAGES = {"scenarios.md": scenario_page, "equations.md": equation_page, "api.md": api_page}
+
+
+def on_files(files, config):
+    """MkDocs hook: add the generated pages to the site."""
+    from mkdocs.structure.files import File
+
+    for name, render in PAGES.items():
+        files.append(File.generated(config, name, content=render()))
+    return files
+
+
+if __name__ == "__main__":
+    from pathlib import Path
+
+    out = Path(sys.argv[1] if len(sys.argv) > 1 else ".")
+    for name, render in PAGES.items():
+        (out / name).write_text(render())
+        print(out / name)

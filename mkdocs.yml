@@ -1,0 +1,57 @@
+site_name: etsmc
+site_description: Event-triggered sliding-mode trajectory tracking for differential-drive robots
+docs_dir: docs
+strict: true
+exclude_docs: |
+  gen_pages.py
+hooks:
+  - docs/gen_pages.py
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
+plugins:
+  - search
+  - autorefs
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_signature_annotations: true
+            separate_signature: true
+            members_order: source
+            heading_level: 3
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Outputs (figures, index, tables, animation): outputs.md
+  - Scenario reference: scenarios.md
+  - Tutorials:
+      - Track your own path: tutorials/own-path.md
+      - Check your gains: tutorials/check-gains.md
+      - Tune: tutorials/tune.md
+      - Run the online controller: tutorials/online.md
+  - Reproduction report: reproduction.md
+  - Robustness: robustness.md
+  - Checks (theory calculator): checks.md
+  - Studies:
+      - Experiment 1 sensitivity: studies/exp1_sensitivity.md
+  - References: references.md
+  - MuJoCo plant: mujoco.md
+  - Equation index: equations.md
+  - API reference: api.md
+  - Changelog: changelog.md
