@@ -552,7 +552,16 @@ def axis_name(key: str) -> str:
     parts = [p for p in key.split(".") if p not in ("robot", "disturbance", "controller",
                                                     "observer", "trigger", "simulation")]
     words = " ".join(p.rstrip("s") if p == "sinusoids" else p for p in parts).replace("_", " ")
-    return words or key
+    return (words or key) + _unit(key)
+
+
+def _unit(key: str) -> str:
+    """The unit of an input column where the key tells it (pose, disturbance amplitudes)."""
+    if ".initial_pose." in f"{key}.":
+        return " (rad)" if key.endswith(".theta") else " (m)" if key[-2:] in (".x", ".y") else ""
+    if key.startswith("disturbance.") and key.rsplit(".", 1)[-1] in ("amplitude", "constant"):
+        return " (m/s)" if ".d1." in key else " (rad/s)" if ".d2." in key else ""
+    return ""
 
 
 def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario) -> None:
