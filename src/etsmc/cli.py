@@ -139,6 +139,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     'etsmc check')."""
     from etsmc.checks import CheckWarning
     from etsmc.metrics import event_metrics, tracking_metrics
+    from etsmc.plants.mujoco import PlantError
     from etsmc.result import write_json_atomic
     from etsmc.simulate import attach_diagnostics, simulate
 
@@ -149,7 +150,10 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CheckWarning)  # printed by _guard already
-        res = simulate(sc, checks=False)
+        try:
+            res = simulate(sc, checks=False)
+        except PlantError as exc:
+            fail(f"{scenario}: plant: {exc}")
     attach_diagnostics(sc, res, report)
     elapsed = time.perf_counter() - t0
     metrics = tracking_metrics(res, sc.metrics)

@@ -129,6 +129,9 @@ class SimulationSpec(_Model):
 class RobotSpec(_Model):
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """``q(0) = [x, y, theta]`` (m, m, rad)."""
+    initial_velocity: tuple[float, float] = (0.0, 0.0)
+    """Body velocity ``(v, omega)`` at ``t = 0`` (m/s, rad/s) of a plant with dynamics
+    (``dynamic``, ``mujoco``); the kinematic plant has no velocity of its own."""
 
 
 class DisturbanceSpec(_Model):

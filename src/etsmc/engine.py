@@ -335,11 +335,12 @@ def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Res
     return _result(loop, code, last, logs, flags, config)
 
 
-def run_stepped(loop: Loop, plant, config: dict | None = None) -> Result:
+def run_stepped(loop: Loop, plant, config: dict | None = None, velocity=None) -> Result:
     """The Python-stepped driver, for a plant that cannot be compiled (MuJoCo's): the same
     :func:`control_step` (compiled) at each instant, then ``plant.step(V_applied, d, dt)`` and the
-    observer's ``commit``. ``plant`` has ``reset(q0)``, ``pose()`` and ``step(V, d, dt)``; the
-    disturbance is held over each control period."""
+    observer's ``commit``. ``plant`` has ``reset(q0, velocity)``, ``pose()`` and
+    ``step(V, d, dt)``; the disturbance is held over each control period; ``velocity`` is the
+    robot's body velocity at ``t = 0`` (at rest when ``None``)."""
     n, logs, flags, lost, work, st = _prepare(loop)
     kc = loop.kernel_codes()
     dist = disturbance_table(loop)
@@ -349,7 +350,8 @@ def run_stepped(loop: Loop, plant, config: dict | None = None) -> Result:
     params = _params(loop)
     log_t = tuple(logs[name] for name, _ in LOGS)
     flag_t = (flags["event"], flags["lost"])
-    plant.reset(np.asarray(loop.q0, dtype=float))
+    plant.reset(np.asarray(loop.q0, dtype=float),
+                velocity=None if velocity is None or not any(velocity) else tuple(velocity))
     code, last = CODE_OK, n
     for k in range(n):
         r_k = tuple(float(v) for v in loop.ref[k])

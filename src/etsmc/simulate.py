@@ -44,7 +44,7 @@ def build_loop(scenario: Scenario, reference: np.ndarray | None = None) -> Loop:
     if plant.kind != "mujoco":  # MuJoCo's plant is built by its driver (simulate_stepped)
         free = act.free_wheels() if hasattr(act, "free_wheels") else None
         plant_p = plant.pack(free) if free is not None and plant.kind == "dynamic" else plant.pack()
-        plant_x0 = f64(plant.initial_state(q0))
+        plant_x0 = f64(plant.initial_state(q0, scenario.robot.initial_velocity))
     return Loop(dt=sim.dt, n_steps=n, q0=q0, ref=ref, disturbance=scenario.disturbance.signal(),
                 tableau=INTEGRATORS[sim.integrator],
                 controller=ctrl, controller_p=f64(ctrl.pack(surf)),
@@ -93,7 +93,7 @@ def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) 
         from etsmc.plants.mujoco import MujocoPlant
 
         result = run_stepped(loop, MujocoPlant.from_spec(scenario.plant, scenario.simulation.dt),
-                             config=config)
+                             config=config, velocity=scenario.robot.initial_velocity)
     else:
         result = run(loop, config=config, engine=engine)
     if report is not None:

@@ -4,11 +4,12 @@ are the future work its Section 5 names).
 At each step the held command ``V = (v, omega)`` becomes the applied one in this order:
 
 1. body limits ``|v| <= v_max``, ``|omega| <= omega_max`` (each clipped);
-2. wheel limits: the wheel speeds ``w_R = (v + omega L / 2) / r``, ``w_L = (v - omega L / 2) / r``
-   (wheel radius ``r``, track width ``L``) are scaled together so that both stay within
-   ``wheel_speed_max`` (the turning radius is kept);
-3. acceleration limits ``|v'| <= accel_max``, ``|omega'| <= alpha_max`` against the previous
+2. acceleration limits ``|v'| <= accel_max``, ``|omega'| <= alpha_max`` against the previous
    applied command (before faults: the motor set-points are rate-limited);
+3. wheel limits: the wheel speeds ``w_R = (v + omega L / 2) / r``, ``w_L = (v - omega L / 2) / r``
+   (wheel radius ``r``, track width ``L``) are scaled together so that both stay within
+   ``wheel_speed_max`` (the turning radius is kept). Limits 1 and 3 always hold; a step that
+   the wheel limit scales down may change faster than 2 allows (the hard limit wins);
 4. faults, each from its start time on: ``effectiveness`` (the wheel delivers ``value`` times its
    speed, ``0 <= value``), ``bias`` (adds ``value`` rad/s to the wheel speed), ``stuck`` (the
    wheel does not turn). A ``free`` (free-spinning) wheel transmits no torque: that needs a plant
@@ -68,14 +69,14 @@ def limited_apply(p: np.ndarray, w: np.ndarray, t: float, V, dt: float):
     r, L = p[P_R], p[P_L]
     v = _clip(V[0], p[P_VMAX])
     om = _clip(V[1], p[P_WMAX])
+    if w[W_STARTED] > 0.0:
+        v = w[W_V] + _clip(v - w[W_V], p[P_ACC] * dt)
+        om = w[W_OMEGA] + _clip(om - w[W_OMEGA], p[P_ALPHA] * dt)
     wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
     big = max(abs(wr), abs(wl))
     if big > p[P_WHEEL]:
         wr, wl = wr * p[P_WHEEL] / big, wl * p[P_WHEEL] / big
         v, om = r * (wr + wl) / 2.0, r * (wr - wl) / L
-    if w[W_STARTED] > 0.0:
-        v = w[W_V] + _clip(v - w[W_V], p[P_ACC] * dt)
-        om = w[W_OMEGA] + _clip(om - w[W_OMEGA], p[P_ALPHA] * dt)
     w[W_V], w[W_OMEGA], w[W_STARTED] = v, om, 1.0
     wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
     for i in range(int(p[P_NF])):

@@ -101,11 +101,12 @@ class DynamicPlant:
     """Wheel radius ``r``, m."""
     track_width: Positive = 0.3
     """Distance ``L`` between the wheels, m."""
-    motor_gain: Positive = 0.08
+    motor_gain: Positive = 0.4
     """Velocity-loop gain ``K``, N m s/rad (torque per wheel-speed error). The loops' time
-    constants are ``m_e r^2 / (2 K)`` for ``v`` and ``2 I_e r^2 / (K L^2)`` for ``omega`` (0.048 s
-    and 0.036 s with the defaults): an explicit step must stay well below them."""
-    torque_max: Positive = 0.5
+    constants are ``m_e r^2 / (2 K)`` for ``v`` and ``2 I_e r^2 / (K L^2)`` for ``omega`` (0.0096 s
+    and 0.0072 s with the defaults): an explicit step must not be much longer (RK4 is stable up
+    to about 2.8 times the time constant, Euler up to 2 times)."""
+    torque_max: Positive = 2.0
     """Largest motor torque ``tau_max``, N m."""
     damping_v: NonNegative = 0.0
     """Linear damping ``c_v``, N s/m."""
@@ -120,8 +121,9 @@ class DynamicPlant:
         return np.array([m_e, i_e, r, L, self.motor_gain, self.torque_max, self.damping_v,
                          self.damping_omega, *free_wheels], dtype=np.float64)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
-        """The pose ``q0`` at rest."""
-        return np.array([*q0, 0.0, 0.0], dtype=np.float64)
+    def initial_state(self, q0: np.ndarray, velocity=(0.0, 0.0)) -> np.ndarray:
+        """The pose ``q0`` moving with the body velocity ``velocity = (v, omega)`` (at rest by
+        default)."""
+        return np.array([*q0, *velocity], dtype=np.float64)
 
     step = staticmethod(dynamic_step)

@@ -29,7 +29,8 @@ class KinematicPlant:
     def pack(self) -> np.ndarray:
         return np.zeros(0)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+    def initial_state(self, q0: np.ndarray, velocity=(0.0, 0.0)) -> np.ndarray:
+        """The pose ``q0`` (a kinematic robot has no velocity of its own)."""
         return np.array(q0, dtype=np.float64)
 
     step = staticmethod(kinematic_step)

@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, ValidationInfo, model_validator
 from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT, Positive
@@ -87,6 +87,15 @@ class MujocoPlantSpec:
     (shipped file: 1.0)."""
     wheel_speed_limit: Positive | None = None
     """rad/s, the set-points' range ``[-limit, limit]`` (shipped file: 150)."""
+
+    @model_validator(mode="after")
+    def _resolve(self, info: ValidationInfo):
+        """A relative ``model`` is found beside the scenario file (the validation context's
+        ``base_dir``), as a recorded reference path is."""
+        base = (info.context or {}).get("base_dir") if info is not None else None
+        if self.model is not None and base and not Path(self.model).expanduser().is_absolute():
+            object.__setattr__(self, "model", str((Path(base) / self.model).absolute()))
+        return self
     torque_limit: Positive | None = None
     """N m, each wheel motor's torque range ``[-limit, limit]`` (shipped file: 0.5)."""
 
