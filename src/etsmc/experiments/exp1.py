@@ -124,7 +124,7 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
             n = FIGURE_NUMBERS[case][key]
             title = f"Figure {n}. {CAPTIONS[key]} in {case.replace('case', 'Case ')}"
             plots.save(fig_fn(results, title), directory / f"figure{n:02d}_{key}_{case}.png")
-        plots.save(plots.figure_gains(results, "Adaptive gains $r(t)$ of (3.23) in "
+        plots.save(plots.figure_gains(results, "Adaptive gains r(t) of (3.23) in "
                                           f"{case.replace('case', 'Case ')}"),
                    directory / f"gains_{case}.png")
     write_ablation(ablation, directory)
