@@ -16,6 +16,7 @@ __version__ = "0.1.0"
 from etsmc.checks import CheckError, check
 from etsmc.config import Scenario, ScenarioError, load_scenario, parse_scenario, shipped_scenarios
 from etsmc.metrics import MetricsParams, tracking_metrics
+from etsmc.online import Tracker
 from etsmc.result import Result
 from etsmc.simulate import simulate
 
@@ -25,6 +26,7 @@ __all__ = [
     "Result",
     "Scenario",
     "ScenarioError",
+    "Tracker",
     "__version__",
     "check",
     "load_scenario",

@@ -1,0 +1,537 @@
+"""The online controller: one measurement in, one command out, as a robot runs it.
+
+:class:`Tracker` is the engine's third driver (``docs/online.md``): each :meth:`Tracker.step`
+is one instant of the loop of :mod:`etsmc.engine`, i.e. one call of
+:func:`etsmc.engine.control_step` (sensor, error (2.2), observer estimate, trigger, controller
+with zero-order hold and delay line, actuator, status checks) followed by the observer's
+``commit`` (:func:`etsmc.dispatch.observer_commit`) and the swap of its two state buffers, exactly
+what :func:`etsmc.engine.run_stepped` does between two plant steps. No equation and no part of the
+order of operations is written here a second time: the tracker owns time, the robot owns the
+plant.
+
+The state of a tracker is plain data (:meth:`Tracker.state`, JSON-serialisable) so that a robot
+can restart without losing its observer (:meth:`Tracker.restore`).
+
+For a loop whose sensor side (trigger) and actuator side (controller, hold) run on two
+computers, :class:`SensorSide` and :class:`ActuatorSide` compose the same kernels around a
+:class:`Packet`; the single-computer :class:`Tracker` is the reference they are tested against
+(``tests/test_online.py``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import struct
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from etsmc.dispatch import (
+    actuator_apply,
+    controller_compute,
+    observer_commit,
+    observer_estimate,
+    sensor_measure,
+    trigger_check,
+)
+from etsmc.engine import CODE_BOUND, CODE_NONFINITE, CODE_OK, CODE_SINGULAR, LOGS, MEMORY, control_step
+from etsmc.plant import posture_error
+
+STATE_FORMAT = "etsmc.online.Tracker/1"
+"""The ``format`` key of :meth:`Tracker.state`."""
+GRID_TOL = 1e-9
+"""A time within ``GRID_TOL * dt`` of ``j dt`` reads row ``j`` of a scenario's reference table."""
+_ZERO2 = (0.0, 0.0)
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+class Command(NamedTuple):
+    """What :meth:`Tracker.step` returns for one instant."""
+
+    v: float
+    """Applied linear velocity, m/s (after the hold and the actuator)."""
+    omega: float
+    """Applied angular velocity, rad/s."""
+    sent: bool
+    """Whether the trigger transmitted a new sample at this instant (an event)."""
+    s: tuple[float, float]
+    """The controller's sliding variable (at the sample on an event, at the current measurement
+    between events)."""
+    d_hat: tuple[float, float]
+    """The observer's disturbance estimate."""
+    E: tuple[float, float, float]
+    """The measured posture error (2.2) the loop used."""
+    lost: bool
+    """Whether the sample sent now was lost on the (simulated) channel."""
+    warning: str | None
+    """``None``, or one line: divergence, a singular controller, an irregular period, ..."""
+
+
+@dataclass(frozen=True)
+class Parts:
+    """One configuration, packed once: kernel codes, parameters, components, channel."""
+
+    dt: float
+    kc: np.ndarray
+    params: tuple
+    surface: Any
+    controller: Any
+    observer: Any
+    trigger: Any
+    sensor: Any
+    actuator: Any
+    delay: int = 0
+    max_error: float = math.inf
+    ref: np.ndarray | None = None
+    """Reference table on the grid ``j dt`` (``(n + 1, 7)``), or ``None``."""
+    reference: Any = None
+    """A reference with ``sample(t)`` for times off the grid or past the table, or ``None``."""
+    noise: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
+    lost: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
+    fingerprint: str = ""
+
+    @classmethod
+    def from_scenario(cls, scenario) -> Parts:
+        """Pack ``scenario`` with :func:`etsmc.simulate.build_loop` (its plant is ignored: the
+        robot is the plant)."""
+        from etsmc.simulate import build_loop
+
+        lp = build_loop(scenario)
+        return cls._make(lp.dt, lp.kernel_codes(), scenario.surface, lp.controller, lp.observer,
+                         lp.trigger, lp.sensor, lp.actuator, delay=int(lp.delay),
+                         max_error=float(lp.max_error), ref=lp.ref, reference=scenario.reference,
+                         noise=lp.noise, lost=lp.lost)
+
+    @classmethod
+    def _make(cls, dt, kc, surface, controller, observer, trigger, sensor, actuator, **kw):
+        from etsmc.dispatch import codes
+
+        kc = np.array(codes(controller, observer, trigger, sensor, actuator), dtype=np.int64) \
+            if kc is None else np.asarray(kc, dtype=np.int64)
+        f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
+        params = (f64(sensor.pack(dt)), f64(controller.pack(surface)), f64(observer.pack(surface)),
+                  f64(trigger.pack(dt, surface)), f64(actuator.pack(dt)))
+        h = hashlib.sha256(repr((float(dt), kc.tolist(), kw.get("delay", 0),
+                                 kw.get("max_error", math.inf))).encode())
+        for a in (*params, kw.get("ref"), kw.get("noise"), kw.get("lost")):
+            if a is not None:
+                h.update(np.ascontiguousarray(a).tobytes())
+        kw = {k: v for k, v in kw.items() if v is not None}
+        return cls(dt=float(dt), kc=kc, params=params, surface=surface, controller=controller,
+                   observer=observer, trigger=trigger, sensor=sensor, actuator=actuator,
+                   fingerprint=h.hexdigest()[:16], **kw)
+
+    def initial_states(self, q: tuple, r: tuple) -> tuple:
+        """``(sensor w, controller x, observer z, trigger w, actuator w)`` at the first
+        measurement ``q`` with reference row ``r`` (a robot starts where it is)."""
+        f64 = lambda a: np.array(a, dtype=np.float64)
+        E0 = np.array(posture_error(q, r))
+        r0 = np.array(r)
+        return (f64(self.sensor.initial_state(np.array(q))),
+                f64(self.controller.initial_state(self.surface, E0, r0)),
+                f64(self.observer.initial_state(self.surface, E0, r0)),
+                f64(self.trigger.initial_state()), f64(self.actuator.initial_state()))
+
+    def ref_row(self, t: float, ref) -> tuple:
+        """The reference row at ``t``: ``ref`` when given (7 values,
+        :data:`etsmc.reference.REF_COLUMNS`), else the scenario's table on its grid, else its
+        reference sampled at ``t``."""
+        if ref is not None:
+            return _vector(ref, 7, "ref")
+        if self.ref is not None:
+            j = int(round(t / self.dt))
+            if 0 <= j < len(self.ref) and abs(t - j * self.dt) <= GRID_TOL * self.dt:
+                return tuple(self.ref[j].tolist())
+        if self.reference is None:
+            raise ValueError("ref: this tracker has no reference of its own; pass ref (the 7 "
+                             "values x_r, y_r, theta_r, v_r, omega_r, v_r_dot, omega_r_dot)")
+        end = float(self.reference.end_time)
+        if t > end * (1.0 + 1e-12):
+            raise ValueError(f"t: {t:.6g} s is past the end of the reference ({end:.6g} s); "
+                             "pass ref")
+        return tuple(self.reference.sample(np.array([t]))[0].tolist())
+
+
+def _vector(x, n: int, name: str) -> tuple:
+    """``x`` as a tuple of ``n`` finite floats, or a one-line ``ValueError`` naming ``name``."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected {n} numbers, got {x!r}") from None
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got shape {a.shape}")
+    out = tuple(a.tolist())
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f"{name}: non-finite value in {list(out)}")
+    return out
+
+
+def _time(t) -> float:
+    try:
+        t = float(t)
+    except (TypeError, ValueError):
+        raise ValueError(f"t: expected a time in seconds, got {t!r}") from None
+    if not math.isfinite(t):
+        raise ValueError(f"t: non-finite time {t!r}")
+    return t
+
+
+def _enc(a) -> list:
+    """Floats for JSON: non-finite values as the strings ``"nan"``, ``"inf"``, ``"-inf"``."""
+    return [v if math.isfinite(v) else repr(v) for v in np.asarray(a, dtype=float).ravel().tolist()]
+
+
+def _dec(v, n: int, name: str) -> np.ndarray:
+    try:
+        a = np.array([float(x) for x in v], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"state: {name} is not a list of numbers") from None
+    if a.shape != (n,):
+        raise ValueError(f"state: {name} has {a.size} values, this tracker's has {n}")
+    return a
+
+
+_WARN = {
+    CODE_NONFINITE: "non-finite value in the loop (pose, error, estimate or command)",
+    CODE_BOUND: "|E_x| or |E_y| exceeds max_error = {max_error:g} m",
+    CODE_SINGULAR: "controller returned a non-finite command from finite inputs (input matrix "
+                   "singular): do not apply it",
+}
+
+
+class Tracker:
+    """A stateful online tracker: :meth:`step` once per measurement.
+
+    Build it with :meth:`from_scenario` or :meth:`from_components`. The component states are
+    initialised at the first :meth:`step` from the pose and the reference row given there (a
+    robot starts where it is; the scenario's ``robot.initial_pose`` is not used).
+
+    ``dt`` is the control period: the observer integrates over it (forward Euler) and the
+    scenario's rates (periodic trigger, sensor period, actuator rate limits, channel delay) are
+    counted in steps of it; a measured interval that differs from it by more than half gives a
+    warning. The tracker runs the scenario's sensor model on the ``pose`` it receives (a robot
+    whose odometry is its measurement keeps the default ideal sensor), its actuator model (limits,
+    faults) on the held command, and its simulated channel (``channel.loss``, ``delay_steps``;
+    noise and loss are drawn, seeded, for the scenario's horizon and absent past it).
+    """
+
+    def __init__(self, parts: Parts):
+        self.parts = parts
+        self._kc = parts.kc
+        self._oc = int(parts.kc[3])
+        self._po = parts.params[2]
+        self._logs = tuple(np.full((1, m), np.nan) for _, m in LOGS)
+        self._flags = (np.zeros(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_))
+        self._rows = {name: arr[0] for (name, _), arr in zip(LOGS, self._logs, strict=True)}
+        self._several = parts.noise.shape[0] > 1
+        self.reset()
+
+    # -- construction ------------------------------------------------------------------------
+
+    @classmethod
+    def from_scenario(cls, scenario) -> Tracker:
+        """The tracker of ``scenario`` (a :class:`etsmc.Scenario` or the name or path of one):
+        its components, control period ``simulation.dt``, reference, channel and
+        ``simulation.max_error`` (reported as a warning, the tracker does not stop)."""
+        if not hasattr(scenario, "simulation"):
+            from etsmc.config import load_scenario
+
+            scenario = load_scenario(scenario)
+        return cls(Parts.from_scenario(scenario))
+
+    @classmethod
+    def from_components(cls, dt: float, controller=None, observer=None, trigger=None, surface=None,
+                        sensor=None, actuator=None, reference=None,
+                        max_error: float = math.inf) -> Tracker:
+        """A tracker from component records (the article's defaults for any left out: the
+        proposed controller, the adaptive observer, every-step triggering, the surface of
+        Table 1, the ideal sensor and actuator). Without ``reference`` (a record with
+        ``sample(t)``, any kind of :mod:`etsmc.references`), :meth:`step` needs ``ref``."""
+        from etsmc.actuators import IdealActuator
+        from etsmc.controllers import ProposedController
+        from etsmc.observers import AdaptiveObserver
+        from etsmc.sensors import IdealSensor
+        from etsmc.surface import SurfaceParams
+        from etsmc.triggers import EveryStep
+
+        dt = _time(dt)
+        if dt <= 0.0:
+            raise ValueError(f"dt: expected a positive control period, got {dt!r}")
+        return cls(Parts._make(dt, None, surface or SurfaceParams(), controller or
+                               ProposedController(), observer or AdaptiveObserver(),
+                               trigger or EveryStep(), sensor or IdealSensor(),
+                               actuator or IdealActuator(), reference=reference,
+                               max_error=float(max_error)))
+
+    # -- the loop ----------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget everything: the next :meth:`step` is the first instant."""
+        self._k = 0
+        self._t_prev = -math.inf
+        self._mem = (0.0,) * MEMORY
+        self._states = None  # (ws, x, z, w, wa), made at the first step
+        self._z_next = None
+        d = self.parts.delay
+        self._pend = np.zeros((d + 1, 2))
+        self._pend_flag = np.zeros(d + 1, dtype=np.bool_)
+        self._past_horizon_told = False
+
+    def step(self, t: float, pose, ref=None) -> Command:
+        """One instant: the command to apply from time ``t`` (s) until the next step.
+
+        Parameters
+        ----------
+        t
+            The measurement's time, s; increasing from one call to the next.
+        pose
+            The robot's pose ``(x, y, theta)`` (m, m, rad), shape ``(3,)``.
+        ref
+            The reference row at ``t`` (7 values, :data:`etsmc.reference.REF_COLUMNS`); by
+            default the tracker's own reference.
+
+        Raises
+        ------
+        ValueError
+            One line naming ``t``, ``pose`` or ``ref``; the tracker's state is then unchanged.
+        """
+        p = self.parts
+        t = _time(t)
+        if t <= self._t_prev:
+            raise ValueError(f"t: {t!r} s does not follow the previous step's {self._t_prev!r} s")
+        q = _vector(pose, 3, "pose")
+        r_k = p.ref_row(t, ref)
+        k = self._k
+        warning = None
+        if self._states is None:
+            self._states = p.initial_states(q, r_k)
+            self._z_next = np.empty_like(self._states[2])
+        elif abs((t - self._t_prev) - p.dt) > 0.5 * p.dt:
+            warning = (f"period {t - self._t_prev:.6g} s differs from dt = {p.dt:g} s by more "
+                       "than half; the observer integrates over dt")
+        lost_k = bool(k < len(p.lost) and p.lost[k])
+        if self._several:
+            if k < p.noise.shape[0]:
+                noise_k = tuple(p.noise[k].tolist())
+            else:
+                noise_k = _ZERO3
+                if not self._past_horizon_told:
+                    self._past_horizon_told = True
+                    warning = "past the scenario's horizon: no simulated sensor noise"
+        else:
+            noise_k = _ZERO3
+        ws, x, z, w, wa = self._states
+        z_next = self._z_next
+        self._flags[1][0] = False
+        mem, Va, Vo, code = control_step(
+            k, t, p.dt, q, r_k, _ZERO2, noise_k, lost_k, self._mem, self._kc, p.params,
+            (ws, x, z, z_next, w, wa), p.delay, p.max_error, self._pend, self._pend_flag, 0,
+            self._logs, self._flags, True)
+        observer_commit(self._oc, self._po, z_next, Vo, p.dt)
+        self._states = (ws, x, z_next, w, wa)  # the two observer buffers, swapped
+        self._z_next = z
+        self._mem = mem
+        self._k = k + 1
+        self._t_prev = t
+        if code != CODE_OK:
+            warning = _WARN[int(code)].format(max_error=p.max_error)
+        rows = self._rows
+        s = rows["s"].tolist()
+        dh = rows["d_hat"].tolist()
+        E = rows["E_meas"].tolist()
+        return Command(Va[0], Va[1], bool(self._flags[0][0]), (s[0], s[1]), (dh[0], dh[1]),
+                       (E[0], E[1], E[2]), bool(self._flags[1][0]), warning)
+
+    # -- persistence -------------------------------------------------------------------------
+
+    @property
+    def steps(self) -> int:
+        """Number of instants stepped since the last :meth:`reset`."""
+        return self._k
+
+    def state(self) -> dict:
+        """The tracker's state as JSON-serialisable data (``json.dumps`` it as it is)."""
+        out = {"format": STATE_FORMAT, "config": self.parts.fingerprint, "k": self._k,
+               "t_prev": None if self._k == 0 else self._t_prev, "mem": _enc(self._mem),
+               "pend": _enc(self._pend), "pend_flag": [bool(b) for b in self._pend_flag],
+               "past_horizon_told": self._past_horizon_told}
+        if self._states is not None:
+            for name, a in zip(_STATE_NAMES, self._states, strict=True):
+                out[name] = _enc(a)
+        return out
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state`` (of :meth:`state`, possibly through JSON).
+
+        Raises ``ValueError`` naming ``state`` for a state of another configuration (another
+        scenario, other gains or step) or a malformed one; the tracker is then unchanged.
+        """
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            raise ValueError(f"state: not a tracker state (expected format {STATE_FORMAT!r})")
+        if state.get("config") != self.parts.fingerprint:
+            raise ValueError(f"state: saved by a tracker of another configuration "
+                             f"({state.get('config')!r}, this one is {self.parts.fingerprint!r})")
+        try:
+            k = int(state["k"])
+            mem = tuple(_dec(state["mem"], MEMORY, "mem").tolist())
+            d = self.parts.delay
+            pend = _dec(state["pend"], 2 * (d + 1), "pend").reshape(d + 1, 2)
+            flags = np.array([bool(b) for b in state["pend_flag"]], dtype=np.bool_)
+            t_prev = -math.inf if state["t_prev"] is None else float(state["t_prev"])
+            told = bool(state.get("past_horizon_told", False))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"state: missing or malformed entry {exc}") from None
+        if flags.shape != (d + 1,):
+            raise ValueError(f"state: pend_flag has {flags.size} values, this tracker's has {d + 1}")
+        states = None
+        if k > 0:
+            if self._states is not None:
+                sizes = [a.size for a in self._states]
+            else:  # sizes do not depend on the first measurement
+                sizes = [a.size for a in self.parts.initial_states(_ZERO3, (0.0,) * 7)]
+            missing = [n for n in _STATE_NAMES if n not in state]
+            if missing:
+                raise ValueError(f"state: missing entry {missing[0]!r}")
+            states = tuple(_dec(state[n], m, n) for n, m in zip(_STATE_NAMES, sizes, strict=True))
+        self._k, self._t_prev, self._mem = k, t_prev, mem
+        self._pend, self._pend_flag, self._past_horizon_told = pend, flags, told
+        self._states = states
+        self._z_next = None if states is None else np.empty_like(states[2])
+
+
+_STATE_NAMES = ("sensor", "controller", "observer", "trigger", "actuator")
+
+
+# -- the two-computer split -------------------------------------------------------------------
+
+PACKET_STRUCT = struct.Struct("<q13d")
+"""Wire format of a :class:`Packet`: little-endian ``int64`` step then 13 ``float64`` (112
+bytes)."""
+
+
+class Packet(NamedTuple):
+    """What the sensor side sends on an event: the values of (3.42) at the sampling instant."""
+
+    k: int
+    """Step index on the sensor side."""
+    t: float
+    """Sampling time, s."""
+    E: tuple[float, float, float]
+    """Measured posture error (2.2)."""
+    d_hat: tuple[float, float]
+    """Disturbance estimate."""
+    ref: tuple[float, ...]
+    """Reference row (7 values, :data:`etsmc.reference.REF_COLUMNS`)."""
+
+    def to_bytes(self) -> bytes:
+        return PACKET_STRUCT.pack(self.k, self.t, *self.E, *self.d_hat, *self.ref)
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> Packet:
+        if len(data) != PACKET_STRUCT.size:
+            raise ValueError(f"data: a packet is {PACKET_STRUCT.size} bytes, got {len(data)}")
+        u = PACKET_STRUCT.unpack(data)
+        return cls(u[0], u[1], u[2:5], u[5:7], u[7:14])
+
+
+def _split_parts(scenario) -> Parts:
+    parts = scenario if isinstance(scenario, Parts) else Parts.from_scenario(scenario)
+    if parts.delay or parts.lost.any():
+        raise ValueError("scenario: channel.loss and channel.delay_steps simulate the link; the "
+                         "split runs over a real one (set both to 0)")
+    return parts
+
+
+class SensorSide:
+    """The sensor side of the split: sensor, error (2.2), observer, trigger.
+
+    Per instant: :meth:`measure` (a :class:`Packet` on an event, else ``None``), then
+    :meth:`commit` with the command the actuator side applied (the observer's input term).
+    """
+
+    def __init__(self, scenario):
+        self.parts = _split_parts(scenario)
+        p = self.parts
+        self._k, self._t_prev = 0, -math.inf
+        self._z = self._z_next = None
+        self._E_sent, self._d_sent = _ZERO3, _ZERO2
+        self._sc, self._oe, self._tc, self._oc = (int(p.kc[5]), int(p.kc[2]), int(p.kc[4]),
+                                                  int(p.kc[3]))
+
+    def measure(self, t: float, pose, ref=None) -> Packet | None:
+        """Measure at ``t``; the packet to send, or ``None`` between events."""
+        p = self.parts
+        t = _time(t)
+        if t <= self._t_prev:
+            raise ValueError(f"t: {t!r} s does not follow the previous step's {self._t_prev!r} s")
+        q = _vector(pose, 3, "pose")
+        r_k = p.ref_row(t, ref)
+        if self._z is None:
+            ws, _, self._z, self._w, _ = p.initial_states(q, r_k)
+            self._ws, self._z_next = ws, np.empty_like(self._z)
+        k = self._k
+        several = p.noise.shape[0] > 1
+        noise = tuple(p.noise[k].tolist()) if several and k < p.noise.shape[0] else _ZERO3
+        qm = sensor_measure(self._sc, p.params[0], self._ws, k, q, noise) if self._sc else q
+        E = posture_error(qm, r_k)
+        d_hat, _ = observer_estimate(self._oe, p.params[2], self._z, t, E, r_k, p.dt,
+                                     self._z_next)
+        event = True
+        if k > 0:
+            event, _ = trigger_check(self._tc, p.params[3], self._w, t, E, d_hat, self._E_sent,
+                                     self._d_sent, r_k)
+        self._k, self._t_prev = k + 1, t
+        if not event:
+            return None
+        self._E_sent, self._d_sent = E, d_hat
+        return Packet(k, t, E, d_hat, r_k)
+
+    def commit(self, V_observer) -> None:
+        """Complete the observer's step with the command its input term sees (the actuator
+        side's ``V_observer``) and swap its buffers."""
+        observer_commit(self._oc, self.parts.params[2], self._z_next,
+                        (float(V_observer[0]), float(V_observer[1])), self.parts.dt)
+        self._z, self._z_next = self._z_next, self._z
+
+
+class ActuatorSide:
+    """The actuator side of the split: controller, zero-order hold, actuator.
+
+    Per instant: :meth:`receive` for each packet that arrives, then :meth:`actuate`.
+    """
+
+    def __init__(self, scenario):
+        self.parts = _split_parts(scenario)
+        p = self.parts
+        self._x = self._wa = None
+        self.V, self.s = _ZERO2, (math.nan, math.nan)
+        self._t_last = 0.0
+        self._cc, self._ac = int(p.kc[0]), int(p.kc[6])
+
+    def receive(self, packet: Packet) -> tuple[float, float]:
+        """Compute a new command from ``packet`` (a :class:`Packet` or its bytes) and hold it."""
+        if isinstance(packet, bytes | bytearray):
+            packet = Packet.from_bytes(bytes(packet))
+        p = self.parts
+        if self._x is None:
+            E, r = np.array(packet.E), np.array(packet.ref)
+            self._x = np.array(p.controller.initial_state(p.surface, E, r), dtype=np.float64)
+            self._wa = np.array(p.actuator.initial_state(), dtype=np.float64)
+        V, self.s, self._x = controller_compute(self._cc, p.params[1], self._x, packet.t,
+                                                packet.t - self._t_last, tuple(packet.E),
+                                                tuple(packet.ref), tuple(packet.d_hat))
+        self._t_last = packet.t
+        self.V = V
+        return V
+
+    def actuate(self, t: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """``(V_applied, V_observer)`` at ``t``: the held command through the actuator, and the
+        command the observer's input term takes (send it back to :meth:`SensorSide.commit`)."""
+        p = self.parts
+        if self._wa is None:
+            raise ValueError("t: no packet received yet; the first instant is always an event")
+        Va = actuator_apply(self._ac, p.params[4], self._wa, _time(t), self.V, p.dt) \
+            if self._ac else self.V
+        return Va, (Va if p.params[4][0] > 0.0 else self.V)
