@@ -294,6 +294,8 @@ def test_chattering_is_drawn_under_and_faint():
     fsmc, prop = lines[plots.SCHEMES["fsmc_do1"].name], lines[plots.SCHEMES["proposed"].name]
     assert fsmc.get_zorder() < prop.get_zorder()
     assert fsmc.get_alpha() is not None and fsmc.get_alpha() < 1.0 and prop.get_alpha() is None
+    # the legend shows each scheme in its own style, not as one panel happened to draw it
+    assert all(h.get_alpha() is None for h in fig.axes[0].get_legend().legend_handles)
     plots.plt.close(fig)
 
 

@@ -49,6 +49,7 @@ import matplotlib.ticker
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
 from mpl_toolkits.axes_grid1.inset_locator import inset_axes, mark_inset
 
 from etsmc.functions import pi_, psi, psi_coefficients
@@ -410,7 +411,10 @@ def _stacked(results: dict, key: str, labels: list[str], title: str, transform=N
         if log_panel:
             _log_panel(axes[row, 1], col, order, faint, look, label_y)
     axes[0, 0].set_title(escape(title), pad=22)
-    axes[0, 0].legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5 + 0.2 * (ncols - 1), 1.0),
+    # one legend entry per scheme in its own style (a panel may draw it faint as chattering)
+    handles = [Line2D([], [], **{**STYLE, **kw}) for _, kw in look.values()]
+    axes[0, 0].legend(handles, [name for name, _ in look.values()], fontsize=8,
+                      loc="lower center", bbox_to_anchor=(0.5 + 0.2 * (ncols - 1), 1.0),
                       ncol=min(len(results), 3), frameon=False)
     for ax in axes[-1]:
         ax.set_xlabel("$t$ (s)")
