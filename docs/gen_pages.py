@@ -73,10 +73,16 @@ def _doc(obj) -> str:
     return doc.split("\n\n")[0]  # the summary: what the object implements
 
 
+NOT_IMPLEMENTATIONS = ("etsmc.plots", "etsmc.animate", "etsmc.index", "etsmc.export", "etsmc.cli")
+"""Modules that draw, list or print equations without implementing them: not indexed."""
+
+
 def equation_index() -> dict[str, list[str]]:
     """``{equation number: [qualified names]}``, sorted by number."""
     index: dict[str, list[str]] = {}
     for qualname, obj in documented_objects():
+        if qualname.startswith(NOT_IMPLEMENTATIONS):
+            continue
         for number in equations_in(_doc(obj)):
             index.setdefault(number, []).append(qualname)
     return dict(sorted(index.items(), key=lambda kv: _key(kv[0])))

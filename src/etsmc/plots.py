@@ -324,8 +324,8 @@ def figure_psi(xi: float = 0.5, alpha3: float = 1.0, derivative: bool = False):
         ax.axvline(b, color="0.8", linewidth=0.8, linestyle="--")
     _finish_axes(ax, "$x$ (dimensionless)",
                  r"$\Pi(x) = \mathrm{d}\Psi/\mathrm{d}x$" if derivative else r"$\Psi(x)$")
-    ax.set_title((r"Figure 2. Derivative $\Pi$ of $\Psi$ (2.7)" if derivative
-                  else r"Figure 1. Transition function $\Psi(x)$ (2.6)")
+    ax.set_title((r"Figure 2. Derivative $\Pi$ of $\Psi$ (3.5)" if derivative
+                  else r"Figure 1. Transition function $\Psi(x)$ (2.5)")
                  + "\n" + rf"$\xi = {xi:g}$, $\alpha_3 = {alpha3:g}$; dashed: $\pm\xi$, $\pm 1$",
                  fontsize=10)
     return fig
