@@ -96,21 +96,21 @@ def input_columns(scenario: Scenario) -> list[str]:
     return cols
 
 
-def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, list[float]]:
-    """The scenario dictionary of run ``run`` and its sampled input values (``base``, the
-    scenario's plain data, is not modified)."""
+def _draw(scenario: Scenario, base: dict, run: int, seed: int,
+          start: tuple[float, float] | None = None) -> list[float]:
+    """The sampled input values of run ``run``, in :func:`input_columns` order (a ``disc_pose``
+    gives three); ``start`` is the reference's initial position (computed when ``None``)."""
     rng = np.random.default_rng([seed, run])
-    data = base
     values: list[float] = []
     for v in scenario.montecarlo.vary:
-        keys = v.key.split(".")
         if v.dist == "disc_pose":
-            x0, y0 = (float(c) for c in scenario.reference.sample(np.array([0.0]))[0, :2])
+            if start is None:
+                start = _start(scenario)
+            x0, y0 = start
             r = v.radius * math.sqrt(rng.random())
             phi = 2.0 * math.pi * rng.random()
-            pose = [x0 + r * math.cos(phi), y0 + r * math.sin(phi), rng.uniform(v.low, v.high)]
-            data = _with(data, keys, pose)
-            values += pose
+            values += [x0 + r * math.cos(phi), y0 + r * math.sin(phi),
+                       float(rng.uniform(v.low, v.high))]
             continue
         if v.dist == "uniform":
             draw = rng.uniform(v.low, v.high)
@@ -120,12 +120,38 @@ def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, l
             draw = v.truncated_normal(rng.random())
         else:
             draw = math.exp(rng.uniform(math.log(v.low), math.log(v.high)))
-        nominal = _get(base, keys)
+        nominal = _get(base, v.key.split("."))
         value = draw if v.mode == "set" else (nominal * draw if v.mode == "scale"
                                               else nominal + draw)
-        data = _with(data, keys, float(value))
         values.append(float(value))
-    return data, values
+    return values
+
+
+def _start(scenario: Scenario) -> tuple[float, float]:
+    """The reference's initial position (the centre of a ``disc_pose``)."""
+    x0, y0 = (float(c) for c in scenario.reference.sample(np.array([0.0]))[0, :2])
+    return x0, y0
+
+
+def _apply(scenario: Scenario, base: dict, values: list[float]) -> dict:
+    """``base`` with the sampled ``values`` set at their keys (``base`` is not modified)."""
+    data, i = base, 0
+    for v in scenario.montecarlo.vary:
+        keys = v.key.split(".")
+        if v.dist == "disc_pose":
+            data = _with(data, keys, list(values[i:i + 3]))
+            i += 3
+        else:
+            data = _with(data, keys, values[i])
+            i += 1
+    return data
+
+
+def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, list[float]]:
+    """The scenario dictionary of run ``run`` and its sampled input values (``base``, the
+    scenario's plain data, is not modified)."""
+    values = _draw(scenario, base, run, seed)
+    return _apply(scenario, base, values), values
 
 
 def check_variations(scenario: Scenario, source: str = "scenario") -> None:
@@ -232,34 +258,98 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
         out[r, 8] = iae_k(dt, et)
         out[r, 9] = energy_k(dt, V_log[:last])
         out[r, 10] = np.sum(ev_log[:last])
+        if out.shape[1] > 11:  # EXTRA_OUTCOMES
+            out[r, 11] = np.max(np.abs(V_log[:last, 0]))
+            out[r, 12] = np.max(np.abs(V_log[:last, 1]))
+            out[r, 13] = dt * np.sum((V_log[:last, 0] != Va_log[:last, 0])
+                                     | (V_log[:last, 1] != Va_log[:last, 1]))
     return out
 
 
 # --------------------------------------------------------------------------- one chunk
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=8)
 def _base(scenario_json: str):
+    """The validated scenario, its plain data without ``[montecarlo]``, its packed loop, the
+    run template (:func:`_template`) and the reference's start, once per process and scenario."""
     from etsmc.simulate import build_loop
 
     sc = Scenario.model_validate_json(scenario_json)
-    return sc, _listify(sc.model_dump(mode="json")), build_loop(sc)
+    data = sc.model_dump(mode="json")
+    base = _listify({k: v for k, v in data.items() if k != "montecarlo"})
+    start = _start(sc) if any(v.dist == "disc_pose" for v in sc.montecarlo.vary) else None
+    return sc, base, build_loop(sc), _template(sc, base), start
 
 
-def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list]:
-    """Rows ``[run, *inputs, *outcomes]`` of runs ``start .. stop - 1``."""
+_SLOT = "\x00etsmc-slot-{}\x00"
+
+
+def _template(sc: Scenario, base: dict) -> list[str] | None:
+    """The JSON text of one run as pieces between its sampled values, or ``None`` when two
+    variations touch the same key (then each run's data is built and encoded in full).
+
+    A run's scenario is the nominal one with the sampled values in place and without its
+    ``[montecarlo]`` section (the variations were checked on the whole study before any run,
+    :func:`check_variations`; a run does not use them): its text is the pieces joined around the
+    values' ``repr``, the text ``json.dumps`` would give, without copying and encoding the whole
+    scenario for every run.
+    """
+    keys = [v.key for v in sc.montecarlo.vary]
+    if any(a == b or b.startswith(a + ".") for a in keys for b in keys if a is not b):
+        return None
+    markers, i = [], 0
+    for v in sc.montecarlo.vary:
+        n = 3 if v.dist == "disc_pose" else 1
+        markers += [_SLOT.format(i + j) for j in range(n)]
+        i += n
+    data = _apply(sc, base, markers)
+    text = json.dumps(data, allow_nan=True)
+    pieces = []
+    for marker in markers:
+        token = json.dumps(marker)
+        if text.count(token) != 1:
+            return None
+        head, text = text.split(token)
+        pieces.append(head)
+    return [*pieces, text]
+
+
+def _run_scenario(sc: Scenario, base: dict, template: list[str] | None,
+                  values: list[float]) -> Scenario:
+    """The validated scenario of one run from its sampled ``values``."""
+    if template is None:
+        return Scenario.model_validate(_apply(sc, base, values))
+    parts = [template[0]]
+    for value, piece in zip(values, template[1:], strict=True):
+        parts += [repr(value), piece]
+    return Scenario.model_validate_json("".join(parts))
+
+
+EXTRA_OUTCOMES = ("peak_v", "peak_omega", "time_saturated")
+"""Outcomes beyond :data:`OUTCOMES` that :func:`run_batch` also gives (``etsmc tune`` reads
+them; the Monte Carlo table does not hold them): the largest commanded ``|v|`` (m/s) and
+``|omega|`` (rad/s), and the time during which the actuator applied another command than the
+controller's (s: its limits or faults)."""
+
+
+def run_batch(scenario_json: str, start: int, stop: int, seed: int
+              ) -> tuple[list[list[float]], np.ndarray]:
+    """The sampled inputs of runs ``start .. stop - 1`` and their outcomes, an array of
+    columns :data:`OUTCOMES` + :data:`EXTRA_OUTCOMES`."""
     from etsmc.simulate import build_loop
 
-    sc, base, loop0 = _base(scenario_json)
+    sc, base, loop0, template, centre = _base(scenario_json)
     loops, inputs = [], []
     for run in range(start, stop):
-        data, values = sample(sc, base, run, seed)
-        loops.append(build_loop(Scenario.model_validate(data), reference=loop0.ref))
+        values = _draw(sc, base, run, seed, centre)
+        loops.append(build_loop(_run_scenario(sc, base, template, values),
+                                reference=loop0.ref))
         inputs.append(values)
     stack = lambda name: np.ascontiguousarray(np.stack([getattr(lp, name) for lp in loops]))
     dist = lambda name: np.ascontiguousarray(
         np.stack([getattr(lp.disturbance, name) for lp in loops]))
     n = loop0.n_steps + 1
-    out = np.full((len(loops), len(OUTCOMES)), np.nan)
+    out = np.full((len(loops), len(OUTCOMES) + len(EXTRA_OUTCOMES)), np.nan)
     m = sc.metrics
     kinds = loop0.kernel_codes()
     tab = loop0.tableau
@@ -272,8 +362,14 @@ def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list
                   int(loop0.delay), np.stack([lp.lost for lp in loops]),
                   float(m.steady_start), float(m.settle_fraction), out)
     out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)
+    return inputs, out
+
+
+def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list]:
+    """Rows ``[run, *inputs, *outcomes]`` of runs ``start .. stop - 1``."""
+    inputs, out = run_batch(scenario_json, start, stop, seed)
     return [[run, *vals, *row] for run, vals, row in
-            zip(range(start, stop), inputs, out.tolist(), strict=True)]
+            zip(range(start, stop), inputs, out[:, :len(OUTCOMES)].tolist(), strict=True)]
 
 
 # --------------------------------------------------------------------------- the study
@@ -612,4 +708,5 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     plots.save(fig, out / "scatter.png")
 
 
-__all__ = ["MonteCarloError", "MonteCarloInterrupted", "read_table", "run_chunk", "run_montecarlo"]
+__all__ = ["EXTRA_OUTCOMES", "MonteCarloError", "MonteCarloInterrupted", "read_table", "run_batch",
+           "run_chunk", "run_montecarlo"]
