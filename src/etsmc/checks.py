@@ -312,7 +312,11 @@ def _trigger_rows(sc: Scenario, b: Bounds, gamma, rows: list[Row]) -> None:
                     f"trigger.omega_m >= {_g(b.omega_m)} rad/s", f"omega_m = {trig.omega_m:g}",
                     ok, "the weight of E_y in (3.43) is smaller than Theorem 4 assumes",
                     {"required": b.omega_m, "actual": trig.omega_m}))
-    if ctrl.name == "proposed_et" and gamma is not None:
+    if ctrl.name == "proposed_et" and gamma is not None and b.omega_m <= 0.0:
+        rows.append(Row("theorem4.undefined", "Theorem 4: gain conditions", "(3.45)",
+                        "omega_m > 0", "omega_m = 0: (3.45) divides by omega_m, its bounds are "
+                        "undefined (Assumption 1 fails)", None))
+    elif ctrl.name == "proposed_et" and gamma is not None:
         ends = {}
         for ex_k in (0.0, b.x_m):
             ends[ex_k] = eb = et_gain_bounds(
@@ -457,6 +461,9 @@ class Diagnostic:
     """True when the run's result is not what ``ok`` promises (status becomes ``degraded``)."""
 
 
+CONVERGE_FROM, CONVERGE_FACTOR = 0.05, 0.5
+"""A run that starts at least 5 cm off the reference and keeps half of that error or more over
+the steady window has not converged (even inside Remark 8's set)."""
 R_RUNAWAY = 10.0
 """An adaptive gain above this multiple of its a priori level ``r_bar`` has run away."""
 ESTIMATE_FACTOR, ESTIMATE_MARGIN = 2.0, 0.1
@@ -481,10 +488,16 @@ def diagnose(sc: Scenario, result, report: Report | None = None) -> list[Diagnos
         y_tol = sc.surface.xi
         ex = float(np.nanmax(np.abs(result.E[late, 0])))
         ey = float(np.nanmax(np.abs(result.E[late, 1])))
+        e0 = float(np.hypot(result.E[0, 0], result.E[0, 1]))
+        e_late = float(np.nanmax(np.hypot(result.E[late, 0], result.E[late, 1])))
         if ex > x_tol or ey > y_tol:
             out.append(Diagnostic("tracking", f"tracking error outside Remark 8's set over t >= "
                                   f"{start:g} s: max |E_x| = {ex:.3g} m (set {x_tol:.3g}), max "
                                   f"|E_y| = {ey:.3g} m (set {y_tol:.3g})", True))
+        elif e0 >= CONVERGE_FROM and e_late >= CONVERGE_FACTOR * e0:
+            out.append(Diagnostic("tracking", f"tracking error did not converge: max position "
+                                  f"error {e_late:.3g} m over t >= {start:g} s, "
+                                  f"{e_late / e0:.2g} of the initial {e0:.3g} m", True))
         d_bar = np.asarray(bd["d_bar"])
         dh = np.nanmax(np.abs(result.d_hat[late]), axis=0)
         far = dh > ESTIMATE_FACTOR * d_bar + ESTIMATE_MARGIN

@@ -36,6 +36,7 @@ except ImportError:  # pragma: no cover - older typer on the installed click
     from click import exceptions as _click
 
 _NO_ARGS = getattr(_click, "NoArgsIsHelpError", ())
+_ABORT = tuple(x for x in (getattr(_click, "Abort", None), typer.Abort, KeyboardInterrupt) if x)
 
 
 class _OneLineErrors(TyperGroup):
@@ -55,7 +56,7 @@ class _OneLineErrors(TyperGroup):
         except _click.ClickException as exc:
             typer.echo(f"etsmc: error: {exc.format_message()}", err=True)
             rv = exc.exit_code
-        except (_click.Abort, typer.Abort, KeyboardInterrupt):
+        except _ABORT:
             typer.echo("etsmc: interrupted", err=True)
             rv = EXIT_INTERRUPTED
         if standalone_mode:

@@ -123,4 +123,10 @@ def _settling_bands(case: str) -> str:
     return text
 
 
-STUDIES = {"exp1-sensitivity": exp1_sensitivity}
+def _generalization(out: Path, log: Callable[[str], None] = print) -> Path:
+    from etsmc.experiments.generalization import generalization
+
+    return generalization(out, log)
+
+
+STUDIES = {"exp1-sensitivity": exp1_sensitivity, "generalization": _generalization}
