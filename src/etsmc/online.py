@@ -401,6 +401,49 @@ class Tracker:
         self._z_next = None if states is None else np.empty_like(states[2])
 
 
+    # -- the same state as one vector (for state-space tools such as python-control) ---------
+
+    def _sizes(self) -> list[int]:
+        states = self._states or self.parts.initial_states(_ZERO3, (0.0,) * 7)
+        return [a.size for a in states]
+
+    def state_vector(self) -> np.ndarray:
+        """The state as one ``float64`` vector: ``[k, t_prev, memory (10), pend (2 (d + 1)),
+        pend_flag (d + 1), sensor, controller, observer, trigger, actuator]``, zeros for the
+        component states before the first step. Its length does not change."""
+        parts = [np.array([self._k, self._t_prev]), np.array(self._mem), self._pend.ravel(),
+                 self._pend_flag.astype(np.float64)]
+        if self._states is None:
+            parts.append(np.zeros(sum(self._sizes())))
+        else:
+            parts.extend(self._states)
+        return np.concatenate(parts)
+
+    def restore_vector(self, vec) -> None:
+        """Continue from a :meth:`state_vector` of this tracker."""
+        d = self.parts.delay
+        sizes = self._sizes()
+        v = np.asarray(vec, dtype=np.float64)
+        n = 12 + 3 * (d + 1) + sum(sizes)
+        if v.shape != (n,):
+            raise ValueError(f"vec: expected shape ({n},), got shape {v.shape}")
+        self._k, self._t_prev = int(v[0]), float(v[1])
+        self._mem = tuple(v[2:12].tolist())
+        j = 12 + 2 * (d + 1)
+        self._pend = v[12:j].reshape(d + 1, 2).copy()
+        self._pend_flag = v[j:j + d + 1] != 0.0
+        j += d + 1
+        if self._k == 0:
+            self._states = self._z_next = None
+            return
+        out = []
+        for m in sizes:
+            out.append(v[j:j + m].copy())
+            j += m
+        self._states = tuple(out)
+        self._z_next = np.empty_like(out[2])
+
+
 _STATE_NAMES = ("sensor", "controller", "observer", "trigger", "actuator")
 
 
