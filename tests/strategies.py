@@ -30,7 +30,7 @@ from etsmc.observers import OBSERVERS
 from etsmc.surface import SurfaceParams
 from etsmc.triggers import TRIGGERS
 
-MAX_STEPS = 100_000
+MAX_STEPS = 50_000
 """Upper bound on ``duration / dt`` so that one drawn run stays well under a second."""
 DURATION = (1.0, 600.0)
 DT = (1e-4, 0.1)
@@ -110,7 +110,11 @@ def annotation_strategy(annotation: Any, bounds: _Bounds = _Bounds(),
         return st.none() | inner if len(options) < len(get_args(annotation)) else inner
     if origin is tuple:
         args = get_args(annotation)
-        defaults = list(default) if isinstance(default, (tuple, list)) else [None] * len(args)
+        if len(args) == 2 and args[1] is Ellipsis:  # tuple[X, ...]
+            return st.lists(annotation_strategy(args[0], _Bounds()), max_size=3)
+        defaults = list(default) if isinstance(default, (tuple, list)) else []
+        if len(defaults) != len(args):
+            defaults = [None] * len(args)
         return st.tuples(*(annotation_strategy(a, _Bounds(), d)
                            for a, d in zip(args, defaults, strict=True))).map(list)
     if annotation is bool:
@@ -165,6 +169,32 @@ def _drop_unset(table: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in table.items() if v is not _UNSET and v is not None}
 
 
+def union_kinds(section: str, skip: tuple[str, ...] = ()) -> dict[str, type]:
+    """The kinds of a tagged-union section of :class:`Scenario` and their records."""
+    from etsmc.config import Scenario
+
+    kinds = {}
+    for member in get_args(Scenario.model_fields[section].annotation):
+        if get_origin(member) is Annotated:
+            cls, *meta = get_args(member)
+            tag = next((m.tag for m in meta if hasattr(m, "tag")), None)
+            if tag is not None and tag not in skip:
+                kinds[tag] = cls
+    return kinds
+
+
+def drawable_kinds(section: str, skip: tuple[str, ...] = ()) -> dict[str, type]:
+    """The kinds of ``section`` whose every field this module can draw from its declaration."""
+    kinds = {}
+    for tag, cls in union_kinds(section, skip).items():
+        try:
+            params_strategy(cls)
+        except NotImplementedError:
+            continue
+        kinds[tag] = cls
+    return kinds
+
+
 def component_strategy(registry: dict[str, type]) -> st.SearchStrategy[dict[str, Any]]:
     """Any kind of a component registry, with drawn parameters; ``kind`` always set."""
     return st.sampled_from(sorted(registry)).flatmap(
@@ -196,10 +226,10 @@ names = st.sampled_from(ODD_NAMES) | st.text(
 
 
 @st.composite
-def simulation(draw: st.DrawFn) -> dict[str, Any]:
-    """``[simulation]``: duration 1-600 s, dt 1e-4-0.1 s, at most :data:`MAX_STEPS` steps."""
+def simulation(draw: st.DrawFn, max_steps: int = MAX_STEPS) -> dict[str, Any]:
+    """``[simulation]``: duration 1-600 s, dt 1e-4-0.1 s, at most ``max_steps`` steps."""
     duration = draw(st.sampled_from([1.0, 10.0, 600.0]) | _log_uniform(*DURATION))
-    dt_lo = max(DT[0], duration / MAX_STEPS)
+    dt_lo = min(DT[1], max(DT[0], duration / max_steps))
     dt = draw(st.sampled_from([DT[1], dt_lo, 0.01]).filter(lambda x: x >= dt_lo)
               | _log_uniform(dt_lo, DT[1]))
     table: dict[str, Any] = {"duration": duration, "dt": dt}
@@ -214,9 +244,10 @@ def simulation(draw: st.DrawFn) -> dict[str, Any]:
 
 
 @st.composite
-def scenarios(draw: st.DrawFn) -> dict[str, Any]:
-    """A valid scenario, as the dict a TOML file holds."""
-    sim = draw(simulation())
+def scenarios(draw: st.DrawFn, max_steps: int = MAX_STEPS) -> dict[str, Any]:
+    """A valid scenario, as the dict a TOML file holds (at most ``max_steps`` steps, except that
+    a 600 s run keeps dt <= 0.1 s)."""
+    sim = draw(simulation(max_steps))
     sc: dict[str, Any] = {"simulation": sim}
     n_steps = max(1, int(round(sim["duration"] / sim["dt"])))
     optional = {
@@ -235,6 +266,12 @@ def scenarios(draw: st.DrawFn) -> dict[str, Any]:
         "metrics": params_strategy(MetricsParams),
         "montecarlo": montecarlo(),
     }
+    # Sections that have grown kinds of their own (sensor, actuator, plant): every kind whose
+    # fields are plain numbers and choices (a MuJoCo plant needs a model file beside the scenario).
+    for section in ("sensor", "actuator", "plant"):
+        kinds = drawable_kinds(section, skip=("mujoco",))
+        if kinds:
+            optional[section] = component_strategy(kinds)
     sc |= draw(st.fixed_dictionaries({}, optional=optional))
     return sc
 

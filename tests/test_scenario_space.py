@@ -40,6 +40,9 @@ MEMORY_HEADROOM = 4 * 2**30
 """Address space one run may add to the test process (a diverging run drawn with figures once
 took 24 GB)."""
 TIMEOUT_S = 60
+FIGURE_MAX_STEPS = 20_000
+"""Drawn runs with figures stay below this many steps (drawing costs more per step than the run);
+the 10 s, 1 s, 20 s and 30 s examples cover the durations that broke figures before."""
 
 COMMON = dict(deadline=None, derandomize=True, database=None, print_blob=True,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -98,7 +101,8 @@ def omega_violates_assumption1(sc: Scenario) -> bool:
     w = np.full_like(t, sc.reference.omega.constant)
     for s in sc.reference.omega.sinusoids:
         w += s.amplitude * np.sin(s.frequency * t + s.phase)
-    return bool(np.min(np.abs(w)) == 0.0 or np.any(w[:-1] * w[1:] <= 0.0))
+    sign = np.sign(w)
+    return bool(np.any(sign == 0.0) or np.any(sign[:-1] != sign[1:]))
 
 
 def warning_lines(output: str, name: str) -> list[str]:
@@ -237,7 +241,7 @@ def test_run_ends_honestly(data: dict[str, Any]) -> None:
 
 
 @settings(max_examples=25, **COMMON)
-@given(data=scenarios())
+@given(data=scenarios(max_steps=FIGURE_MAX_STEPS))
 @example(data=TEN_SECONDS)
 @example(data=STRAIGHT_LINE)
 @example(data=ONE_SECOND)
