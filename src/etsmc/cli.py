@@ -346,6 +346,56 @@ def study(name: Annotated[str, typer.Argument(help="Study to run: exp1-sensitivi
     typer.echo(f"{name}: wrote {path}")
 
 
+@app.command()
+def tune(scenario: Annotated[str | None, typer.Argument(
+             help="Scenario with a [tune] section (file or shipped tuning scenario).")] = None,
+         trials: Annotated[int | None, typer.Option("--trials", "-n", min=1, help="Finished "
+                                                    "trials the study holds at the end "
+                                                    "(default: [tune] trials).")] = None,
+         out: Annotated[Path, typer.Option("--out", "-o")] = Path("out/tune"),
+         resume: Annotated[bool, typer.Option("--resume", help="Continue (or join) the study in "
+                                              "OUT / --storage.")] = False,
+         workers: Annotated[int, typer.Option(min=1, help="Local worker processes.")] = 1,
+         storage: Annotated[str | None, typer.Option(help="optuna storage URL (default: "
+                                                     "sqlite in OUT/study.db).")] = None,
+         scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address "
+                                                       "(tcp://host:port).")] = None,
+         show_dir: Annotated[Path | None, typer.Option("--show", help="Reprint the front of the "
+                                                       "study in this folder.")] = None,
+         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True) -> None:
+    """Tune SCENARIO's gains with optuna (NSGA-II): the Pareto front of its [tune] objectives
+    under its constraints, every trial in OUT/trials.csv, the front in OUT/front.md and
+    front.png, a scenario file per chosen point in OUT/points/. Exit 4 if no trial is feasible."""
+    from etsmc.tuning import EXIT_INFEASIBLE, TuneError, run_tune, show
+
+    try:
+        if show_dir is not None:
+            res = show(show_dir)
+            typer.echo(f"{res['name']}: {res['complete']} complete trials, {res['feasible']} "
+                       f"feasible, {len(res['front'])} on the front\n{res['table']}", nl=False)
+            return
+        if scenario is None:
+            fail("tune: give a SCENARIO, or --show DIR")
+        t0 = time.perf_counter()
+        res = run_tune(scenario, trials, out, resume=resume, workers=workers, storage=storage,
+                       scheduler=scheduler, log=typer.echo, progress=progress)
+    except TuneError as exc:
+        fail(str(exc))
+    except OSError as exc:
+        fail(f"{out}: cannot write the study ({exc.strerror or exc})")
+    typer.echo(f"{res['complete']} complete trials, {res['feasible']} feasible, "
+               f"{len(res['front'])} on the front in {time.perf_counter() - t0:.1f} s -> {out}")
+    if not res["front"]:
+        near = "; ".join(f"trial {r['number']} (total violation {r['violation']:.3g}: "
+                         + ", ".join(k.removeprefix("margin:") for k, v in r.items()
+                                     if k.startswith("margin:") and v > 0) + ")"
+                         for r in res["closest"])
+        fail(f"no trial meets every constraint; closest: {near or 'none finished'}",
+             EXIT_INFEASIBLE)
+    typer.echo(res["table"], nl=False)
+    typer.echo(f"scenario files of {len(res['files'])} front points in {out / 'points'}")
+
+
 FORMAT_HELP = "Figure formats, comma-separated: png, pdf, svg."
 DPI_HELP = "Resolution of PNG figures (default 150)."
 
