@@ -4,6 +4,8 @@ docs_dir: docs
 strict: true
 exclude_docs: |
   gen_pages.py
+  README.md
+  index.html
 hooks:
   - docs/gen_pages.py
 theme:

@@ -342,7 +342,7 @@ def study(name: Annotated[str, typer.Argument(help="Study to run: exp1-sensitivi
         fail(f"unknown study {name!r}; allowed: {', '.join(studies.STUDIES)}")
     _check_writable(out)
     path = studies.STUDIES[name](out, log=typer.echo)
-    _index(out)
+    _index(Path(path).parent)  # the study's own folder (OUT may be a documentation folder)
     typer.echo(f"{name}: wrote {path}")
 
 
