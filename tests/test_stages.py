@@ -149,12 +149,12 @@ def test_dynamic_limited_scenario_tracks():
 
 def test_observer_seeing_the_commanded_input_winds_up_under_saturation():
     """The documented choice: with wheel limits, an observer that is told the commanded (not the
-    applied) command takes the deficit for a disturbance and the loop breaks down."""
+    limited or applied) command takes the deficit for a disturbance and the loop breaks down."""
     act = {"kind": "limited", "wheel_speed_max": 30.0}
     seen = {o: etsmc.simulate(case1(actuator=act | {"observer_sees": o},
                                     **{"simulation.duration": 40.0}))
-            for o in ("applied", "commanded")}
-    assert seen["applied"].ok
+            for o in ("limited", "applied", "commanded")}
+    assert seen["limited"].ok and seen["applied"].ok
     assert seen["commanded"].status != "ok"
 
 
@@ -200,3 +200,17 @@ def test_mujoco_scenario_tracks_close_to_the_kinematic_plant():
     assert mj.ok
     # measured 2.2e-3 m over 60 s (docs/mujoco.md): wheel lag through kv and contact scrub
     assert np.max(np.hypot(*(mj.q[:, :2] - kin.q[:, :2]).T)) < 1e-2
+
+
+def test_an_unknown_fault_reaches_the_observer_as_a_disturbance():
+    """Told the limited command before the fault (the default), the observer sees a loss of
+    effectiveness as a matched disturbance and the loop recovers better than when it is told the
+    faulty wheel's real speed (then nothing looks wrong to it)."""
+    fault = [{"kind": "effectiveness", "wheel": "right", "start": 20.0, "value": 0.5}]
+    err = {}
+    for sees in ("limited", "applied"):
+        res = etsmc.simulate(case1(actuator={"kind": "limited", "faults": fault,
+                                             "observer_sees": sees}))
+        late = res.t >= 40.0
+        err[sees] = float(np.max(np.hypot(res.E[late, 0], res.E[late, 1])))
+    assert err["limited"] < 0.2 * err["applied"]

@@ -202,7 +202,9 @@ def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states
     ev_log[row] = event
     mem = (V[0], V[1], s[0], s[1], E_sent[0], E_sent[1], E_sent[2], d_sent[0], d_sent[1],
            t_last)
-    Vo = Va if pa[0] > 0.0 else V
+    # the observer's input: applied (1), commanded (0) or limited before faults (2, kept by the
+    # actuator in wa[0:2]; see etsmc.actuators)
+    Vo = Va if pa[0] == 1.0 else ((wa[0], wa[1]) if pa[0] == 2.0 else V)
     finite_in = (np.isfinite(E[0]) and np.isfinite(E[1]) and np.isfinite(E[2])
                  and np.isfinite(d_hat[0]) and np.isfinite(d_hat[1]))
     if singular and finite_in:

@@ -48,9 +48,14 @@ def alpha_coefficients(xi: float, alpha3: float) -> tuple[float, float, float, f
     den = 6.0 * math.sin(2.0) - 3.0 * math.sin(1.0) ** 2
     a1 = alpha3 / den
     a2 = (3.0 * math.sin(2.0) - 2.0 * math.sin(1.0) ** 2) / den * alpha3
-    s2, sx = math.sin(xi) ** 2, xi * math.sin(2.0 * xi)
-    a4 = (2.0 * s2 - sx) / (s2 - sx) * xi
-    a5 = (s2 - sx) / xi**2 * a1
+    if xi >= 1e-4:
+        s2, sx = math.sin(xi) ** 2, xi * math.sin(2.0 * xi)
+        a4 = (2.0 * s2 - sx) / (s2 - sx) * xi
+        a5 = (s2 - sx) / xi**2 * a1
+    else:  # the same, divided by xi^2 first: s2 and sx underflow below xi of about 1e-154
+        q2, qx = (math.sin(xi) / xi) ** 2, math.sin(2.0 * xi) / xi
+        a4 = (2.0 * q2 - qx) / (q2 - qx) * xi
+        a5 = (q2 - qx) * a1
     return a1, a2, alpha3, a4, a5
 
 

@@ -74,7 +74,8 @@ def controller_settling(surface: SurfaceParams, beta: tuple[float, float], k: fl
     applies = K1 > 0.0
     T_rc = 2.0 / K2 * math.log(1.0 + K2 / K1 * math.sqrt(V3)) if applies else math.inf
     V4 = 0.5 * Ey0 * Ey0
-    T_rs = (6.0 * V4 ** (1.0 / 6.0) / 2.0 ** (5.0 / 6.0) + 1.0 / a1) / (surface.lam * g * g)
+    den = surface.lam * g * g  # underflows to 0 for g below about 1e-154: no finite bound
+    T_rs = (6.0 * V4 ** (1.0 / 6.0) / 2.0 ** (5.0 / 6.0) + 1.0 / a1) / den if den > 0 else math.inf
     return ControllerBound(K1, K2, T_rc, T_rs, applies)
 
 

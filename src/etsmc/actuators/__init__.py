@@ -7,8 +7,9 @@ Contract: an actuator holds only its parameters, packed by ``pack(dt)``; its mem
 ``apply(p, w, t, V, dt) -> V_applied``
 
 runs at every step on the held command ``V`` and returns the command the plant receives (limits,
-rate limits, faults). ``p[0]`` says which command the observer's input term sees: 1 the applied
-one, 0 the commanded one (``observer_sees``, a documented modelling choice).
+rate limits, faults). ``p[0]`` says which command the observer's input term sees
+(``observer_sees``, a documented modelling choice): 1 the applied one, 0 the commanded one, 2 the
+limited one before faults, which the actuator then keeps in ``w[0:2]``.
 """
 
 from __future__ import annotations

@@ -35,7 +35,10 @@ WHEELS = {"right": 0, "left": 1}
 # Packed parameters (names of the offsets):
 P_OBS, P_VMAX, P_WMAX, P_WHEEL, P_R, P_L, P_ACC, P_ALPHA, P_NF, P_F0 = range(10)
 FAULT_WIDTH = 4  # (code, wheel, start, value) per fault, from P_F0 on
-W_V, W_OMEGA, W_STARTED = 0, 1, 2
+W_V, W_OMEGA, W_STARTED = 0, 1, 2  # memory: the limited command before faults, a flag
+OBSERVER_SEES = {"commanded": 0.0, "applied": 1.0, "limited": 2.0}
+"""Codes of ``observer_sees`` in ``p[P_OBS]``; with 2 the engine reads the limited command from
+the memory ``w[W_V], w[W_OMEGA]``."""
 
 Limit = Annotated[float, Field(gt=0.0)]
 
@@ -116,15 +119,17 @@ class LimitedActuator:
     """Largest ``|omega'|``, rad/s^2."""
     faults: tuple[Fault, ...] = ()
     """Scheduled faults."""
-    observer_sees: Literal["applied", "commanded"] = "applied"
-    """Which command the observer's input term ``B(E) V`` uses: the applied one (the robot
-    measures its wheel speeds) or the commanded one (it does not); docs/actuators.md shows what
-    the choice does under saturation."""
+    observer_sees: Literal["limited", "applied", "commanded"] = "limited"
+    """Which command the observer's input term ``B(E) V`` uses: ``limited``, the command after
+    the limits and before the faults (the robot knows its limits, not its faults: a fault then
+    reaches the observer as a matched disturbance); ``applied``, after the faults too (the robot
+    measures its wheel speeds); ``commanded``, the controller's (it knows nothing). The
+    saturation and fault studies (``docs/stages.md``) show what the choice does."""
     name: ClassVar[str] = "limited"
 
     def pack(self, dt: float) -> np.ndarray:
         lim = lambda x: math.inf if x is None else x
-        head = [1.0 if self.observer_sees == "applied" else 0.0, lim(self.v_max),
+        head = [OBSERVER_SEES[self.observer_sees], lim(self.v_max),
                 lim(self.omega_max), lim(self.wheel_speed_max), self.wheel_radius,
                 self.track_width, lim(self.accel_max), lim(self.alpha_max),
                 float(len(self.faults))]

@@ -46,7 +46,7 @@ REFERENCES = {
     "waypoints": None,  # the shipped waypoint course
     "line": {"kind": "line", "speed": 0.7},
 }
-WHEEL_LIMIT = {"kind": "limited", "wheel_speed_max": 30.0, "observer_sees": "applied"}
+WHEEL_LIMIT = {"kind": "limited", "wheel_speed_max": 30.0}
 PLANTS = {
     "kinematic": {},
     "saturated": {"actuator": WHEEL_LIMIT},

@@ -129,4 +129,17 @@ def _generalization(out: Path, log: Callable[[str], None] = print) -> Path:
     return generalization(out, log)
 
 
-STUDIES = {"exp1-sensitivity": exp1_sensitivity, "generalization": _generalization}
+def _saturation(out: Path, log: Callable[[str], None] = print) -> Path:
+    from etsmc.experiments.actuation import saturation
+
+    return saturation(out, log)
+
+
+def _faults(out: Path, log: Callable[[str], None] = print) -> Path:
+    from etsmc.experiments.actuation import faults
+
+    return faults(out, log)
+
+
+STUDIES = {"exp1-sensitivity": exp1_sensitivity, "generalization": _generalization,
+           "saturation": _saturation, "faults": _faults}
