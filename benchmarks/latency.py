@@ -128,8 +128,8 @@ def main() -> None:
     for label, us in parts(5_000 if a.quick else 50_000):
         if not label.startswith("  "):
             total += us
-        print(f"  {label:58s} {us:6.2f} us")
-    print(f"  {'sum of the parts':58s} {total:6.2f} us")
+        print(f"  {label:60s} {us:6.2f} us")
+    print(f"  {'sum of the parts':60s} {total:6.2f} us")
     print(f"\nat 1 kHz the proposed controller's median step leaves {100 - budget / 10:.1f} % of "
           "the 1 ms period")
 
