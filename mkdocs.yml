@@ -50,8 +50,12 @@ nav:
   - Reproduction report: reproduction.md
   - Robustness: robustness.md
   - Checks (theory calculator): checks.md
+  - Your robot (sensors, actuators, plants): stages.md
   - Studies:
       - Experiment 1 sensitivity: studies/exp1_sensitivity.md
+      - Generalisation: studies/generalization.md
+      - Actuator saturation: studies/saturation.md
+      - Actuator faults: studies/faults.md
   - References: references.md
   - MuJoCo plant: mujoco.md
   - Equation index: equations.md
