@@ -280,3 +280,25 @@ def test_split_refuses_a_simulated_channel():
     sc = etsmc.load_scenario("exp1_case1").replace(**{"channel.delay_steps": 1})
     with pytest.raises(ValueError, match=r"^scenario: "):
         SensorSide(sc)
+
+
+def test_state_vector_round_trip_mid_run():
+    sc = short(etsmc.load_scenario("exp1_case1").replace(
+        **{"channel": {"delay_steps": 2}, "trigger": {"kind": "periodic", "period": 0.03}}), 0.6)
+    straight = closed_loop(sc)
+    size = len(Tracker.from_scenario(sc).state_vector())
+
+    def restart(k, tr):
+        if k % 13 == 0:
+            v = tr.state_vector()
+            assert v.shape == (size,)
+            fresh = Tracker.from_scenario(sc)
+            fresh.restore_vector(v)
+            return fresh
+        return tr
+
+    restarted = closed_loop(sc, on_step=restart)
+    for name, a in straight.items():
+        assert np.array_equal(a, restarted[name]), name
+    with pytest.raises(ValueError, match=r"^vec: "):
+        Tracker.from_scenario(sc).restore_vector(np.zeros(size + 1))
