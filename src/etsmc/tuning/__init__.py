@@ -1,0 +1,161 @@
+"""Automatic multi-objective tuning of a scenario's gains (``etsmc tune``), on optuna.
+
+A scenario's ``[tune]`` section (:class:`etsmc.tuning.spec.TuneSpec`) names the parameters and
+their ranges, the objectives, the constraints (rows of the theory checks, limits on metrics, a
+success rate) and the robustness set. :func:`run_tune` runs (or resumes, or joins) the study,
+whose trials live in optuna's storage (``DIR/study.db`` by default), and writes the results
+(:mod:`etsmc.tuning.results`); :func:`show` reprints the front of a study folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from etsmc.tuning.spec import TuneError, TuneSpec, parse_tune
+
+EXIT_INFEASIBLE = 4
+"""Exit status of ``etsmc tune`` when no trial meets every constraint."""
+
+
+def _manifest(out: Path) -> dict | None:
+    from etsmc.tuning.study import MANIFEST
+
+    path = out / MANIFEST
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise TuneError(f"{path}: unreadable tuning manifest ({exc}); choose another --out") \
+            from None
+
+
+def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = False,
+             workers: int = 1, storage: str | None = None, scheduler: str | None = None,
+             log: Callable[[str], None] = print, progress: bool = True) -> dict:
+    """Run a tuning study of ``scenario`` into ``out``; return its outcome (``front``,
+    ``feasible``, ``closest``, ``files``). Raises :class:`TuneError` on bad input, before any
+    trial runs."""
+    from etsmc.result import write_text_atomic
+    from etsmc.tuning.study import MANIFEST, load_tune_scenario, open_study, recover
+
+    ts = load_tune_scenario(scenario)
+    n = trials if trials is not None else ts.spec.trials
+    if n < 1:
+        raise TuneError(f"--trials must be >= 1, got {n}")
+    if workers < 1:
+        raise TuneError(f"--workers must be >= 1, got {workers}")
+    out = Path(out)
+    url = storage or f"sqlite:///{(out / 'study.db').resolve()}"
+    old = _manifest(out)
+    manifest = {"scenario": ts.source, "text": ts.text, "storage": url}
+    if old is not None and not resume:
+        raise TuneError(f"{out}: holds a tuning study already; pass --resume to continue it, or "
+                        "choose another --out")
+    if old is not None and (old.get("text"), old.get("storage")) != (ts.text, url):
+        raise TuneError(f"{out}: --resume with another scenario or storage than the study there "
+                        f"({old.get('scenario')}, {old.get('storage')})")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise TuneError(f"{out}: cannot create the study folder ({exc.strerror or exc})") from None
+    study = open_study(ts, url)
+    if old is None and study.get_trials(deepcopy=False) and not resume:
+        raise TuneError(f"--storage {url!r}: holds trials of this study already; pass --resume "
+                        "to continue or join it")
+    if old is None:
+        try:
+            write_text_atomic(out / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+        except OSError as exc:
+            raise TuneError(f"{out}: cannot write the study there ({exc.strerror or exc})") \
+                from None
+    recover(study, log)
+    reference = _reference(out, ts)
+    from etsmc.tuning.study import optimize
+
+    optimize(ts, study, n, workers=workers, scheduler=scheduler, log=log, progress=progress)
+    return write_results(out, ts, study, reference)
+
+
+def _reference(out: Path, ts) -> dict:
+    """The article's and the default point, scored once per study folder."""
+    from etsmc.result import write_text_atomic
+    from etsmc.tuning.study import reference_points
+
+    path = out / "reference.json"
+    if path.exists():
+        try:
+            return json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            pass
+    ref = reference_points(ts)
+    write_text_atomic(path, json.dumps(_jsonable(ref), indent=2) + "\n")
+    return json.loads(path.read_text())
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return math.copysign(1e300, obj)
+    return obj
+
+
+def write_results(out: Path, ts, study, reference: dict) -> dict:
+    """trials.csv, front.csv/.md, front.png and the exported scenarios."""
+    from etsmc.result import write_text_atomic
+    from etsmc.tuning import results as R
+
+    rows = R.trial_rows(study, ts.spec)
+    front = R.pareto(rows, ts.spec)
+    R.write_csv(out / "trials.csv", rows)
+    R.write_csv(out / "front.csv", front)
+    done = sum(r["state"] == "COMPLETE" for r in rows)
+    feasible = sum(r["feasible"] for r in rows)
+    head = (f"# Pareto front: {ts.scenario.name}\n\n{done} complete trials, {feasible} feasible, "
+            f"{len(front)} on the front; each scored on {ts.spec.runs} run(s) (seed "
+            f"{ts.spec.seed}). Objectives: "
+            + ", ".join(f"{o.name} ({o.direction})" for o in ts.spec.objective) + ".\n\n")
+    table = R.front_table(front, ts.spec, reference)
+    write_text_atomic(out / "front.md", head + table)
+    R.front_figure(out / "front.png", rows, front, ts.spec, reference,
+                   f"{ts.scenario.name}: {done} trials, {len(front)} on the front")
+    files = R.export_points(out, ts, front) if front else []
+    return {"front": front, "rows": rows, "table": table, "feasible": feasible,
+            "complete": done, "closest": R.closest(rows) if not front else [], "files": files,
+            "reference": reference}
+
+
+def show(out: Path) -> dict:
+    """The front of the study in ``out`` (nothing is run or written)."""
+    from etsmc.tuning import results as R
+    from etsmc.tuning.study import TuneScenario, open_study, strip_tune
+
+    old = _manifest(Path(out))
+    if old is None:
+        raise TuneError(f"{out}: no tuning study here (no tune.json); run 'etsmc tune SCENARIO "
+                        f"--out {out}' first")
+    import tomllib
+
+    from etsmc.config import parse_scenario
+
+    spec = parse_tune(tomllib.loads(old["text"])["tune"], old["scenario"])
+    sc = parse_scenario(strip_tune(old["text"]), source=old["scenario"])
+    ts = TuneScenario(sc, spec, old["text"], old["scenario"])
+    study = open_study(ts, old["storage"])
+    rows = R.trial_rows(study, spec)
+    front = R.pareto(rows, spec)
+    ref_path = Path(out) / "reference.json"
+    reference = json.loads(ref_path.read_text()) if ref_path.exists() else {}
+    return {"front": front, "rows": rows, "table": R.front_table(front, spec, reference),
+            "complete": sum(r["state"] == "COMPLETE" for r in rows),
+            "feasible": sum(r["feasible"] for r in rows), "closest": R.closest(rows),
+            "name": sc.name}
+
+
+__all__ = ["EXIT_INFEASIBLE", "TuneError", "TuneSpec", "run_tune", "show"]

@@ -1,0 +1,122 @@
+"""From a trial's outcomes to its objective values and constraint margins.
+
+A trial is scored on its robustness set: the outcome rows of :func:`etsmc.montecarlo.run_batch`
+(columns :data:`etsmc.montecarlo.OUTCOMES` + :data:`etsmc.montecarlo.EXTRA_OUTCOMES`). Each
+metric of :data:`etsmc.tuning.spec.METRICS` is read per run over the runs that finished (status
+ok), and reduced by its statistic. A constraint is a margin ``c``: ``c <= 0`` holds, ``c > 0`` is
+violated by ``c`` (NSGA-II's constrained domination ranks infeasible trials by their total
+violation, so the margins are scaled to be comparable: relative shortfalls).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+
+import numpy as np
+
+from etsmc.montecarlo import EXTRA_OUTCOMES, OUTCOMES
+from etsmc.tuning.spec import METRICS, TuneSpec, statistic
+
+COLUMNS = (*OUTCOMES, *EXTRA_OUTCOMES)
+_COL = {name: i for i, name in enumerate(COLUMNS)}
+
+
+def per_run(out: np.ndarray, metric: str, horizon: float) -> np.ndarray:
+    """The metric of every finished run (rows of status 0); an error that never settles counts
+    as settling at the ``horizon``."""
+    ok = out[:, _COL["status"]] == 0
+    rows = out[ok]
+    if metric == "iae":
+        return rows[:, _COL["iae_x"]] + rows[:, _COL["iae_y"]]
+    if metric == "transmissions":
+        return rows[:, _COL["events"]]
+    if metric == "settling_time":
+        v = np.fmax(rows[:, _COL["settling_time_x"]], rows[:, _COL["settling_time_y"]])
+        both = np.isnan(rows[:, _COL["settling_time_x"]]) | np.isnan(rows[:, _COL["settling_time_y"]])
+        return np.where(both, horizon, v)
+    v = rows[:, _COL[metric]]
+    if metric.startswith("settling_time"):
+        return np.where(np.isnan(v), horizon, v)
+    return v
+
+
+def summary(out: np.ndarray, horizon: float) -> dict[str, float]:
+    """Every metric's statistics over the finished runs, and the finished and success rates."""
+    res: dict[str, float] = {
+        "finished": float(np.mean(out[:, _COL["status"]] == 0)),
+        "success": float(np.mean(out[:, _COL["success"]] == 1)),
+    }
+    for metric in METRICS:
+        v = per_run(out, metric, horizon)
+        for stat in ("mean", "max"):
+            res[f"{stat}_{metric}"] = statistic(v, stat)
+    return res
+
+
+def objective_values(spec: TuneSpec, out: np.ndarray, horizon: float) -> list[float]:
+    """The objective values of a trial (``inf`` when no run of its set finished)."""
+    values = []
+    for obj in spec.objective:
+        v = statistic(per_run(out, obj.metric, horizon), obj.stat)
+        if obj.direction == "maximize" and not math.isfinite(v):
+            v = -math.inf
+        values.append(v)
+    return values
+
+
+def metric_margins(spec: TuneSpec, out: np.ndarray, horizon: float) -> dict[str, float]:
+    """Margins of the limits, the success rate and the finished rate (``<= 0`` holds)."""
+    margins: dict[str, float] = {}
+    status_ok = out[:, _COL["status"]] == 0
+    margins["finished"] = spec.min_finished - float(np.mean(status_ok))
+    if spec.min_success > 0.0:
+        margins["success"] = spec.min_success - float(np.mean(out[:, _COL["success"]] == 1))
+    for lim in spec.limit:
+        v = statistic(per_run(out, lim.metric, horizon), lim.stat)
+        worst = 0.0
+        if lim.max is not None:
+            worst = max(worst, _relative(v - lim.max, lim.max))
+        if lim.min is not None:
+            worst = max(worst, _relative(lim.min - v, lim.min))
+        margins[f"limit.{lim.name}"] = worst if math.isfinite(worst) else 1e9
+    return margins
+
+
+def check_margins(spec: TuneSpec, report) -> dict[str, float]:
+    """Margins of the theory-check rows the spec names (:attr:`TuneSpec.checks`): a relative
+    shortfall where the row states ``required`` and ``actual`` numbers, 1 otherwise; 0 for a row
+    that holds."""
+    margins: dict[str, float] = {}
+    for row in report.rows:
+        if row.holds is None or not any(fnmatch.fnmatchcase(row.key, p) for p in spec.checks):
+            continue
+        if row.holds:
+            margins[f"check.{row.key}"] = 0.0
+            continue
+        req, act = row.values.get("required"), row.values.get("actual")
+        short = 1.0
+        try:
+            r = np.atleast_1d(np.asarray(req, dtype=float))
+            a = np.atleast_1d(np.asarray(act, dtype=float))
+            if r.shape == a.shape and r.size:
+                gap = np.max((r - a) / np.maximum(np.abs(r), 1e-12))
+                short = float(gap) if gap > 0 else 1e-3
+        except (TypeError, ValueError):
+            pass
+        margins[f"check.{row.key}"] = min(short, 1e6)
+    return margins
+
+
+def _relative(excess: float, bound: float) -> float:
+    return excess / max(abs(bound), 1e-12)
+
+
+def matched_checks(spec: TuneSpec, report) -> list[str]:
+    """Keys of the check rows the spec's patterns select."""
+    return [row.key for row in report.rows
+            if any(fnmatch.fnmatchcase(row.key, p) for p in spec.checks)]
+
+
+__all__ = ["COLUMNS", "check_margins", "matched_checks", "metric_margins", "objective_values",
+           "per_run", "summary"]

@@ -1,0 +1,267 @@
+"""The results of a tuning study: every trial as a table, the Pareto front as a table and a
+figure, and a ready scenario file for points of the front.
+
+Files in the study's folder:
+
+- ``trials.csv``: every trial (number, state, parameters, objective values, feasibility, total
+  constraint violation, each margin, each metric's mean and max over the robustness set);
+- ``front.csv`` / ``front.md``: the feasible, non-dominated trials, sorted by the first
+  objective, with the scenario's own values ("article") and today's defaults beside them;
+- ``front.png``: the objectives of every trial, the front, the article's and the default point;
+- ``points/front_NN.toml``: the scenario of each exported point (``[tune] export`` of them,
+  spread along the front), whose checked rows hold;
+- ``reference.json``: the article's and the default point, scored on the same set.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from etsmc.result import write_text_atomic
+from etsmc.tuning.spec import METRICS, TuneSpec
+
+
+def trial_rows(study, spec: TuneSpec) -> list[dict]:
+    """One record per trial of the study."""
+    rows = []
+    for t in study.get_trials(deepcopy=False):
+        margins = t.user_attrs.get("margins", {})
+        violation = float(sum(max(v, 0.0) for v in margins.values())) if margins else math.nan
+        row = {"number": t.number, "state": t.state.name,
+               **{p.key: t.params.get(p.key, math.nan) for p in spec.param}}
+        for obj, v in zip(spec.objective, t.values or [math.nan] * len(spec.objective),
+                          strict=True):
+            row[obj.name] = _unclip(v)
+        row["feasible"] = bool(t.state.name == "COMPLETE" and margins and violation == 0.0)
+        row["violation"] = violation
+        row.update({f"margin:{k}": v for k, v in margins.items()})
+        summ = t.user_attrs.get("summary", {})
+        row.update({k: (math.nan if v is None else v) for k, v in summ.items()})
+        rows.append(row)
+    return rows
+
+
+def _unclip(v: float) -> float:
+    return math.copysign(math.inf, v) if abs(v) >= 1e300 else v
+
+
+def pareto(rows: list[dict], spec: TuneSpec) -> list[dict]:
+    """The feasible trials no other feasible trial dominates, sorted by the first objective."""
+    feas = [r for r in rows if r["feasible"]]
+    sign = [1.0 if o.direction == "minimize" else -1.0 for o in spec.objective]
+    pts = np.array([[s * r[o.name] for s, o in zip(sign, spec.objective, strict=True)]
+                    for r in feas]).reshape(len(feas), len(spec.objective))
+    front = []
+    for i, r in enumerate(feas):
+        dominated = np.any(np.all(pts <= pts[i], axis=1) & np.any(pts < pts[i], axis=1))
+        duplicate = any(np.array_equal(pts[j], pts[i]) for j in range(i))
+        if not dominated and not duplicate:
+            front.append(r)
+    return sorted(front, key=lambda r: r[spec.objective[0].name])
+
+
+def closest(rows: list[dict], n: int = 3) -> list[dict]:
+    """The complete trials nearest to feasibility (smallest total violation)."""
+    done = [r for r in rows if r["state"] == "COMPLETE" and math.isfinite(r["violation"])]
+    return sorted(done, key=lambda r: r["violation"])[:n]
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, int):
+        return str(v)
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    return f"{v:.4g}"
+
+
+def front_table(front: list[dict], spec: TuneSpec, reference: dict | None = None,
+                markdown: bool = True) -> str:
+    """The front as a Markdown (or plain) table: trial, parameters, objectives, finished and
+    success rates; the reference points last."""
+    cols = ["trial", *[p.key for p in spec.param], *[o.name for o in spec.objective],
+            "success"]
+    lines = ["| " + " | ".join(cols) + " |", "|---" * len(cols) + "|"]
+
+    def line(label, params, values, success):
+        cells = [label, *[_fmt(params[p.key]) for p in spec.param],
+                 *[_fmt(v) for v in values], _fmt(success)]
+        lines.append("| " + " | ".join(cells) + " |")
+
+    for r in front:
+        line(str(r["number"]), r, [r[o.name] for o in spec.objective], r.get("success"))
+    for name, ref in (reference or {}).items():
+        ok = all(v <= 0.0 for v in ref["margins"].values())
+        line(f"{name}{'' if ok else ' (infeasible)'}", ref["params"],
+             [_unclip(v) for v in ref["values"]], ref["summary"].get("success"))
+    text = "\n".join(lines) + "\n"
+    if markdown:
+        return text
+    return text.replace("|---", "+---")
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(keys)
+    for r in rows:
+        w.writerow([_csv(r.get(k, "")) for k in keys])
+    write_text_atomic(path, buf.getvalue())
+
+
+def _csv(v):
+    if isinstance(v, float):
+        return repr(v)
+    return v
+
+
+# --------------------------------------------------------------------------- scenario files
+
+def toml_text(data: dict, header: str = "") -> str:
+    """A scenario's plain data as TOML (sections as tables, nested tables inline)."""
+    lines = [f"# {ln}" if ln else "#" for ln in header.splitlines()]
+    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    for k, v in scalars.items():
+        if v is not None:
+            lines.append(f"{k} = {_toml(v)}")
+    for k, v in data.items():
+        if isinstance(v, dict):
+            lines.append(f"\n[{k}]")
+            lines += [f"{kk} = {_toml(vv)}" for kk, vv in v.items() if vv is not None]
+    return "\n".join(lines) + "\n"
+
+
+def _toml(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml(x)}" for k, x in v.items() if x is not None) + " }"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def spread(front: list[dict], n: int) -> list[dict]:
+    """At most ``n`` points of the front, evenly spread along it (its ends included)."""
+    if len(front) <= n:
+        return front
+    idx = sorted({int(round(i)) for i in np.linspace(0, len(front) - 1, n)})
+    return [front[i] for i in idx]
+
+
+def export_points(out: Path, ts, front: list[dict]) -> list[Path]:
+    """``points/front_NN.toml`` for the spread points of the front; each is re-read and
+    re-checked (its constrained rows must hold)."""
+    from etsmc.checks import check
+    from etsmc.config import parse_scenario
+    from etsmc.tuning.objectives import check_margins
+    from etsmc.tuning.study import base_data, trial_scenario
+
+    spec = ts.spec
+    folder = out / "points"
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("front_*.toml"):
+        old.unlink()
+    data = base_data(ts.scenario)
+    written = []
+    for i, r in enumerate(spread(front, spec.export)):
+        values = {p.key: r[p.key] for p in spec.param}
+        sc = trial_scenario(data, spec, values)
+        plain = base_data(sc)
+        plain["name"] = f"{ts.scenario.name}_front_{i:02d}"
+        plain["description"] = (f"{ts.scenario.name} tuned (trial {r['number']}): "
+                                + ", ".join(f"{o.name} = {r[o.name]:.4g}" for o in spec.objective))
+        header = (f"Tuned by 'etsmc tune' from {ts.source}: trial {r['number']} of the front.\n"
+                  + "".join(f"{p.key} = {values[p.key]!r}\n" for p in spec.param)
+                  + "".join(f"{o.name} = {r[o.name]:.6g} over {spec.runs} run(s)\n"
+                            for o in spec.objective)
+                  + ("Rows of 'etsmc check' that hold here (the study's constraints): "
+                     + ", ".join(spec.checks) + "\n" if spec.checks else ""))
+        path = folder / f"front_{i:02d}.toml"
+        text = toml_text(plain, header)
+        again = parse_scenario(text, source=str(path))
+        bad = [k for k, v in check_margins(spec, check(again)).items() if v > 0.0]
+        if bad:  # cannot happen for a feasible trial; never ship a file that says otherwise
+            raise RuntimeError(f"{path}: exported point violates {', '.join(bad)}")
+        write_text_atomic(path, text)
+        written.append(path)
+    return written
+
+
+# --------------------------------------------------------------------------- figure
+
+def front_figure(path: Path, rows: list[dict], front: list[dict], spec: TuneSpec,
+                 reference: dict, title: str) -> None:
+    """The objectives of every trial, the feasible ones, the front and the reference points;
+    one panel per pair of the first three objectives."""
+    from etsmc import plots
+
+    names = [o.name for o in spec.objective]
+    pairs = [(0, 1)] if len(names) == 2 else [(0, 1), (0, 2), (1, 2)][:max(1, len(names))]
+    if len(names) == 1:
+        pairs = [(0, 0)]
+    fig, axes = plots.plt.subplots(1, len(pairs), figsize=(5.6 * len(pairs), 4.6), squeeze=False)
+    done = [r for r in rows if r["state"] == "COMPLETE"]
+    feas = [r for r in done if r["feasible"]]
+    color = plots.SCHEMES["proposed"].color
+    for ax, (i, j) in zip(axes[0], pairs, strict=True):
+        a, b = names[i], names[j] if j != i else "number"
+
+        def xy(rs, a=a, b=b):
+            return (np.array([r[a] for r in rs], float), np.array([r[b] for r in rs], float))
+
+        x, y = xy(done)
+        ax.plot(x, y, ".", color="0.75", ms=4, label="infeasible trial")
+        x, y = xy(feas)
+        ax.plot(x, y, ".", color=color, alpha=0.45, ms=5, label="feasible trial")
+        x, y = xy(front)
+        ax.plot(x, y, "o-", color=color, ms=5, lw=1.2, label="Pareto front")
+        for (name, ref), marker in zip(reference.items(), ("*", "D"), strict=False):
+            vals = dict(zip(names, ref["values"], strict=True))
+            rx, ry = vals[a], vals.get(b, 0.0)
+            if math.isfinite(rx) and math.isfinite(ry) and abs(rx) < 1e300 and abs(ry) < 1e300:
+                ok = all(v <= 0.0 for v in ref["margins"].values())
+                ax.plot([rx], [ry], marker, color="#D55E00", ms=11 if marker == "*" else 7,
+                        mfc="#D55E00" if ok else "none",
+                        label=f"{name}{'' if ok else ' (infeasible)'}")
+        for axis, vals in (("x", [r[a] for r in done]), ("y", [r[b] for r in done])):
+            v = np.array([q for q in vals if np.isfinite(q) and q > 0], float)
+            if v.size and v.min() > 0 and v.max() / v.min() > 30:
+                (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
+        ax.set_xlabel(plots.escape(_label(a)))
+        ax.set_ylabel(plots.escape(_label(b)))
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(plots.escape(title))
+    fig.tight_layout()
+    plots.save(fig, path)
+
+
+def _label(name: str) -> str:
+    stat, _, metric = name.partition("_")
+    text = METRICS.get(metric, name).split(",")
+    unit = text[-1].strip() if len(text) > 1 and len(text[-1].strip()) <= 8 else ""
+    words = {"position_error": "steady-state position error", "settling_time": "settling time",
+             "energy": "control energy (4.9)", "transmissions": "transmissions in the run",
+             "iae": "IAE of E_x + E_y"}.get(metric, metric.replace("_", " "))
+    return f"{stat} {words}" + (f" ({unit})" if unit else "")
+
+
+__all__ = ["closest", "export_points", "front_figure", "front_table", "pareto", "toml_text",
+           "trial_rows", "write_csv"]

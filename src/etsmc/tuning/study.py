@@ -1,0 +1,513 @@
+"""A tuning study on optuna: trials of gains scored on a robustness set, in a storage that
+survives a kill and can be shared by several processes and machines.
+
+Sampler: NSGA-II (:class:`optuna.samplers.NSGAIISampler`, the default) searches a
+multi-objective front directly, ranks infeasible trials by their total constraint violation
+(constrained domination, so the theory checks and limits steer the search rather than just
+filter it), costs nothing per trial, and works generation by generation: the study asks a whole
+generation (``population`` trials), scores it on the workers, then tells it. The trials of a
+study then depend only on its seed, not on the number of workers or on their timing. ``tpe``
+(multivariate TPE, better with a few dozen trials) and ``random`` are the other choices, asked in
+batches the same way.
+
+Every trial is scored on the same robustness set: runs ``0 .. runs - 1`` of the scenario's
+``[montecarlo]`` variations with the study's seed (run ``i`` draws from
+``default_rng([seed, i])``: common random numbers across trials), through
+:func:`etsmc.montecarlo.run_batch` (the compiled batch; each trial compiles nothing).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+import re
+import socket
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from etsmc.config import (
+    Scenario,
+    ScenarioError,
+    format_validation_error,
+    parse_scenario,
+)
+from etsmc.tuning.objectives import check_margins, metric_margins, objective_values, summary
+from etsmc.tuning.spec import TuneError, TuneSpec, parse_tune
+
+STUDY_NAME = "etsmc-tune"
+MANIFEST = "tune.json"
+
+
+# --------------------------------------------------------------------------- the scenario
+
+@dataclass(frozen=True)
+class TuneScenario:
+    """A scenario file with a ``[tune]`` section."""
+
+    scenario: Scenario
+    spec: TuneSpec
+    text: str
+    """The file's text (the exported scenarios keep its comments' source)."""
+    source: str
+
+
+def shipped_tuning() -> list[str]:
+    """Names of the shipped tuning scenarios (``etsmc/tuning/scenarios/*.toml``)."""
+    folder = resources.files("etsmc") / "tuning" / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+_TUNE_HEADER = re.compile(r"^\s*\[\[?\s*tune\s*(\.|\])")
+_HEADER = re.compile(r"^\s*\[")
+
+
+def strip_tune(text: str) -> str:
+    """``text`` without its ``[tune]`` tables (``[tune]``, ``[[tune.param]]``, ...): the rest is
+    an ordinary scenario. Lines are blanked, not removed, so that line numbers in messages stay
+    those of the file."""
+    out, inside = [], False
+    for line in text.splitlines():
+        if _HEADER.match(line):
+            inside = bool(_TUNE_HEADER.match(line))
+        out.append("" if inside else line)
+    return "\n".join(out) + "\n"
+
+
+def load_tune_scenario(name_or_path: str) -> TuneScenario:
+    """Read a tuning scenario: a ``.toml`` path, or the name of a shipped tuning scenario."""
+    path = Path(name_or_path)
+    if not path.exists() and path.suffix != ".toml" and name_or_path in shipped_tuning():
+        res = resources.files("etsmc") / "tuning" / "scenarios" / f"{name_or_path}.toml"
+        text, source = res.read_text(encoding="utf-8"), f"<shipped {name_or_path}>"
+        base_dir = str(resources.files("etsmc") / "scenarios")
+    else:
+        if not path.is_file():
+            known = ", ".join(shipped_tuning())
+            raise TuneError(f"{name_or_path}: no such file and no shipped tuning scenario of "
+                            f"that name (shipped: {known})")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise TuneError(f"{path}: cannot read ({exc})") from None
+        source, base_dir = str(path), str(path.resolve().parent)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TuneError(f"{source}: malformed TOML: {exc}") from None
+    if "tune" not in data:
+        raise TuneError(f"{source}: no [tune] section: nothing to tune (see docs/tuning.md)")
+    spec = parse_tune(data["tune"], source)
+    try:
+        sc = parse_scenario(strip_tune(text), source=source, base_dir=base_dir)
+    except ScenarioError as exc:
+        raise TuneError(str(exc)) from None
+    check_spec(sc, spec, source)
+    return TuneScenario(sc, spec, text, source)
+
+
+# --------------------------------------------------------------------------- parameters
+
+def _node(data, keys: list[str]):
+    for k in keys:
+        if isinstance(data, list):
+            if not (k.isdigit() and int(k) < len(data)):
+                return None
+            data = data[int(k)]
+        elif isinstance(data, dict) and k in data:
+            data = data[k]
+        else:
+            return None
+    return data
+
+
+def _set(data, keys: list[str], value: float):
+    """A copy of ``data`` with ``value`` at ``keys`` (every entry, when the key holds a list)."""
+    if not keys:
+        return [value] * len(data) if isinstance(data, list) else value
+    key = int(keys[0]) if isinstance(data, list) else keys[0]
+    out = list(data) if isinstance(data, list) else dict(data)
+    out[key] = _set(data[key], keys[1:], value)
+    return out
+
+
+def base_data(sc: Scenario) -> dict:
+    """The scenario's plain data (JSON types)."""
+    return json.loads(sc.model_dump_json())
+
+
+def apply_params(data: dict, spec: TuneSpec, values: dict[str, float]) -> dict:
+    """``data`` with each tuned key set to ``values[key]``."""
+    for p in spec.param:
+        data = _set(data, p.key.split("."), float(values[p.key]))
+    return data
+
+
+def trial_scenario(data: dict, spec: TuneSpec, values: dict[str, float]) -> Scenario:
+    """The validated scenario of a trial (raises pydantic's ``ValidationError``)."""
+    return Scenario.model_validate(apply_params(data, spec, values))
+
+
+def nominal_values(sc: Scenario, spec: TuneSpec) -> dict[str, float]:
+    """The scenario's own value of every tuned key (the first entry of a pair)."""
+    data = base_data(sc)
+    out = {}
+    for p in spec.param:
+        v = _node(data, p.key.split("."))
+        out[p.key] = float(v[0] if isinstance(v, list) else v)
+    return out
+
+
+def default_values(sc: Scenario, spec: TuneSpec) -> dict[str, float] | None:
+    """Today's defaults of every tuned key: the value the schema gives each key when the
+    scenario leaves it out (``None`` if a key has no default)."""
+    data = base_data(sc)
+    out = {}
+    for p in spec.param:
+        keys = p.key.split(".")
+        section = {k: v for k, v in data[keys[0]].items() if k != keys[1]}
+        try:
+            filled = base_data(Scenario.model_validate({**data, keys[0]: section}))
+        except Exception:
+            return None
+        v = _node(filled, keys)
+        out[p.key] = float(v[0] if isinstance(v, list) else v)
+    return out
+
+
+def check_spec(sc: Scenario, spec: TuneSpec, source: str) -> None:
+    """Refuse a study that cannot run, before any trial: an unknown or non-numeric key, a range
+    leaving the key's allowed range, a check pattern that names no row, a robustness set that
+    cannot be drawn."""
+    from pydantic import ValidationError
+
+    from etsmc.checks import check
+    from etsmc.montecarlo import MonteCarloError, check_variations
+
+    data = base_data(sc)
+    for i, p in enumerate(spec.param):
+        at = f"{source}: tune.param.{i}.key = {p.key!r}"
+        keys = p.key.split(".")
+        node = _node(data, keys)
+        if keys[0] in ("simulation", "reference", "montecarlo", "name", "description") or \
+                keys[-1] == "kind":
+            raise TuneError(f"{at}: the grid, the reference, the study and component kinds "
+                            "cannot be tuned")
+        if node is None or len(keys) < 2:
+            section = data.get(keys[0])
+            allowed = (f"; keys of [{keys[0]}]: {', '.join(sorted(section))}"
+                       if isinstance(section, dict) else "")
+            raise TuneError(f"{at}: no such key in the scenario{allowed}")
+        leaves = node if isinstance(node, list) else [node]
+        if not leaves or not all(isinstance(v, float) for v in leaves):
+            raise TuneError(f"{at}: not a real-valued key (got {json.dumps(node)})")
+        for end, value in (("low", p.low), ("high", p.high)):
+            try:
+                Scenario.model_validate(_set(data, keys, value))
+            except ValidationError as exc:
+                raise TuneError(f"{at}: {end} = {value:g} leaves the key's allowed range: "
+                                f"{format_validation_error(exc)}") from None
+    report = check(sc)
+    keys = [row.key for row in report.rows]
+    import fnmatch
+
+    for i, pat in enumerate(spec.checks):
+        if not any(fnmatch.fnmatchcase(k, pat) for k in keys):
+            raise TuneError(f"{source}: tune.checks.{i} = {pat!r} names no row of 'etsmc check' "
+                            f"for this scenario; rows: {', '.join(keys)}")
+    if sc.montecarlo.vary:
+        try:
+            check_variations(sc, source)
+        except MonteCarloError as exc:
+            raise TuneError(str(exc)) from None
+    elif spec.runs > 1:
+        raise TuneError(f"{source}: tune.runs = {spec.runs} but [montecarlo] varies nothing: "
+                        "add [[montecarlo.vary]] entries for a robustness set, or set runs = 1")
+
+
+# --------------------------------------------------------------------------- one trial
+
+def score(scenario_json: str, runs: int, seed: int) -> np.ndarray:
+    """The outcomes of a trial's robustness set (compiled batch, no file written)."""
+    from etsmc.montecarlo import run_batch
+
+    return run_batch(scenario_json, 0, runs, seed)[1]
+
+
+def evaluate(spec: TuneSpec, sc: Scenario, out: np.ndarray) -> dict:
+    """Objective values, constraint margins and metric summary of a scored trial."""
+    from etsmc.checks import check
+
+    horizon = sc.simulation.duration
+    margins = {**check_margins(spec, check(sc)), **metric_margins(spec, out, horizon)}
+    return {"values": objective_values(spec, out, horizon), "margins": margins,
+            "summary": summary(out, horizon)}
+
+
+# --------------------------------------------------------------------------- storage, sampler
+
+def open_storage(url: str):
+    """An optuna RDB storage; a URL that cannot be opened raises :class:`TuneError`."""
+    import optuna
+
+    kwargs = {}
+    if url.startswith("sqlite:///"):
+        kwargs = {"creator": _sqlite_connect(url.removeprefix("sqlite:///"))}
+    try:
+        return optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
+    except Exception as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise TuneError(f"--storage {url!r}: cannot open the study storage: {first}") from None
+
+
+def _sqlite_connect(path: str):
+    """SQLite connections in write-ahead-log mode with ``synchronous = NORMAL``: a commit does
+    not wait for the disk (each trial commits about ten times), yet a killed process loses no
+    committed trial (only a power cut could lose the last ones); several processes share the
+    file, waiting up to a minute for its lock."""
+    import sqlite3
+
+    def connect():
+        con = sqlite3.connect(path, timeout=60.0, check_same_thread=False)
+        con.execute("PRAGMA journal_mode=WAL")
+        con.execute("PRAGMA synchronous=NORMAL")
+        return con
+
+    return connect
+
+
+def make_sampler(spec: TuneSpec):
+    import optuna
+
+    if spec.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(population_size=spec.population, seed=spec.seed)
+    if spec.sampler == "tpe":
+        return optuna.samplers.TPESampler(seed=spec.seed, multivariate=True,
+                                          n_startup_trials=spec.population)
+    return optuna.samplers.RandomSampler(seed=spec.seed)
+
+
+def open_study(ts: TuneScenario, storage_url: str):
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    directions = [o.direction for o in ts.spec.objective]
+    storage = open_storage(storage_url)
+    try:
+        return optuna.create_study(storage=storage, sampler=make_sampler(ts.spec),
+                                   study_name=f"{STUDY_NAME}-{ts.scenario.name}",
+                                   directions=directions, load_if_exists=True)
+    except ValueError as exc:
+        raise TuneError(f"--storage {storage_url!r}: {exc}") from None
+
+
+# --------------------------------------------------------------------------- executors
+
+class _Inline:
+    def submit(self, fn, *args):
+        from concurrent.futures import Future
+
+        fut: Future = Future()
+        try:
+            fut.set_result(fn(*args))
+        except Exception as exc:
+            fut.set_exception(exc)
+        return fut
+
+    def close(self, cancel: bool = False) -> None:
+        pass
+
+
+class _Pool:
+    """Local worker processes (spawned, ignoring Ctrl-C, dying with the study's process)."""
+
+    def __init__(self, workers: int):
+        from concurrent.futures import ProcessPoolExecutor
+
+        from etsmc.montecarlo import START_METHOD, _worker_init
+
+        self.before = set(multiprocessing.active_children())
+        self.pool = ProcessPoolExecutor(max_workers=workers,
+                                        mp_context=multiprocessing.get_context(START_METHOD),
+                                        initializer=_worker_init, initargs=(os.getpid(),))
+
+    def submit(self, fn, *args):
+        return self.pool.submit(fn, *args)
+
+    def close(self, cancel: bool = False) -> None:
+        from etsmc.montecarlo import _stop
+
+        if cancel:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            _stop(set(multiprocessing.active_children()) - self.before)
+        else:
+            self.pool.shutdown(wait=True)
+
+
+class _Dask:
+    def __init__(self, address: str):
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise TuneError("--scheduler needs the Dask extra: pip install 'etsmc[dask]'") \
+                from None
+        try:
+            self.client = Client(address, timeout=10)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise TuneError(f"cannot reach the Dask scheduler at {address!r}: "
+                            f"{str(exc).splitlines()[0]}") from None
+
+    def submit(self, fn, *args):
+        return self.client.submit(fn, *args, pure=False)
+
+    def close(self, cancel: bool = False) -> None:
+        self.client.close()
+
+
+def executor(workers: int, scheduler: str | None):
+    if scheduler:
+        return _Dask(scheduler)
+    return _Inline() if workers <= 1 else _Pool(workers)
+
+
+# --------------------------------------------------------------------------- the study
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def recover(study, log: Callable[[str], None]) -> int:
+    """Fail the trials left running by a process of this machine that no longer exists, and
+    queue their parameters again; return how many."""
+    from optuna.trial import TrialState
+
+    host, n = socket.gethostname(), 0
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        owner = t.user_attrs.get("owner", ["", -1])
+        if owner[0] == host and not _alive(int(owner[1])):
+            study.tell(t.number, state=TrialState.FAIL)
+            study.enqueue_trial(t.params, user_attrs={"retry_of": t.number})
+            n += 1
+    if n:
+        log(f"resuming: {n} trial(s) interrupted by the stop are run again")
+    return n
+
+
+def suggest(trial, spec: TuneSpec) -> dict[str, float]:
+    return {p.key: trial.suggest_float(p.key, p.low, p.high, log=p.log) for p in spec.param}
+
+
+def optimize(ts: TuneScenario, study, trials: int, *, workers: int = 1,
+             scheduler: str | None = None, log: Callable[[str], None] = print,
+             progress: bool = True) -> int:
+    """Run trials until the study holds ``trials`` finished (complete) ones; return how many
+    this call finished. Generations of ``spec.population`` trials are asked, scored on the
+    workers and told together."""
+    from optuna.trial import TrialState
+    from pydantic import ValidationError
+    from tqdm import tqdm
+
+    spec, sc = ts.spec, ts.scenario
+    data = base_data(sc)
+    host, pid = socket.gethostname(), os.getpid()
+    done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+    if done:
+        log(f"resuming: {done} trial(s) already finished, {max(trials - done, 0)} to go")
+    bar = tqdm(total=trials, initial=min(done, trials), unit="trial", disable=not progress,
+               leave=False, dynamic_ncols=True)
+    pool = executor(workers, scheduler)
+    finished, in_flight = 0, []
+    try:
+        while True:
+            states = [t.state for t in study.get_trials(deepcopy=False)]
+            done = states.count(TrialState.COMPLETE)
+            todo = trials - done - states.count(TrialState.RUNNING)
+            if todo <= 0:
+                break
+            k = min(spec.population - done % spec.population, todo)
+            batch = []
+            for _ in range(k):
+                trial = study.ask()
+                trial.set_user_attr("owner", [host, pid])
+                batch.append(trial)
+                in_flight.append(trial.number)
+            jobs = []
+            for trial in batch:
+                values = suggest(trial, spec)
+                try:
+                    tsc = trial_scenario(data, spec, values)
+                except ValidationError as exc:
+                    trial.set_user_attr("error", format_validation_error(exc))
+                    jobs.append((trial, None, None))
+                    continue
+                jobs.append((trial, tsc, pool.submit(score, tsc.model_dump_json(), spec.runs,
+                                                     spec.seed)))
+            for trial, tsc, fut in jobs:
+                if fut is None:
+                    study.tell(trial, state=TrialState.FAIL)
+                else:
+                    res = evaluate(spec, tsc, fut.result())
+                    trial.set_user_attr("margins", res["margins"])
+                    for key, margin in res["margins"].items():  # optuna's constraints, <= 0 holds
+                        trial.set_constraint(key, margin)
+                    trial.set_user_attr("summary", _finite(res["summary"]))
+                    study.tell(trial, [_clip(v) for v in res["values"]])
+                    finished += 1
+                    bar.update(1)
+                in_flight.remove(trial.number)
+    except BaseException:
+        pool.close(cancel=True)
+        for number in in_flight:  # interrupted trials: failed, their parameters queued again
+            try:
+                t = study.get_trials(deepcopy=False)[number]
+                study.tell(number, state=TrialState.FAIL)
+                study.enqueue_trial(t.params, user_attrs={"retry_of": number})
+            except Exception:
+                pass
+        raise
+    finally:
+        bar.close()
+    pool.close()
+    return finished
+
+
+def _clip(v: float) -> float:
+    """Objective values optuna stores: non-finite ones as a large finite number."""
+    return v if math.isfinite(v) else math.copysign(1e300, v)
+
+
+def _finite(d: dict) -> dict:
+    return {k: (v if math.isfinite(v) else None) for k, v in d.items()}
+
+
+def reference_points(ts: TuneScenario) -> dict[str, dict]:
+    """The scenario's own values ("article") and today's defaults ("defaults") of the tuned
+    keys, scored on the same robustness set as the trials."""
+    points = {"article": nominal_values(ts.scenario, ts.spec)}
+    defaults = default_values(ts.scenario, ts.spec)
+    if defaults is not None:
+        points["defaults"] = defaults
+    data = base_data(ts.scenario)
+    out = {}
+    for name, values in points.items():
+        sc = trial_scenario(data, ts.spec, values)
+        res = evaluate(ts.spec, sc, score(sc.model_dump_json(), ts.spec.runs, ts.spec.seed))
+        out[name] = {"params": values, "values": res["values"], "margins": res["margins"],
+                     "summary": _finite(res["summary"])}
+    return out
+
+
+__all__ = ["TuneScenario", "apply_params", "check_spec", "load_tune_scenario", "open_study",
+           "optimize", "reference_points", "shipped_tuning", "strip_tune", "trial_scenario"]

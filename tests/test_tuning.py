@@ -1,0 +1,169 @@
+"""etsmc tune: a study's trials survive a kill, run on a Dask cluster, and bad input is refused
+in one line before any trial runs."""
+
+from __future__ import annotations
+
+import csv
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("optuna")
+
+from etsmc.tuning import run_tune, show
+from etsmc.tuning.study import shipped_tuning, strip_tune
+
+# A small study: Experiment 1 on a 6 s horizon, 3 runs per trial, generations of 4 trials.
+SMALL = (Path(__file__).parent.parent / "src/etsmc/tuning/scenarios/tune_exp1.toml").read_text()
+SMALL = (SMALL.replace("duration = 60.0", "duration = 6.0")
+         .replace("steady_start = 30.0", "steady_start = 3.0")
+         .replace("runs = 50", "runs = 3").replace("population = 20", "population = 4")
+         .replace("min_success = 1.0", "min_success = 0.0")
+         .replace("max = 1.6e-4", "max = 1.0"))
+
+
+def _write(tmp_path: Path, text: str = SMALL, name: str = "small.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "etsmc.cli", *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def _complete(db: Path) -> list[tuple]:
+    """(number, values) of every complete trial, read from the SQLite storage directly."""
+    con = sqlite3.connect(db)
+    try:
+        rows = con.execute(
+            "SELECT t.number, v.objective, v.value FROM trials t JOIN trial_values v "
+            "ON v.trial_id = t.trial_id WHERE t.state = 'COMPLETE' ORDER BY t.number, "
+            "v.objective").fetchall()
+    finally:
+        con.close()
+    out: dict[int, list] = {}
+    for number, _, value in rows:
+        out.setdefault(number, []).append(value)
+    return sorted((n, tuple(v)) for n, v in out.items())
+
+
+def test_study_writes_front_trials_and_checked_points(tmp_path):
+    out = tmp_path / "study"
+    res = run_tune(str(_write(tmp_path)), 8, out, progress=False, log=lambda _: None)
+    assert res["complete"] == 8
+    with open(out / "trials.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 8 and {"mean_energy", "mean_settling_time", "feasible"} <= set(rows[0])
+    assert res["front"], "some trial is feasible with these loose limits"
+    assert (out / "front.png").stat().st_size > 10_000
+    assert "article" in (out / "front.md").read_text()
+    # every exported point is a valid scenario whose constrained rows hold
+    from etsmc import check, load_scenario
+
+    assert res["files"]
+    for path in res["files"]:
+        rep = check(load_scenario(str(path)))
+        bad = [r.key for r in rep.violated if r.key.startswith(("discrete.", "theorem3.beta"))]
+        assert bad == []
+    again = show(out)
+    assert [r["number"] for r in again["front"]] == [r["number"] for r in res["front"]]
+    # the same seed gives the same trials
+    res2 = run_tune(str(_write(tmp_path)), 8, tmp_path / "again", progress=False,
+                    log=lambda _: None)
+    assert [r["mean_energy"] for r in res2["rows"]] == [r["mean_energy"] for r in res["rows"]]
+
+
+def test_killed_study_resumes_without_losing_or_repeating_a_trial(tmp_path):
+    scenario, out = _write(tmp_path), tmp_path / "study"
+    db = out / "study.db"
+    proc = subprocess.Popen([sys.executable, "-m", "etsmc.cli", "tune", str(scenario),
+                             "--trials", "400", "--out", str(out), "--no-progress"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            if db.exists() and len(_complete(db)) >= 6:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail("the study finished no trial in time")
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    before = _complete(db)
+    assert 6 <= len(before) < 400
+    target = len(before) + 4
+    r = _cli("tune", str(scenario), "--trials", str(target), "--out", str(out), "--resume",
+             "--no-progress")
+    assert r.returncode == 0, r.stderr
+    after = _complete(db)
+    assert len(after) == target  # nothing lost, nothing run twice
+    assert after[:len(before)] == before or set(before) <= set(after)
+    assert "resuming" in r.stdout
+    # without --resume the folder is refused
+    r = _cli("tune", str(scenario), "--trials", "2", "--out", str(out))
+    assert r.returncode == 2 and "--resume" in r.stderr and len(r.stderr.splitlines()) == 1
+
+
+def test_dask_local_cluster(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        res = run_tune(str(_write(tmp_path)), 4, tmp_path / "dask", progress=False,
+                       scheduler=cluster.scheduler_address, log=lambda _: None)
+    local = run_tune(str(_write(tmp_path)), 4, tmp_path / "local", progress=False,
+                     log=lambda _: None)
+    assert res["complete"] == 4
+    assert [r["mean_energy"] for r in res["rows"]] == [r["mean_energy"] for r in local["rows"]]
+
+
+BAD = [
+    ('key = "controller.k"\nlow = 0.2', 'key = "controller.kk"\nlow = 0.2', "no such key"),
+    ("low = 0.2\nhigh = 5.0\nlog = true", "low = -1.0\nhigh = 5.0\nlog = false",
+     "leaves the key's allowed range"),
+    ('key = "controller.k"\nlow = 0.2\nhigh = 5.0', 'key = "controller.k"\nlow = 5.0\nhigh = 5.0',
+     "empty range"),
+    ('metric = "energy"', 'metric = "joules"', "must be one of"),
+    ('checks = ["discrete.*", "theorem3.beta"]', 'checks = ["theorem9.*"]', "names no row"),
+]
+
+
+@pytest.mark.parametrize(("old", "new", "message"), BAD)
+def test_bad_tune_sections_exit_2_in_one_line(tmp_path, old, new, message):
+    assert old in SMALL
+    path = _write(tmp_path, SMALL.replace(old, new, 1))
+    r = _cli("tune", str(path), "--trials", "2", "--out", str(tmp_path / "out"))
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "out" / "trials.csv").exists()
+
+
+def test_bad_storage_and_unmeetable_constraint(tmp_path):
+    path = _write(tmp_path)
+    r = _cli("tune", str(path), "--trials", "2", "--out", str(tmp_path / "o"),
+             "--storage", "postgresql+nosuchdriver://nobody@nowhere/x")
+    assert r.returncode == 2 and "cannot open the study storage" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    impossible = SMALL.replace("max = 1.0", "max = 1e-12")
+    r = _cli("tune", str(_write(tmp_path, impossible, "imp.toml")), "--trials", "4", "--out",
+             str(tmp_path / "imp"), "--no-progress")
+    assert r.returncode == 4
+    assert "no trial meets every constraint; closest: trial" in r.stderr
+    assert "limit.max_position_error" in r.stderr
+
+
+def test_shipped_tuning_scenarios_load_and_strip():
+    from etsmc.tuning.study import load_tune_scenario
+
+    names = shipped_tuning()
+    assert {"tune_exp1", "tune_exp1_fsmc", "tune_exp2", "tune_exp2_periodic"} <= set(names)
+    for name in names:
+        ts = load_tune_scenario(name)
+        assert ts.spec.param and "[tune]" not in strip_tune(ts.text)
