@@ -253,6 +253,8 @@ def test_packet_round_trip():
     ("exp2_nath", {}),
     ("exp1_case1", {"actuator": {"kind": "limited", "v_max": 1.0, "omega_max": 1.0,
                                  "observer_sees": "commanded"}}),
+    ("exp1_case1", {"actuator": {"kind": "limited", "v_max": 1.0, "omega_max": 1.0,
+                                 "faults": [{"kind": "bias", "wheel": "right", "value": 0.3}]}}),
     ("exp1_case2", {"sensor": {"kind": "noisy", "noise_std": [0.01, 0.01, 0.01], "seed": 2}}),
 ])
 def test_split_matches_the_tracker(name, changes):

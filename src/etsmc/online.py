@@ -577,4 +577,9 @@ class ActuatorSide:
             raise ValueError("t: no packet received yet; the first instant is always an event")
         Va = actuator_apply(self._ac, p.params[4], self._wa, _time(t), self.V, p.dt) \
             if self._ac else self.V
-        return Va, (Va if p.params[4][0] > 0.0 else self.V)
+        # the rule of etsmc.engine.control_step for observer_sees (1 applied, 2 limited, else
+        # commanded); see docs/online.md on sharing it as a kernel
+        sees = p.params[4][0]
+        if sees == 1.0:
+            return Va, Va
+        return Va, ((self._wa[0], self._wa[1]) if sees == 2.0 else self.V)
