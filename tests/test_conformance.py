@@ -157,7 +157,7 @@ def test_sensor_contract(name):
 def test_actuator_contract(name):
     act = ACTUATORS[name]()
     p, w = act.pack(0.01), act.initial_state()
-    assert p.dtype == np.float64 and w.dtype == np.float64 and p[0] in (0.0, 1.0)
+    assert p.dtype == np.float64 and w.dtype == np.float64 and p[0] in (0.0, 1.0, 2.0)
     V = (0.7, -0.4)
     assert np.allclose(act.apply(p, w.copy(), 1.0, V, 0.01), V)  # default: no limit, no fault
     dispatch_agrees(dispatch.actuator_apply, dispatch.APPLY, act.apply, p, w.copy(), 1.0, V,

@@ -121,6 +121,18 @@ MEMORY = 10
 
 
 @kernel
+def observer_input(pa, wa, V, Va):
+    """The command the observer's input term takes, as the actuator's ``observer_sees`` says
+    (``pa[0]``, :mod:`etsmc.actuators`): the applied one ``Va`` (1), the commanded one ``V`` (0)
+    or the limited one before faults (2), which the actuator keeps in ``wa[0:2]``."""
+    if pa[0] == 1.0:
+        return Va
+    if pa[0] == 2.0:
+        return (wa[0], wa[1])
+    return V
+
+
+@kernel
 def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states, delay,
                  max_error, pend, pend_flag, row, logs, flags, log_surface):
     """Steps 1-7 of the module docstring at instant ``k`` (time ``t``, true pose ``q``, reference
@@ -202,9 +214,7 @@ def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states
     ev_log[row] = event
     mem = (V[0], V[1], s[0], s[1], E_sent[0], E_sent[1], E_sent[2], d_sent[0], d_sent[1],
            t_last)
-    # the observer's input: applied (1), commanded (0) or limited before faults (2, kept by the
-    # actuator in wa[0:2]; see etsmc.actuators)
-    Vo = Va if pa[0] == 1.0 else ((wa[0], wa[1]) if pa[0] == 2.0 else V)
+    Vo = observer_input(pa, wa, V, Va)
     finite_in = (np.isfinite(E[0]) and np.isfinite(E[1]) and np.isfinite(E[2])
                  and np.isfinite(d_hat[0]) and np.isfinite(d_hat[1]))
     if singular and finite_in:

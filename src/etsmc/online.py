@@ -36,7 +36,16 @@ from etsmc.dispatch import (
     sensor_measure,
     trigger_check,
 )
-from etsmc.engine import CODE_BOUND, CODE_NONFINITE, CODE_OK, CODE_SINGULAR, LOGS, MEMORY, control_step
+from etsmc.engine import (
+    CODE_BOUND,
+    CODE_NONFINITE,
+    CODE_OK,
+    CODE_SINGULAR,
+    LOGS,
+    MEMORY,
+    control_step,
+    observer_input,
+)
 from etsmc.plant import posture_error
 
 STATE_FORMAT = "etsmc.online.Tracker/1"
@@ -577,9 +586,4 @@ class ActuatorSide:
             raise ValueError("t: no packet received yet; the first instant is always an event")
         Va = actuator_apply(self._ac, p.params[4], self._wa, _time(t), self.V, p.dt) \
             if self._ac else self.V
-        # the rule of etsmc.engine.control_step for observer_sees (1 applied, 2 limited, else
-        # commanded); see docs/online.md on sharing it as a kernel
-        sees = p.params[4][0]
-        if sees == 1.0:
-            return Va, Va
-        return Va, ((self._wa[0], self._wa[1]) if sees == 2.0 else self.V)
+        return Va, observer_input(p.params[4], self._wa, self.V, Va)
