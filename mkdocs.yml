@@ -51,6 +51,7 @@ nav:
   - Robustness: robustness.md
   - Checks (theory calculator): checks.md
   - Your robot (sensors, actuators, plants): stages.md
+  - Online controller, python-control, Gymnasium: online.md
   - Studies:
       - Experiment 1 sensitivity: studies/exp1_sensitivity.md
       - Generalisation: studies/generalization.md
