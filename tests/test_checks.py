@@ -190,3 +190,14 @@ def test_cli_check_and_guarded_run(tmp_path):
     p = etsmc_cli("run", str(strict), "--out", str(tmp_path / "s"))
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Assumption 1" in p.stderr
     assert not (tmp_path / "s" / "result.npz").exists()
+
+
+def test_reference_against_the_wheel_speed_limit():
+    base = etsmc.load_scenario("exp1_case1")
+    fits = rows(base.replace(actuator={"kind": "limited", "wheel_speed_max": 30.0}))
+    assert fits["actuator.wheel_speed"].holds is True
+    # v_r = 0.7 m/s, omega_r = 0.6 rad/s: (0.7 + 0.6 * 0.15) / 0.05 = 15.8 rad/s
+    assert fits["actuator.wheel_speed"].values["actual"] == pytest.approx(15.8)
+    tight = rows(base.replace(actuator={"kind": "limited", "wheel_speed_max": 10.0}))
+    assert tight["actuator.wheel_speed"].holds is False
+    assert "actuator.wheel_speed" not in rows(base)  # no limit, no row

@@ -187,6 +187,7 @@ def check(sc: Scenario) -> Report:
     _controller_rows(sc, b, gamma, Gamma, rows)
     _trigger_rows(sc, b, gamma, rows)
     _discrete_rows(sc, b, r_bar, rows)
+    _actuator_rows(sc, b, rows)
     bd = {k: v for k, v in asdict(b).items()}
     bd["gamma"] = gamma
     bd["r_bar"] = r_bar
@@ -431,6 +432,21 @@ def _discrete_rows(sc: Scenario, b: Bounds, r_bar, rows: list[Row]) -> None:
                     "exp(lambda_s t)", f"g dt = ({lhs[0]:.3g}, {lhs[1]:.3g}) at t = {b.T:g} s",
                     ok, f"the loop chatters inside the layer from about t = {min(cross):.3g} s",
                     {"actual": lhs, "t_cross": cross}))
+
+
+def _actuator_rows(sc: Scenario, b: Bounds, rows: list[Row]) -> None:
+    """The reference against the robot's wheel-speed limit (beyond the article); the velocity
+    limits are checked when the scenario is loaded (a path beyond them is refused)."""
+    act = sc.actuator
+    if getattr(act, "wheel_speed_max", None) is None:
+        return
+    need = (b.v_m + b.omega_m * act.track_width / 2.0) / act.wheel_radius
+    rows.append(Row("actuator.wheel_speed", "The reference within the wheel-speed limit",
+                    "actuator", f"(v_m + omega_m L / 2) / r <= wheel_speed_max = "
+                    f"{act.wheel_speed_max:g} rad/s", f"{need:.4g} rad/s",
+                    need <= act.wheel_speed_max, "the reference alone asks more than the wheels "
+                    "give: expect saturation along the path and a tracking error that stays",
+                    {"required": act.wheel_speed_max, "actual": need}))
 
 
 def guard(sc: Scenario, log: Callable[[str], None] | None = None) -> Report:

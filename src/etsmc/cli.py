@@ -139,7 +139,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     figures and an index (index.html, README.md) to OUT. The theory checks run first (see
     'etsmc check')."""
     from etsmc.checks import CheckWarning
-    from etsmc.metrics import event_metrics, tracking_metrics
+    from etsmc.metrics import actuator_metrics, event_metrics, tracking_metrics
     from etsmc.plants.mujoco import PlantError
     from etsmc.result import write_json_atomic
     from etsmc.simulate import attach_diagnostics, simulate
@@ -160,6 +160,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     metrics = tracking_metrics(res, sc.metrics)
     ev = event_metrics(res)
     metrics["transmissions"] = {**ev, "continuous": len(res.t)}
+    metrics["actuator"] = actuator_metrics(res)
     metrics["status"] = res.status
     metrics["diagnostics"] = res.diagnostics
     try:
@@ -177,6 +178,12 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
         typer.echo(f"  {name:8s} IAE {_num(m['iae'], '.4g')}  MAX {_num(m['max'], '.3g')}  "
                    f"settling {settle}")
     typer.echo(f"  energy   {_num(metrics['energy'], '.4g')}")
+    act = metrics["actuator"]
+    if act["saturated_time"] > 0.0:
+        typer.echo(f"  actuator applied command differed from the commanded one for "
+                   f"{act['saturated_time']:.3g} s ({100 * act['saturated_fraction']:.1f} % of "
+                   f"the run); peak |v| commanded {act['peak_commanded']['v']:.3g}, applied "
+                   f"{act['peak_applied']['v']:.3g} m/s")
     gaps = ev["inter_event"]
     typer.echo(f"  events   {ev['events']} of {len(res.t)} steps, lost {ev['lost']}; inter-event "
                f"min {_num(gaps['min'], '.3g')} s, mean {_num(gaps['mean'], '.3g')} s, "

@@ -190,6 +190,20 @@ def estimation_metrics(t: np.ndarray, d: np.ndarray, d_hat: np.ndarray, start: f
     return out
 
 
+def actuator_metrics(result) -> dict:
+    """What the actuator stage did (beyond the article): the time during which the applied
+    command differed from the commanded one (limits or faults), s, and its share of the run, and
+    the largest commanded and applied ``|v|``, ``|omega|``."""
+    V, Va = np.asarray(result.V), np.asarray(result.V_applied)
+    steps = V[:-1] if len(V) > 1 else V  # the last command is logged, never applied
+    differs = np.any(np.abs(Va[: len(steps)] - steps) > 1e-12 * (1.0 + np.abs(steps)), axis=1)
+    peak = lambda a, i: float(np.nanmax(np.abs(a[:, i]))) if len(a) else None
+    return {"saturated_time": float(np.sum(differs) * result.dt),
+            "saturated_fraction": float(np.mean(differs)) if len(differs) else 0.0,
+            "peak_commanded": {"v": peak(V, 0), "omega": peak(V, 1)},
+            "peak_applied": {"v": peak(Va, 0), "omega": peak(Va, 1)}}
+
+
 def event_metrics(result) -> dict:
     """Transmissions of a run: event count (the sample at ``t = 0`` included), inter-event
     intervals (min, mean, max; ``None`` with fewer than two events) and lost packets.
