@@ -159,6 +159,8 @@ def main() -> None:
           f"(median of {b['repeat']}): "
           f"{b['robot_steps_per_s'] / 1e6:.2f} M robot-steps/s  target >= 8 M: "
           f"{verdict(b['robot_steps_per_s'] >= 8e6)}")
+    rb = b["robot_steps_per_s"] / s["engine"]
+    print(f"  batch / one run = {rb:4.2f}x  target >= 1.7x: {verdict(rb >= 1.7)}")
     if not a.no_reproduce:
         cold, warm = reproduce_wall(True), reproduce_wall(False)
         print(f"\netsmc reproduce (every experiment, figure, table): cold start (empty numba "
