@@ -89,8 +89,11 @@ def test_killed_study_resumes_without_losing_or_repeating_a_trial(tmp_path):
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline:
-            if db.exists() and len(_complete(db)) >= 6:
-                break
+            try:
+                if db.exists() and len(_complete(db)) >= 6:
+                    break
+            except sqlite3.OperationalError:  # the storage's tables are being created
+                pass
             time.sleep(0.2)
         else:
             pytest.fail("the study finished no trial in time")
