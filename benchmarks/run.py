@@ -85,8 +85,12 @@ def every_scenario(repeat: int) -> list[tuple[str, str, float]]:
     rows = []
     for name in etsmc.shipped_scenarios():
         sc = etsmc.load_scenario(name)
+        if sc.plant.kind == "mujoco":  # stepped from Python: its cost is in docs/mujoco.md
+            continue
         lp = build_loop(sc)
         combo = f"{sc.controller.kind} + {sc.observer.kind} + {sc.trigger.kind}"
+        if (sc.sensor.kind, sc.actuator.kind, sc.plant.kind) != ("ideal", "ideal", "kinematic"):
+            combo += f" ({sc.sensor.kind}, {sc.actuator.kind}, {sc.plant.kind})"
         rows.append((name, combo, (lp.n_steps + 1) / timed(lambda lp=lp: run(lp), repeat)))
     return rows
 

@@ -73,6 +73,7 @@ from etsmc.sensors import IdealSensor, NoisySensor
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
 from etsmc.triggers import ArticleTrigger, EveryStep, NathTrigger, Periodic
+from etsmc.tuning.spec import TuneSpec
 
 MAX_STEPS = 10_000_000
 """Largest number of steps ``round(duration / dt)`` of one run."""
@@ -282,7 +283,7 @@ class MonteCarloSpec(_Model):
     ``t >= metrics.steady_start`` is below this, m."""
 
 
-FIXED_SECTIONS = ("reference", "simulation", "montecarlo")
+FIXED_SECTIONS = ("reference", "simulation", "montecarlo", "tune")
 """Sections a Monte Carlo study cannot vary (the shared reference, the grid, the study)."""
 
 
@@ -313,6 +314,9 @@ class Scenario(_Model):
     """What the robot is: the article's kinematics (2.1), a dynamic model or MuJoCo physics."""
     metrics: MetricsParams = MetricsParams()
     montecarlo: MonteCarloSpec = MonteCarloSpec()
+    tune: TuneSpec | None = None
+    """A tuning study (``etsmc tune``, :mod:`etsmc.tuning`); ignored by run, check and
+    montecarlo."""
 
     @classmethod
     def model_validate(cls, obj: Any, **kwargs: Any) -> Scenario:

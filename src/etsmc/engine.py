@@ -362,8 +362,10 @@ def run_stepped(loop: Loop, plant, config: dict | None = None, velocity=None) ->
     params = _params(loop)
     log_t = tuple(logs[name] for name, _ in LOGS)
     flag_t = (flags["event"], flags["lost"])
-    plant.reset(np.asarray(loop.q0, dtype=float),
-                velocity=None if velocity is None or not any(velocity) else tuple(velocity))
+    if velocity is None or not any(velocity):
+        plant.reset(np.asarray(loop.q0, dtype=float))
+    else:
+        plant.reset(np.asarray(loop.q0, dtype=float), velocity=tuple(velocity))
     code, last = CODE_OK, n
     for k in range(n):
         r_k = tuple(float(v) for v in loop.ref[k])
