@@ -289,3 +289,41 @@ def test_dask_cluster_gives_the_local_numbers(tmp_path):
     hl, loc = table(tmp_path / "local")
     hd, dsk = table(tmp_path / "dask")
     assert hl == hd and np.array_equal(loc, dsk, equal_nan=True)
+
+
+def test_batch_judges_degraded_runs_as_a_single_run_does(tmp_path):
+    """A finished run whose tracking broke down is degraded in the batch (status 4, never a
+    success) exactly when ``etsmc.simulate`` calls the same run degraded."""
+    import warnings
+
+    import etsmc
+    from etsmc.montecarlo import STATUS_DEGRADED, _listify, run_batch, sample
+
+    sc = etsmc.parse_scenario("""
+name = "line_mc"
+[simulation]
+duration = 30.0
+[reference]
+kind = "line"
+speed = 0.7
+[metrics]
+steady_start = 20.0
+[montecarlo]
+[[montecarlo.vary]]
+key = "robot.initial_pose"
+dist = "disc_pose"
+radius = 0.3
+low = -0.2
+high = 0.2
+""")
+    _, out = run_batch(sc.model_dump_json(), 0, 8, 5)
+    base = _listify(sc.model_dump(mode="json"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for run in range(8):
+            data, _ = sample(sc, base, run, 5)
+            single = etsmc.simulate(etsmc.Scenario.model_validate(data))
+            assert (out[run, 0] == STATUS_DEGRADED) == (single.status == "degraded"), run
+            if out[run, 0] == STATUS_DEGRADED:
+                assert out[run, 1] == 0.0
+    assert np.any(out[:, 0] == STATUS_DEGRADED)  # E_y is not controlled on a line

@@ -157,6 +157,24 @@ def _g(x: float) -> str:
     return "inf" if math.isinf(x) else f"{x:.4g}"
 
 
+def region(surf, omega_m: float, E0, d_bar) -> tuple[float, float, float, np.ndarray]:
+    """``(x_m, y_m, b_bar, Delta_bar)``: Assumption 2's region from the initial error ``E0``
+    (module docstring), ``b_bar`` of (A.18) and the bound of ``Delta = B d`` (Remark 3)."""
+    x_m = max(abs(E0[0]), ex_residual_bound(surf, omega_m))
+    y_m = max(abs(E0[1]), surf.xi)
+    b_bar = b_bound(surf, omega_m, x_m, y_m)
+    with np.errstate(invalid="ignore"):  # an infinite b_bar times a zero disturbance
+        delta_bar = np.array([d_bar[0] + b_bar * d_bar[1], d_bar[1]])
+    return x_m, y_m, b_bar, delta_bar
+
+
+def adaptive_level(obs, delta_bar) -> np.ndarray:
+    """``r_bar_i = Delta_bar_i / mu_3i + epsilon_i`` (at least ``r_0i + rho_0i``): the level the
+    adaptive gain (3.23) tends to with ``u_eq = Delta`` (Theorem 2)."""
+    r0 = np.asarray(obs.r0) + np.asarray(obs.rho0)
+    return np.maximum(np.asarray(delta_bar) / np.asarray(obs.mu3) + np.asarray(obs.epsilon), r0)
+
+
 def bounds(sc: Scenario) -> Bounds:
     """The a priori bounds of Assumptions 1-3 for ``sc`` (module docstring)."""
     T, dt = sc.simulation.duration, sc.simulation.dt
@@ -167,12 +185,9 @@ def bounds(sc: Scenario) -> Bounds:
     row0 = ref.sample(np.array([0.0]))[0]
     E0 = np.array(posture_error(tuple(sc.robot.initial_pose), row0))
     surf = sc.surface
-    x_m = max(abs(E0[0]), ex_residual_bound(surf, omega_m))
-    y_m = max(abs(E0[1]), surf.xi)
     dist = sc.disturbance.signal()
     d_bar, d_dot_bar = dist.bound(), dist.rate_bound()
-    b_bar = b_bound(surf, omega_m, x_m, y_m)
-    delta_bar = np.array([d_bar[0] + b_bar * d_bar[1], d_bar[1]])
+    x_m, y_m, b_bar, delta_bar = region(surf, omega_m, E0, d_bar)
     s0 = np.array(sliding_variable(tuple(E0), float(row0[4]), surf.pack()))
     return Bounds(T, dt, v_m, omega_m, g, float(t_g), omega_dot_m, x_m, y_m, d_bar, d_dot_bar,
                   b_bar, delta_bar, E0, s0)
@@ -237,8 +252,7 @@ def _observer_rows(sc: Scenario, b: Bounds, rows: list[Row]):
                         "observer (3.6) only; conditions needing gamma are not evaluated", None))
         return None, None, None
     a1, _, a3, _, _ = alpha_coefficients(surf.xi, surf.alpha3)
-    r0 = np.asarray(obs.r0) + np.asarray(obs.rho0)
-    r_bar = np.maximum(b.delta_bar / np.asarray(obs.mu3) + np.asarray(obs.epsilon), r0)
+    r_bar = adaptive_level(obs, b.delta_bar)
     q = b.delta_bar + np.asarray(obs.kappa2) + r_bar
     need = np.maximum(q / a1, q / a3)
     ok = bool(np.all(np.asarray(obs.kappa1) > need))
@@ -487,35 +501,57 @@ ESTIMATE_FACTOR, ESTIMATE_MARGIN = 2.0, 0.1
 Assumption 3's bound."""
 
 
-def diagnose(sc: Scenario, result, report: Report | None = None) -> list[Diagnostic]:
-    """Judge a finished run: tracking outside Remark 8's set over the steady window, an
-    estimate far outside the disturbance bound, an adaptive gain that ran away, an inter-event
-    time below an informative (3.49) bound. Runs that diverged are judged by their status."""
-    report = report or check(sc)
-    bd = report.bounds
+@dataclass(frozen=True)
+class RunSummary:
+    """What :func:`judge` needs of a finished run (steady window ``t >= metrics.steady_start``):
+    the largest ``|E_x|``, ``|E_y|``, position error and ``|d_hat_i|`` there (``None`` when the
+    run ended before the window), the initial position error and the final adaptive gains."""
+
+    ex: float | None
+    ey: float | None
+    e_late: float | None
+    dh: tuple[float, float] | None
+    e0: float
+    r_end: tuple[float, float]
+
+
+def summarize_run(sc: Scenario, result) -> RunSummary:
+    """The :class:`RunSummary` of a result."""
+    late = result.t >= sc.metrics.steady_start - 1e-12
+    reached = len(result.t) >= 2 and result.t[-1] >= sc.metrics.steady_start \
+        and np.count_nonzero(late) >= 2
+    E = result.E
+    mx = lambda a: float(np.nanmax(a)) if reached else None
+    return RunSummary(ex=mx(np.abs(E[late, 0])), ey=mx(np.abs(E[late, 1])),
+                      e_late=mx(np.hypot(E[late, 0], E[late, 1])),
+                      dh=(mx(np.abs(result.d_hat[late, 0])), mx(np.abs(result.d_hat[late, 1])))
+                      if reached else None,
+                      e0=float(np.hypot(E[0, 0], E[0, 1])) if len(E) else 0.0,
+                      r_end=(float(result.r[-1, 0]), float(result.r[-1, 1])) if len(E)
+                      else (math.nan, math.nan))
+
+
+def judge(sc: Scenario, omega_m: float, d_bar, r_bar, run: RunSummary) -> list[Diagnostic]:
+    """The rules of :func:`diagnose` on a run's summary (the Monte Carlo batch judges its runs
+    with them too): tracking outside Remark 8's set over the steady window, or not converging;
+    an estimate far outside Assumption 3's bound ``d_bar``; an adaptive gain above
+    :data:`R_RUNAWAY` times its level ``r_bar`` (``None``: no adaptive gain)."""
     out: list[Diagnostic] = []
-    t = result.t
-    if len(t) < 2:
-        return out
     start = sc.metrics.steady_start
-    late = t >= start - 1e-12
-    if t[-1] >= start and np.count_nonzero(late) >= 2:
-        x_tol = max(ex_residual_bound(sc.surface, bd["omega_m"]), sc.surface.xi)
+    if run.ex is not None:
+        x_tol = max(ex_residual_bound(sc.surface, omega_m), sc.surface.xi)
         y_tol = sc.surface.xi
-        ex = float(np.nanmax(np.abs(result.E[late, 0])))
-        ey = float(np.nanmax(np.abs(result.E[late, 1])))
-        e0 = float(np.hypot(result.E[0, 0], result.E[0, 1]))
-        e_late = float(np.nanmax(np.hypot(result.E[late, 0], result.E[late, 1])))
-        if ex > x_tol or ey > y_tol:
+        if run.ex > x_tol or run.ey > y_tol:
             out.append(Diagnostic("tracking", f"tracking error outside Remark 8's set over t >= "
-                                  f"{start:g} s: max |E_x| = {ex:.3g} m (set {x_tol:.3g}), max "
-                                  f"|E_y| = {ey:.3g} m (set {y_tol:.3g})", True))
-        elif e0 >= CONVERGE_FROM and e_late >= CONVERGE_FACTOR * e0:
+                                  f"{start:g} s: max |E_x| = {run.ex:.3g} m (set {x_tol:.3g}), "
+                                  f"max |E_y| = {run.ey:.3g} m (set {y_tol:.3g})", True))
+        elif run.e0 >= CONVERGE_FROM and run.e_late >= CONVERGE_FACTOR * run.e0:
             out.append(Diagnostic("tracking", f"tracking error did not converge: max position "
-                                  f"error {e_late:.3g} m over t >= {start:g} s, "
-                                  f"{e_late / e0:.2g} of the initial {e0:.3g} m", True))
-        d_bar = np.asarray(bd["d_bar"])
-        dh = np.nanmax(np.abs(result.d_hat[late]), axis=0)
+                                  f"error {run.e_late:.3g} m over t >= {start:g} s, "
+                                  f"{run.e_late / run.e0:.2g} of the initial {run.e0:.3g} m",
+                                  True))
+        d_bar = np.asarray(d_bar)
+        dh = np.asarray(run.dh)
         far = dh > ESTIMATE_FACTOR * d_bar + ESTIMATE_MARGIN
         if np.any(far):
             i = int(np.argmax(far))
@@ -523,15 +559,25 @@ def diagnose(sc: Scenario, result, report: Report | None = None) -> list[Diagnos
                                   f"Assumption 3's bound: max |d_hat_{i + 1}| = {dh[i]:.3g} "
                                   f"over t >= {start:g} s, bound delta_1{i + 1} = "
                                   f"{d_bar[i]:.3g}", True))
-    r_bar = bd.get("r_bar")
-    if r_bar is not None and np.all(np.isfinite(result.r[-1])):
-        r_end = result.r[-1]
-        run = r_end > R_RUNAWAY * np.asarray(r_bar)
-        if np.any(run):
-            i = int(np.argmax(run))
+    if r_bar is not None and np.all(np.isfinite(run.r_end)):
+        high = np.asarray(run.r_end) > R_RUNAWAY * np.asarray(r_bar)
+        if np.any(high):
+            i = int(np.argmax(high))
             out.append(Diagnostic("observer.gain", f"adaptive gain ran away: r_{i + 1}(T) = "
-                                  f"{r_end[i]:.3g}, more than {R_RUNAWAY:g} x its a priori level "
-                                  f"{r_bar[i]:.3g} (3.23)", True))
+                                  f"{run.r_end[i]:.3g}, more than {R_RUNAWAY:g} x its a priori "
+                                  f"level {r_bar[i]:.3g} (3.23)", True))
+    return out
+
+
+def diagnose(sc: Scenario, result, report: Report | None = None) -> list[Diagnostic]:
+    """Judge a finished run (:func:`judge` on :func:`summarize_run`), and an inter-event time
+    below an informative (3.49) bound. Runs that diverged are judged by their status."""
+    report = report or check(sc)
+    bd = report.bounds
+    if len(result.t) < 2:
+        return []
+    out = judge(sc, bd["omega_m"], bd["d_bar"], bd.get("r_bar"), summarize_run(sc, result))
+    t = result.t
     zeno = next((r for r in report.rows if r.key == "theorem5.zeno"), None)
     if zeno is not None and zeno.holds:
         times = t[result.event]

@@ -46,8 +46,14 @@ from etsmc.signals import sample_stages
 OUTCOMES = ("status", "success", "position_error", "heading_error", "settling_time_x",
             "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy", "events")
 """Per-run outcome columns (after ``run`` and the varied inputs). ``status``: 0 ok, 1 non-finite,
-2 error bound exceeded, 3 singular controller (:mod:`etsmc.engine` codes)."""
-STATUS_NAMES = {0: "ok", 1: "diverged (non-finite)", 2: "diverged (max_error)", 3: "singular"}
+2 error bound exceeded, 3 singular controller (:mod:`etsmc.engine` codes), 4 degraded
+(:data:`STATUS_DEGRADED`)."""
+STATUS_NAMES = {0: "ok", 1: "diverged (non-finite)", 2: "diverged (max_error)", 3: "singular",
+                4: "degraded"}
+STATUS_DEGRADED = 4
+"""A run that finished but that :func:`etsmc.checks.judge` finds broken down (tracking outside
+Remark 8's set or not converging, an estimate far outside the disturbance bound, a runaway
+adaptive gain), as ``etsmc run`` would call it ``degraded``; never a success."""
 SUMMARY_KEYS = ("settling_time_x", "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy",
                 "events", "position_error")
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
@@ -263,6 +269,14 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
             out[r, 12] = np.max(np.abs(V_log[:last, 1]))
             out[r, 13] = dt * np.sum((V_log[:last, 0] != Va_log[:last, 0])
                                      | (V_log[:last, 1] != Va_log[:last, 1]))
+        if out.shape[1] > 14:  # JUDGE_OUTCOMES: what etsmc.checks.judge needs
+            out[r, 14] = max_steady_k(dt, ex, steady_start)
+            out[r, 15] = max_steady_k(dt, ey, steady_start)
+            out[r, 16] = max_steady_k(dt, dh_log[:last, 0], steady_start)
+            out[r, 17] = max_steady_k(dt, dh_log[:last, 1], steady_start)
+            out[r, 18] = pos_err[0]
+            out[r, 19] = r_log[last - 1, 0]
+            out[r, 20] = r_log[last - 1, 1]
     return out
 
 
@@ -326,6 +340,9 @@ def _run_scenario(sc: Scenario, base: dict, template: list[str] | None,
 
 
 EXTRA_OUTCOMES = ("peak_v", "peak_omega", "time_saturated")
+JUDGE_OUTCOMES = ("ex_late", "ey_late", "dh1_late", "dh2_late", "e0", "r1_end", "r2_end")
+"""What :func:`etsmc.checks.judge` needs of each run, computed by the batch after
+:data:`EXTRA_OUTCOMES` (not in the tables)."""
 """Outcomes beyond :data:`OUTCOMES` that :func:`run_batch` also gives (``etsmc tune`` reads
 them; the Monte Carlo table does not hold them): the largest commanded ``|v|`` (m/s) and
 ``|omega|`` (rad/s), and the time during which the actuator applied another command than the
@@ -349,7 +366,8 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
     dist = lambda name: np.ascontiguousarray(
         np.stack([getattr(lp.disturbance, name) for lp in loops]))
     n = loop0.n_steps + 1
-    out = np.full((len(loops), len(OUTCOMES) + len(EXTRA_OUTCOMES)), np.nan)
+    out = np.full((len(loops), len(OUTCOMES) + len(EXTRA_OUTCOMES) + len(JUDGE_OUTCOMES)),
+                  np.nan)
     m = sc.metrics
     kinds = loop0.kernel_codes()
     tab = loop0.tableau
@@ -361,8 +379,38 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
                   stack("actuator_p"), stack("actuator_w0"), float(loop0.max_error),
                   int(loop0.delay), np.stack([lp.lost for lp in loops]),
                   float(m.steady_start), float(m.settle_fraction), out)
+    _judge(sc, loops, out)
     out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)
     return inputs, out
+
+
+def _judge(sc: Scenario, loops, out: np.ndarray) -> None:
+    """Mark the finished runs that :func:`etsmc.checks.judge` finds broken down as degraded
+    (status 4), with each run's own initial error and disturbance bound."""
+    from etsmc import checks
+    from etsmc.observers import AdaptiveObserver
+    from etsmc.plant import posture_error
+
+    j = len(OUTCOMES) + len(EXTRA_OUTCOMES)
+    omega_m = checks.bounds(sc).omega_m
+    adaptive = isinstance(sc.observer, AdaptiveObserver)
+    for i, lp in enumerate(loops):
+        if out[i, 0] != 0:
+            continue
+        d_bar = lp.disturbance.bound()
+        E0 = posture_error(tuple(lp.q0), lp.ref[0])
+        r_bar = (checks.adaptive_level(sc.observer, checks.region(sc.surface, omega_m, E0,
+                                                                  d_bar)[3])
+                 if adaptive else None)
+        late = lambda v: None if not np.isfinite(v) else float(v)
+        ex = late(out[i, j])
+        run = checks.RunSummary(ex=ex, ey=late(out[i, j + 1]), e_late=late(out[i, 2]),
+                                dh=(late(out[i, j + 2]), late(out[i, j + 3])),
+                                e0=float(out[i, j + 4]),
+                                r_end=(float(out[i, j + 5]), float(out[i, j + 6])))
+        if ex is not None and any(d.degrades for d in checks.judge(sc, omega_m, d_bar, r_bar,
+                                                                   run)):
+            out[i, 0] = STATUS_DEGRADED
 
 
 def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list]:

@@ -15,17 +15,23 @@ import math
 
 import numpy as np
 
-from etsmc.montecarlo import EXTRA_OUTCOMES, OUTCOMES
+from etsmc.montecarlo import EXTRA_OUTCOMES, OUTCOMES, STATUS_DEGRADED
 from etsmc.tuning.spec import METRICS, TuneSpec, statistic
 
 COLUMNS = (*OUTCOMES, *EXTRA_OUTCOMES)
 _COL = {name: i for i, name in enumerate(COLUMNS)}
 
 
+def finished(out: np.ndarray) -> np.ndarray:
+    """Runs that reached their end: status ok, or degraded (:data:`STATUS_DEGRADED`; a degraded
+    run is never a success, the ``success`` column says so)."""
+    return np.isin(out[:, _COL["status"]], (0, STATUS_DEGRADED))
+
+
 def per_run(out: np.ndarray, metric: str, horizon: float) -> np.ndarray:
-    """The metric of every finished run (rows of status 0); an error that never settles counts
+    """The metric of every finished run (:func:`finished`); an error that never settles counts
     as settling at the ``horizon``."""
-    ok = out[:, _COL["status"]] == 0
+    ok = finished(out)
     rows = out[ok]
     if metric == "iae":
         return rows[:, _COL["iae_x"]] + rows[:, _COL["iae_y"]]
@@ -44,7 +50,7 @@ def per_run(out: np.ndarray, metric: str, horizon: float) -> np.ndarray:
 def summary(out: np.ndarray, horizon: float) -> dict[str, float]:
     """Every metric's statistics over the finished runs, and the finished and success rates."""
     res: dict[str, float] = {
-        "finished": float(np.mean(out[:, _COL["status"]] == 0)),
+        "finished": float(np.mean(finished(out))),
         "success": float(np.mean(out[:, _COL["success"]] == 1)),
     }
     for metric in METRICS:
@@ -68,8 +74,7 @@ def objective_values(spec: TuneSpec, out: np.ndarray, horizon: float) -> list[fl
 def metric_margins(spec: TuneSpec, out: np.ndarray, horizon: float) -> dict[str, float]:
     """Margins of the limits, the success rate and the finished rate (``<= 0`` holds)."""
     margins: dict[str, float] = {}
-    status_ok = out[:, _COL["status"]] == 0
-    margins["finished"] = spec.min_finished - float(np.mean(status_ok))
+    margins["finished"] = spec.min_finished - float(np.mean(finished(out)))
     if spec.min_success > 0.0:
         margins["success"] = spec.min_success - float(np.mean(out[:, _COL["success"]] == 1))
     for lim in spec.limit:
