@@ -82,7 +82,8 @@ class Row:
 
     def warning(self) -> str:
         """The one-line warning of a violated condition."""
-        return (f"{self.condition} ({self.equation}) violated: required {self.required}, "
+        eq = self.equation if self.equation.startswith("(") else f"({self.equation})"
+        return (f"{self.condition} {eq} violated: required {self.required}, "
                 f"actual {self.actual}" + (f": {self.consequence}" if self.consequence else ""))
 
 

@@ -4,11 +4,12 @@ Exit status: 0 success (a ``degraded`` run too, with a warning line); 2 bad inpu
 line naming file, key and allowed values), or a violated condition under
 ``simulation.on_violation = "error"``; 3 a run diverged or its controller became singular (what
 it computed up to then is still written); 4 ``etsmc check`` found a violated condition; 130
-interrupted.
+interrupted; 1 an internal error (a bug; ``ETSMC_DEBUG=1`` shows its traceback).
 """
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 import tempfile
@@ -27,6 +28,7 @@ from etsmc.config import ScenarioError, load_scenario, shipped_scenarios
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_VIOLATED = 4
+EXIT_INTERNAL = 1
 EXIT_INTERRUPTED = 130
 
 
@@ -59,6 +61,13 @@ class _OneLineErrors(TyperGroup):
         except _ABORT:
             typer.echo("etsmc: interrupted", err=True)
             rv = EXIT_INTERRUPTED
+        except Exception as exc:  # a bug: one line, the traceback on request
+            if os.environ.get("ETSMC_DEBUG"):
+                raise
+            msg = " ".join(str(exc).split())
+            typer.echo(f"etsmc: internal error: {type(exc).__name__}: {msg} (a bug in etsmc: "
+                       "ETSMC_DEBUG=1 shows the traceback; please report it)", err=True)
+            rv = EXIT_INTERNAL
         if standalone_mode:
             sys.exit(rv if isinstance(rv, int) else 0)
         return rv
@@ -146,14 +155,17 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
 
     sc = _load(scenario)
     formats = _formats(fmt, dpi)
-    _check_writable(out)
-    report = _guard(sc)
+    _probe_output(out)
+    report = _guard(sc)  # before the output folder exists: a refused run writes nothing
+    created = _check_writable(out)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CheckWarning)  # printed by _guard already
         try:
             res = simulate(sc, checks=False)
         except PlantError as exc:
+            if created and not any(out.iterdir()):
+                out.rmdir()
             fail(f"{scenario}: plant: {exc}")
     attach_diagnostics(sc, res, report)
     elapsed = time.perf_counter() - t0
@@ -185,7 +197,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
                    f"the run); peak |v| commanded {act['peak_commanded']['v']:.3g}, applied "
                    f"{act['peak_applied']['v']:.3g} m/s")
     gaps = ev["inter_event"]
-    typer.echo(f"  events   {ev['events']} of {len(res.t)} steps, lost {ev['lost']}; inter-event "
+    typer.echo(f"  events   {ev['events']} of {len(res.t)} samples, lost {ev['lost']}; inter-event "
                f"min {_num(gaps['min'], '.3g')} s, mean {_num(gaps['mean'], '.3g')} s, "
                f"max {_num(gaps['max'], '.3g')} s")
     for reason in skipped:
@@ -269,8 +281,9 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
     from etsmc.montecarlo import MonteCarloError, MonteCarloInterrupted, run_montecarlo
 
     sc = _load(scenario)
-    _check_writable(out)
+    _probe_output(out)
     _guard(sc)
+    _check_writable(out)
     t0 = time.perf_counter()
     try:
         summary = run_montecarlo(sc, runs, seed, out, workers=workers, scheduler=scheduler,
@@ -332,6 +345,8 @@ def schema(out: Annotated[Path | None, typer.Option("--out", "-o", help="Write t
     if out is None:
         typer.echo(text, nl=False)
         return
+    if not out.parent.is_dir():
+        fail(f"{out}: no such directory {out.parent}")
     try:
         write_text_atomic(out, text)
     except OSError as exc:
@@ -496,8 +511,26 @@ def export(result_dir: Annotated[Path, typer.Argument(help="Output folder of ets
         typer.echo(f"-> {path}")
 
 
-def _check_writable(out: Path) -> None:
-    """``out`` exists (created if needed) and a file can be written in it."""
+def _probe_output(out: Path) -> None:
+    """Refuse an output folder that cannot be made, without making it: an existing non-folder,
+    or a missing one whose nearest existing parent is not a writable folder."""
+    if out.exists():
+        if not out.is_dir():
+            fail(f"{out}: not a directory")
+        return
+    parent = out.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        fail(f"{out}: cannot create output directory (Not a directory: {parent})")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        fail(f"{out}: cannot create output directory ({parent} is not writable)")
+
+
+def _check_writable(out: Path) -> bool:
+    """``out`` exists (created if needed) and a file can be written in it; True when it was
+    created here."""
+    created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
@@ -511,6 +544,7 @@ def _check_writable(out: Path) -> None:
             pass
     except OSError as exc:
         fail(f"{out}: output directory not writable ({exc.strerror or exc})")
+    return created
 
 
 def main() -> None:

@@ -29,6 +29,7 @@ from scipy.interpolate import make_interp_spline
 from etsmc.params import STRICT, Positive
 from etsmc.references.base import (
     ReferenceBounds,
+    ReferenceInputError,
     check_limits,
     horizon_error,
     sampled_bounds,
@@ -129,6 +130,12 @@ class WaypointsReference:
             lengths = np.hypot(*np.diff(pts, axis=0).T)
             for _ in range(SPEED_PASSES):
                 t = np.concatenate([[0.0], np.cumsum(lengths)]) / self.speed
+                if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0.0)):
+                    raise ReferenceInputError(
+                        f"reference.points: no degree-{self.degree} spline through these points "
+                        "can be timed at a constant speed (the curve doubles back on itself or "
+                        "a segment's arc length vanishes); give times = [...], more points, or "
+                        "degree = 3")
                 spline = make_interp_spline(t, pts, k=self.degree, bc_type=bc)
                 arcs = _arc_lengths(spline, t)
                 done = np.max(np.abs(arcs / lengths - 1.0)) < SPEED_TOL
