@@ -19,7 +19,7 @@ from etsmc.tuning import run_tune, show
 from etsmc.tuning.study import shipped_tuning, strip_tune
 
 # A small study: Experiment 1 on a 6 s horizon, 3 runs per trial, generations of 4 trials.
-SMALL = (Path(__file__).parent.parent / "src/etsmc/tuning/scenarios/tune_exp1.toml").read_text()
+SMALL = (Path(__file__).parent.parent / "src/etsmc/scenarios/tune_exp1.toml").read_text()
 SMALL = (SMALL.replace("duration = 60.0", "duration = 6.0")
          .replace("steady_start = 30.0", "steady_start = 3.0")
          .replace("runs = 50", "runs = 3").replace("population = 20", "population = 4")

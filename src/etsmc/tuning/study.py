@@ -59,12 +59,13 @@ class TuneScenario:
 
 
 def shipped_tuning() -> list[str]:
-    """Names of the shipped tuning scenarios (``etsmc/tuning/scenarios/*.toml``)."""
-    folder = resources.files("etsmc") / "tuning" / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    """Names of the shipped scenarios that have a ``[tune]`` section (``etsmc/scenarios``)."""
+    folder = resources.files("etsmc") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml")
+                  and _TUNE_HEADER.search(p.read_text(encoding="utf-8")) is not None)
 
 
-_TUNE_HEADER = re.compile(r"^\s*\[\[?\s*tune\s*(\.|\])")
+_TUNE_HEADER = re.compile(r"^\s*\[\[?\s*tune\s*(\.|\])", re.M)
 _HEADER = re.compile(r"^\s*\[")
 
 
@@ -84,7 +85,7 @@ def load_tune_scenario(name_or_path: str) -> TuneScenario:
     """Read a tuning scenario: a ``.toml`` path, or the name of a shipped tuning scenario."""
     path = Path(name_or_path)
     if not path.exists() and path.suffix != ".toml" and name_or_path in shipped_tuning():
-        res = resources.files("etsmc") / "tuning" / "scenarios" / f"{name_or_path}.toml"
+        res = resources.files("etsmc") / "scenarios" / f"{name_or_path}.toml"
         text, source = res.read_text(encoding="utf-8"), f"<shipped {name_or_path}>"
         base_dir = str(resources.files("etsmc") / "scenarios")
     else:
