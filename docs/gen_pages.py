@@ -216,6 +216,7 @@ if __name__ == "__main__":
     from pathlib import Path
 
     out = Path(sys.argv[1] if len(sys.argv) > 1 else ".")
+    out.mkdir(parents=True, exist_ok=True)
     for name, render in PAGES.items():
         (out / name).write_text(render())
         print(out / name)
