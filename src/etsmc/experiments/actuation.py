@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from etsmc.config import load_scenario
-from etsmc.experiments.tables import fmt
+from etsmc.experiments.tables import csv_text, markdown_rows
 from etsmc.result import write_text_atomic
 from etsmc.simulate import simulate
 
@@ -64,21 +64,7 @@ def _run(sc) -> dict:
 
 
 def _table(rows: list[dict]) -> str:
-    keys = [k for k in rows[0] if k != "message"]
-    return ("| " + " | ".join(keys) + " |\n" + "|---" * len(keys) + "|\n"
-            + "".join("| " + " | ".join(r[k] if isinstance(r[k], str) else fmt(r[k])
-                                        for k in keys) + " |\n" for r in rows))
-
-
-def _csv(rows: list[dict]) -> str:
-    import csv
-    import io
-
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    return buf.getvalue()
+    return markdown_rows(rows, [k for k in rows[0] if k != "message"])
 
 
 def saturation(out: Path, log: Callable[[str], None] = print) -> Path:
@@ -92,7 +78,7 @@ def saturation(out: Path, log: Callable[[str], None] = print) -> Path:
                          **_run(base.replace(actuator=act))})
     log("  saturation study: done")
     directory = Path(out) / "studies"
-    write_text_atomic(directory / "saturation.csv", _csv(rows))
+    write_text_atomic(directory / "saturation.csv", csv_text(rows))
     text = ("# Actuator saturation and the observer\n\nCommand: `etsmc study saturation --out "
             "DIR`. Experiment 1 Case 1 (proposed controller, adaptive observer) on the kinematic "
             "plant with the limits of each row (`[actuator] kind = \"limited\"`, wheel radius "
@@ -117,7 +103,7 @@ def faults(out: Path, log: Callable[[str], None] = print) -> Path:
                          **_run(base.replace(actuator=act, plant={"kind": plant}))})
     log("  fault study: done")
     directory = Path(out) / "studies"
-    write_text_atomic(directory / "faults.csv", _csv(rows))
+    write_text_atomic(directory / "faults.csv", csv_text(rows))
     text = ("# Actuator faults\n\nCommand: `etsmc study faults --out DIR`. Experiment 1 Case 1 "
             f"(proposed controller, adaptive observer), wheel speeds limited to 40 rad/s, each fault on "
             f"the right wheel from t = {FAULT_START:g} s (`[actuator] faults`), the observer fed "

@@ -7,8 +7,6 @@ Data: the shipped scenarios ``exp2_proposed_et`` and ``exp2_nath`` (Nath et al. 
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -19,7 +17,7 @@ from etsmc import plots
 from etsmc.checks import check, zeno_bound
 from etsmc.config import Scenario, load_scenario
 from etsmc.experiments import article_values
-from etsmc.experiments.tables import fmt
+from etsmc.experiments.tables import csv_text, fmt, markdown_rows
 from etsmc.metrics import event_metrics
 from etsmc.plant import error_dynamics, posture_error
 from etsmc.result import Result, write_text_atomic
@@ -275,21 +273,6 @@ def channel_study(log) -> list[dict]:
     return rows
 
 
-def _csv(rows: list[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    return buf.getvalue()
-
-
-def _md(rows: list[dict]) -> str:
-    keys = list(rows[0])
-    return ("| " + " | ".join(keys) + " |\n" + "|---" * len(keys) + "|\n"
-            + "".join("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in r.values())
-                      + " |\n" for r in rows))
-
-
 def gain_check(sc: Scenario, res: Result) -> dict:
     """(3.45) evaluated with the bounds seen on the run (after 10 s) and Theorem 1's gammas, and
     the floors of ``beta_2``, ``beta_3`` that hold whatever the bounds (``gamma = x_m = y_m = 0``:
@@ -371,7 +354,7 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
     write_text_atomic(directory / "claims.md", claim_check(metrics, extra))
 
     rows = sweep(log)
-    write_text_atomic(directory / "tradeoff.csv", _csv(rows))
+    write_text_atomic(directory / "tradeoff.csv", csv_text(rows))
     verdict = sweep_verdict(rows)
     write_text_atomic(directory / "tradeoff.md", "# Transmissions against steady-state error\n\n"
                       f"Both schemes with the default switching ({SWITCHING_NAMES[DEFAULT_SWITCHING]}"
@@ -379,14 +362,14 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
                       "proposed rule, rho for Nath's); periodic sampling of the proposed controller "
                       "at each proposed-ET run's average rate. Position error: max "
                       f"sqrt(E_x^2 + E_y^2) over t >= {sc_p.metrics.steady_start:g} s.\n\n"
-                      f"{verdict}\n\n" + _md(rows))
+                      f"{verdict}\n\n" + markdown_rows(rows))
     plots.save(plots.figure_tradeoff(rows, "Transmissions against steady-state error, "
                                      f"{SWITCHING_NAMES[DEFAULT_SWITCHING]}",
                                      article=article_points(published),
                                      duration=sc_p.simulation.duration),
                directory / "tradeoff.png")
     ch = channel_study(log)
-    write_text_atomic(directory / "channel.csv", _csv(ch))
+    write_text_atomic(directory / "channel.csv", csv_text(ch))
     write_text_atomic(directory / "channel.md", "# Proposed ET loop under channel faults\n\n"
                       f"Default switching ({SWITCHING_NAMES[DEFAULT_SWITCHING]}). Packet loss "
                       "(independent per transmission; each rate run with loss "
@@ -394,7 +377,7 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
                       "position error, and the error's range over the seeds) and a fixed delay "
                       f"in steps of {sc_p.simulation.dt:g} s (one run each). Position error as in "
                       "the trade-off study, over the runs that finished (status ok, or degraded: "
-                      "finished with the tracking error outside Remark 8's set).\n\n" + _md(ch))
+                      "finished with the tracking error outside Remark 8's set).\n\n" + markdown_rows(ch))
     log(f"exp2: wrote {directory}")
     return metrics
 

@@ -14,9 +14,7 @@ and the table), ``generalization.csv`` and ``generalization.png``.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import math
 import time
 import warnings
@@ -26,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from etsmc.config import Scenario, load_scenario
-from etsmc.experiments.tables import fmt
+from etsmc.experiments.tables import csv_text, markdown_rows
 from etsmc.metrics import control_energy
 from etsmc.result import write_text_atomic
 from etsmc.simulate import simulate
@@ -139,14 +137,6 @@ def verdicts(rows: list[dict]) -> list[str]:
     return lines
 
 
-def _csv(rows: list[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    return buf.getvalue()
-
-
 def _figure(rows: list[dict], path: Path) -> None:
     from etsmc import plots
 
@@ -184,13 +174,11 @@ def generalization(out: Path, log: Callable[[str], None] = print) -> Path:
             for scheme in SCHEMES:
                 rows.append(row(scheme, ref, plant))
         log(f"  generalization: {plant} done ({time.perf_counter() - t0:.0f} s)")
-    write_text_atomic(directory / "generalization.csv", _csv(rows))
+    write_text_atomic(directory / "generalization.csv", csv_text(rows))
     _figure(rows, directory / "generalization.png")
     keys = ("scheme", "reference", "plant", "status", "position_error", "iae_position", "energy",
             "transmissions", "saturated_fraction", "peak_v")
-    table = ("| " + " | ".join(keys) + " |\n" + "|---" * len(keys) + "|\n"
-             + "".join("| " + " | ".join(r[k] if isinstance(r[k], str) else fmt(r[k])
-                                        for k in keys) + " |\n" for r in rows))
+    table = markdown_rows(rows, list(keys))
     missing = [p for p in PLANTS if p not in plants_available()]
     text = ("# Generalisation: the article's schemes outside its world\n\n"
             "Command: `etsmc study generalization --out DIR`. " + __doc__.split("\n\n")[1]

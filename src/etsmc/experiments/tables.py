@@ -25,6 +25,24 @@ def fmt(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+def csv_text(rows: list[dict]) -> str:
+    """``rows`` (dicts with the same keys) as CSV text, a header first."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def markdown_rows(rows: list[dict], keys: list[str] | None = None) -> str:
+    """``rows`` as a Markdown table of ``keys`` (all of the first row's by default); numbers
+    through :func:`fmt`."""
+    keys = keys or list(rows[0])
+    return ("| " + " | ".join(keys) + " |\n" + "|---" * len(keys) + "|\n"
+            + "".join("| " + " | ".join(r[k] if isinstance(r[k], str) else fmt(r[k])
+                                        for k in keys) + " |\n" for r in rows))
+
+
 def comparison_rows(ours: dict, article: dict) -> list[dict]:
     """One row per (error, controller): ours and the article's IAE, MAX, settling time, energy."""
     rows = []
