@@ -394,13 +394,25 @@ def _judge(sc: Scenario, loops, out: np.ndarray) -> None:
     j = len(OUTCOMES) + len(EXTRA_OUTCOMES)
     omega_m = checks.bounds(sc).omega_m
     adaptive = isinstance(sc.observer, AdaptiveObserver)
+    # Runs that no rule of judge can flag, found at once (judge's own thresholds; the adaptive
+    # level is at least r_0 + rho_0): only the others are judged one by one.
+    x_tol = max(checks.ex_residual_bound(sc.surface, omega_m), sc.surface.xi)
+    d_bar = np.stack([lp.disturbance.bound() for lp in loops])
+    with np.errstate(invalid="ignore"):
+        suspect = ((out[:, j] > x_tol) | (out[:, j + 1] > sc.surface.xi)
+                   | ((out[:, j + 4] >= checks.CONVERGE_FROM)
+                      & (out[:, 2] >= checks.CONVERGE_FACTOR * out[:, j + 4]))
+                   | np.any(out[:, j + 2:j + 4] > checks.ESTIMATE_FACTOR * d_bar
+                            + checks.ESTIMATE_MARGIN, axis=1))
+        if adaptive:
+            floor = np.asarray(sc.observer.r0) + np.asarray(sc.observer.rho0)
+            suspect |= np.any(out[:, j + 5:j + 7] > checks.R_RUNAWAY * floor, axis=1)
     for i, lp in enumerate(loops):
-        if out[i, 0] != 0:
+        if out[i, 0] != 0 or not suspect[i]:
             continue
-        d_bar = lp.disturbance.bound()
         E0 = posture_error(tuple(lp.q0), lp.ref[0])
         r_bar = (checks.adaptive_level(sc.observer, checks.region(sc.surface, omega_m, E0,
-                                                                  d_bar)[3])
+                                                                  d_bar[i])[3])
                  if adaptive else None)
         late = lambda v: None if not np.isfinite(v) else float(v)
         ex = late(out[i, j])
@@ -408,7 +420,7 @@ def _judge(sc: Scenario, loops, out: np.ndarray) -> None:
                                 dh=(late(out[i, j + 2]), late(out[i, j + 3])),
                                 e0=float(out[i, j + 4]),
                                 r_end=(float(out[i, j + 5]), float(out[i, j + 6])))
-        if ex is not None and any(d.degrades for d in checks.judge(sc, omega_m, d_bar, r_bar,
+        if ex is not None and any(d.degrades for d in checks.judge(sc, omega_m, d_bar[i], r_bar,
                                                                    run)):
             out[i, 0] = STATUS_DEGRADED
 
