@@ -394,8 +394,8 @@ def _judge(sc: Scenario, loops, out: np.ndarray) -> None:
     j = len(OUTCOMES) + len(EXTRA_OUTCOMES)
     omega_m = checks.bounds(sc).omega_m
     adaptive = isinstance(sc.observer, AdaptiveObserver)
-    # Runs that no rule of judge can flag, found at once (judge's own thresholds; the adaptive
-    # level is at least r_0 + rho_0): only the others are judged one by one.
+    # Runs that no rule of judge can flag, found at once (judge's own thresholds; a lower bound
+    # of the adaptive level): only the others are judged one by one.
     x_tol = max(checks.ex_residual_bound(sc.surface, omega_m), sc.surface.xi)
     d_bar = np.stack([lp.disturbance.bound() for lp in loops])
     with np.errstate(invalid="ignore"):
@@ -404,8 +404,8 @@ def _judge(sc: Scenario, loops, out: np.ndarray) -> None:
                       & (out[:, 2] >= checks.CONVERGE_FACTOR * out[:, j + 4]))
                    | np.any(out[:, j + 2:j + 4] > checks.ESTIMATE_FACTOR * d_bar
                             + checks.ESTIMATE_MARGIN, axis=1))
-        if adaptive:
-            floor = np.asarray(sc.observer.r0) + np.asarray(sc.observer.rho0)
+        if adaptive:  # r_bar >= adaptive_level of d_bar alone (Delta_bar_1 >= d_bar_1)
+            floor = checks.adaptive_level(sc.observer, d_bar)
             suspect |= np.any(out[:, j + 5:j + 7] > checks.R_RUNAWAY * floor, axis=1)
     for i, lp in enumerate(loops):
         if out[i, 0] != 0 or not suspect[i]:
