@@ -136,6 +136,24 @@ def sampled_bounds(reference, duration: float, n: int) -> ReferenceBounds:
         omega_dot_m=wd_bar + wdd_bar * h / 2.0)
 
 
+class ReferenceKind:
+    """What every reference kind shares: the robot-limit check and Assumption 1's bounds from
+    samples; a kind overrides :meth:`check_horizon` when its path ends, and :meth:`bounds` when
+    it knows them exactly."""
+
+    def check_horizon(self, duration: float) -> None:
+        """An unending (or periodic) reference: any duration."""
+
+    def check_limits(self, duration: float, v_max: float | None = None,
+                     omega_max: float | None = None) -> None:
+        """Refuse a reference beyond the robot's limits (:func:`check_limits`)."""
+        check_limits(self, duration, v_max, omega_max)
+
+    def bounds(self, duration: float, n: int) -> ReferenceBounds:
+        """Assumption 1's bounds from ``n`` samples (:func:`sampled_bounds`)."""
+        return sampled_bounds(self, duration, n)
+
+
 def horizon_error(kind: str, end: float, duration: float, hint: str) -> ReferenceInputError:
     """The one-line error for a simulation longer than a path that ends."""
     return ReferenceInputError(

@@ -27,11 +27,11 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT, Positive
-from etsmc.references.base import ReferenceBounds, check_limits, planar_kinematics, sampled_bounds
+from etsmc.references.base import ReferenceKind, planar_kinematics
 
 
 @dataclass(frozen=True, config=STRICT)
-class FigureEightReference:
+class FigureEightReference(ReferenceKind):
     """Gerono's lemniscate (module docstring) about ``centre``."""
 
     kind: Literal["figure_eight"] = "figure_eight"
@@ -72,14 +72,5 @@ class FigureEightReference:
         out[:, 3:] = planar_kinematics(d1, d2, d3)  # rotation changes neither speed nor turn rate
         return out
 
-    def check_horizon(self, duration: float) -> None:
-        """A periodic reference: any duration."""
 
-    def check_limits(self, duration: float, v_max: float | None = None,
-                     omega_max: float | None = None) -> None:
-        """Refuse a reference beyond the robot's limits (:func:`.base.check_limits`)."""
-        check_limits(self, duration, v_max, omega_max)
 
-    def bounds(self, duration: float, n: int) -> ReferenceBounds:
-        """Assumption 1's bounds from ``n`` samples (:func:`sampled_bounds`)."""
-        return sampled_bounds(self, duration, n)

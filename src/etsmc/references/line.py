@@ -14,11 +14,11 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT, Positive
-from etsmc.references.base import ReferenceBounds, check_limits, sampled_bounds
+from etsmc.references.base import ReferenceKind
 
 
 @dataclass(frozen=True, config=STRICT)
-class LineReference:
+class LineReference(ReferenceKind):
     """``p(t) = start + speed t (cos heading, sin heading)``."""
 
     kind: Literal["line"] = "line"
@@ -41,14 +41,5 @@ class LineReference:
         out[:, 3] = self.speed
         return out
 
-    def check_horizon(self, duration: float) -> None:
-        """An unending reference: any duration."""
 
-    def check_limits(self, duration: float, v_max: float | None = None,
-                     omega_max: float | None = None) -> None:
-        """Refuse a reference beyond the robot's limits (:func:`.base.check_limits`)."""
-        check_limits(self, duration, v_max, omega_max)
 
-    def bounds(self, duration: float, n: int) -> ReferenceBounds:
-        """Assumption 1's bounds (exact here: ``v_m = speed``, ``omega_m = g = 0``)."""
-        return sampled_bounds(self, duration, n)

@@ -37,11 +37,9 @@ from scipy.interpolate import BSpline, make_splprep
 
 from etsmc.params import STRICT, NonNegative, Positive
 from etsmc.references.base import (
-    ReferenceBounds,
     ReferenceInputError,
-    check_limits,
+    ReferenceKind,
     horizon_error,
-    sampled_bounds,
 )
 from etsmc.references.spline import SplinePath
 
@@ -136,7 +134,7 @@ def read_recording(path: str | Path, max_gap: float = 5.0) -> Recording:
 
 
 @dataclass(frozen=True, config=STRICT, kw_only=True)
-class CsvReference:
+class CsvReference(ReferenceKind):
     """A recorded path from a CSV file, smoothed and differentiated (module docstring)."""
 
     kind: Literal["csv"] = "csv"
@@ -224,11 +222,4 @@ class CsvReference:
             raise horizon_error("csv", self.end_time, duration,
                                 "shorten simulation.duration to the recording")
 
-    def check_limits(self, duration: float, v_max: float | None = None,
-                     omega_max: float | None = None) -> None:
-        """Refuse a recording beyond the robot's limits (:func:`.base.check_limits`)."""
-        check_limits(self, duration, v_max, omega_max)
 
-    def bounds(self, duration: float, n: int) -> ReferenceBounds:
-        """Assumption 1's bounds from ``n`` samples (:func:`.base.sampled_bounds`)."""
-        return sampled_bounds(self, duration, n)

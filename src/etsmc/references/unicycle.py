@@ -15,13 +15,13 @@ from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT
 from etsmc.reference import Reference
-from etsmc.references.base import ReferenceBounds, check_limits
+from etsmc.references.base import ReferenceBounds, ReferenceKind
 from etsmc.references.signal_spec import SignalSpec
 from etsmc.signals import Signal
 
 
 @dataclass(frozen=True, config=STRICT)
-class UnicycleReference:
+class UnicycleReference(ReferenceKind):
     """A unicycle driven by ``v_r(t)``, ``omega_r(t)`` from ``q_r(0)`` (the default kind)."""
 
     kind: Literal["unicycle"] = "unicycle"
@@ -44,13 +44,7 @@ class UnicycleReference:
         """Reference on the grid ``t``: shape ``(len(t), 7)``, columns ``REF_COLUMNS``."""
         return self.generator().sample(np.asarray(t, dtype=float))
 
-    def check_horizon(self, duration: float) -> None:
-        """An unending reference: any duration."""
 
-    def check_limits(self, duration: float, v_max: float | None = None,
-                     omega_max: float | None = None) -> None:
-        """Refuse a reference beyond the robot's limits (:func:`.base.check_limits`)."""
-        check_limits(self, duration, v_max, omega_max)
 
     def bounds(self, duration: float, n: int) -> ReferenceBounds:
         """Assumption 1's bounds over ``[0, duration]`` from ``n`` samples of the signals,

@@ -28,11 +28,9 @@ from scipy.interpolate import make_interp_spline
 
 from etsmc.params import STRICT, Positive
 from etsmc.references.base import (
-    ReferenceBounds,
     ReferenceInputError,
-    check_limits,
+    ReferenceKind,
     horizon_error,
-    sampled_bounds,
 )
 from etsmc.references.spline import SplinePath
 
@@ -46,7 +44,7 @@ _GAUSS = np.polynomial.legendre.leggauss(16)
 
 
 @dataclass(frozen=True, config=STRICT, kw_only=True)
-class WaypointsReference:
+class WaypointsReference(ReferenceKind):
     """A spline through waypoints (module docstring)."""
 
     kind: Literal["waypoints"] = "waypoints"
@@ -168,14 +166,7 @@ class WaypointsReference:
                 "shorten simulation.duration, stretch reference.times or add waypoints"
             raise horizon_error("waypoints", self.end_time, duration, hint)
 
-    def check_limits(self, duration: float, v_max: float | None = None,
-                     omega_max: float | None = None) -> None:
-        """Refuse a course beyond the robot's limits (:func:`.base.check_limits`)."""
-        check_limits(self, duration, v_max, omega_max)
 
-    def bounds(self, duration: float, n: int) -> ReferenceBounds:
-        """Assumption 1's bounds from ``n`` samples (:func:`.base.sampled_bounds`)."""
-        return sampled_bounds(self, duration, n)
 
 
 def _end_conditions(ref: WaypointsReference):
