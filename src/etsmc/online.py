@@ -177,6 +177,16 @@ def _vector(x, n: int, name: str) -> tuple:
     return out
 
 
+def _inputs(parts, t_prev: float, t, pose, ref):
+    """``(t, pose, reference row)`` of one measurement, checked: a finite time after
+    ``t_prev``, a finite pose of three numbers, a valid reference row (errors name the
+    argument)."""
+    t = _time(t)
+    if t <= t_prev:
+        raise ValueError(f"t: {t!r} s does not follow the previous step's {t_prev!r} s")
+    return t, _vector(pose, 3, "pose"), parts.ref_row(t, ref)
+
+
 def _time(t) -> float:
     try:
         t = float(t)
@@ -307,11 +317,7 @@ class Tracker:
             One line naming ``t``, ``pose`` or ``ref``; the tracker's state is then unchanged.
         """
         p = self.parts
-        t = _time(t)
-        if t <= self._t_prev:
-            raise ValueError(f"t: {t!r} s does not follow the previous step's {self._t_prev!r} s")
-        q = _vector(pose, 3, "pose")
-        r_k = p.ref_row(t, ref)
+        t, q, r_k = _inputs(p, self._t_prev, t, pose, ref)
         k = self._k
         warning = None
         if self._states is None:
@@ -515,11 +521,7 @@ class SensorSide:
     def measure(self, t: float, pose, ref=None) -> Packet | None:
         """Measure at ``t``; the packet to send, or ``None`` between events."""
         p = self.parts
-        t = _time(t)
-        if t <= self._t_prev:
-            raise ValueError(f"t: {t!r} s does not follow the previous step's {self._t_prev!r} s")
-        q = _vector(pose, 3, "pose")
-        r_k = p.ref_row(t, ref)
+        t, q, r_k = _inputs(p, self._t_prev, t, pose, ref)
         if self._z is None:
             ws, _, self._z, self._w, _ = p.initial_states(q, r_k)
             self._ws, self._z_next = ws, np.empty_like(self._z)
