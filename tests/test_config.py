@@ -215,3 +215,13 @@ def test_normal_variation_truncation():
     assert Variation(key="x", low=2, high=3, mode="scale").support(-1.0) == (-3.0, -2.0)
     with pytest.raises(ValidationError, match="almost none of its mass"):
         Variation(key="x", dist="normal", mean=0.0, std=0.01, low=5.0, high=6.0)
+
+
+def test_a_key_of_another_kind_names_that_kind():
+    from etsmc.config import ScenarioError, parse_scenario
+
+    with pytest.raises(ScenarioError, match=r"actuator\.wheel_speed_max is not a key of \[actuator\]"
+                       r".*it is a key of \[actuator\] kind = 'limited'"):
+        parse_scenario("[actuator]\nwheel_speed_max = 30.0\n")
+    with pytest.raises(ScenarioError, match=r"kind = 'line' or 'waypoints'"):
+        parse_scenario("[reference]\nspeed = 0.5\n")

@@ -497,6 +497,21 @@ def _decode(raw: bytes, source: str) -> str:
 
 # --------------------------------------------------------------------------- messages
 
+def _section_kinds() -> dict[str, dict[str, type]]:
+    """Every component section's kinds: ``{section: {kind: record class}}``."""
+    from etsmc.actuators import ACTUATORS
+    from etsmc.controllers import CONTROLLERS
+    from etsmc.observers import OBSERVERS
+    from etsmc.plants import COMPILED_PLANTS
+    from etsmc.sensors import SENSORS
+    from etsmc.triggers import TRIGGERS
+
+    return {"observer": OBSERVERS, "controller": CONTROLLERS, "trigger": TRIGGERS,
+            "sensor": SENSORS, "actuator": ACTUATORS,
+            "plant": {**COMPILED_PLANTS, "mujoco": MujocoPlantSpec},
+            "reference": {cls.kind: cls for cls in REFERENCE_KINDS}}
+
+
 def format_validation_error(exc: ValidationError) -> str:
     """One clause per problem, joined by ``; ``: ``key must satisfy <range>, got <value>``,
     ``key is not a key of [section]; allowed: ...`` and so on."""
@@ -512,6 +527,11 @@ def format_validation_error(exc: ValidationError) -> str:
             names = parent.field_names()
             where = f"[{parent.key}]" if parent.key else "a scenario"
             text = f"is not a key of {where}" + (f"; allowed: {', '.join(names)}" if names else "")
+            other = [k for k, cls in _section_kinds().get(parent.key, {}).items()
+                     if key.rsplit(".", 1)[-1] in getattr(cls, "__pydantic_fields__", {})]
+            if other:
+                text += (f" (it is a key of [{parent.key}] kind = "
+                         + " or ".join(repr(k) for k in other) + ")")
         elif kind in ("missing", "missing_keyword_argument") and isinstance(err["loc"][-1], int):
             field = _field_at(err["loc"][:-1])  # a short array: name the array, not its item
             key = field.key
