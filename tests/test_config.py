@@ -225,3 +225,12 @@ def test_a_key_of_another_kind_names_that_kind():
         parse_scenario("[actuator]\nwheel_speed_max = 30.0\n")
     with pytest.raises(ScenarioError, match=r"kind = 'line' or 'waypoints'"):
         parse_scenario("[reference]\nspeed = 0.5\n")
+
+
+def test_a_fault_after_the_run_is_refused():
+    from etsmc.config import ScenarioError, parse_scenario
+
+    with pytest.raises(ScenarioError, match=r"actuator\.faults\.0\.start must satisfy start < "
+                                            r"duration = 40 .*got 99"):
+        parse_scenario('[simulation]\nduration = 40.0\n[actuator]\nkind = "limited"\n'
+                       'faults = [ { kind = "stuck", wheel = "left", start = 99.0 } ]\n')

@@ -347,6 +347,11 @@ class Scenario(_Model):
         act = self.actuator
         if getattr(act, "v_max", None) is not None or getattr(act, "omega_max", None) is not None:
             self.reference.check_limits(self.simulation.duration, act.v_max, act.omega_max)
+        for i, f in enumerate(getattr(self.actuator, "faults", ())):
+            if f.start >= self.simulation.duration:
+                raise ValueError(f"actuator.faults.{i}.start must satisfy start < duration = "
+                                 f"{_num(self.simulation.duration)} (a fault from then on never "
+                                 f"acts), got {_num(f.start)}")
         free = [f for f in getattr(self.actuator, "faults", ()) if f.kind == "free"]
         if free and self.plant.kind == "kinematic":
             raise ValueError("actuator.faults: a 'free' (free-spinning) wheel transmits no "
