@@ -224,3 +224,14 @@ def test_failed_write_leaves_no_temporary_file(tmp_path):
         tmp.write_text("half")
         raise RuntimeError("interrupted")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_rounding_noise_all_along_has_settled():
+    """An error that is rounding noise from the start (a robot started on its reference) has
+    settled at once: the relative band has a floor (metrics.SETTLE_FLOOR)."""
+    from etsmc.metrics import MetricsParams, error_metrics
+
+    t = np.arange(1001) * 0.01
+    e = 1e-16 * np.sin(37.0 * t)
+    m = error_metrics(t, e, MetricsParams())
+    assert m["settled"] and m["settling_time"] == 0.0

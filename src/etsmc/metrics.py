@@ -12,8 +12,10 @@ MAX
     ``steady_start`` or the window holds a ``NaN``.
 Settling time
     The smallest logged ``t_s`` such that ``|e(t)| <= band`` for every logged ``t >= t_s``, with
-    ``band = settle_fraction * max_t |e(t)|`` (default 1 % of the peak error), or the absolute
-    ``settle_band`` when that is given, provided the signal then stays in the band for at least
+    ``band = max(settle_fraction * max_t |e(t)|, SETTLE_FLOOR)`` (default 1 % of the peak
+    error; the floor of 1e-12 m or rad keeps an error that is rounding noise all along, as for a
+    robot started on its reference, from "never settling"), or the absolute ``settle_band``
+    when that is given, provided the signal then stays in the band for at least
     one more sample: ``t_s <= T - dt`` (``T`` the last logged time). A signal that is in the band
     only at the last sample, or not even there, has not settled: the settling time is then
     ``None`` (``null`` in JSON) and the metric dict says ``"settled": false``. A non-finite
@@ -47,6 +49,8 @@ from etsmc._kernel import kernel
 from etsmc.params import STRICT
 
 ERROR_NAMES = ("E_x", "E_y", "E_theta")
+SETTLE_FLOOR = 1e-12
+"""Smallest relative settling band, m or rad (module docstring)."""
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -223,8 +227,9 @@ def error_metrics(t: np.ndarray, e: np.ndarray, params: MetricsParams) -> dict:
     ``settling_time`` is ``None`` exactly when ``settled`` is ``False``; ``max`` is ``None``
     when the run ended before ``params.steady_start``.
     """
-    band = params.settle_band if params.settle_band is not None else (
-        params.settle_fraction * float(peak_k(np.ascontiguousarray(e, dtype=np.float64))))
+    band = params.settle_band if params.settle_band is not None else max(
+        params.settle_fraction * float(peak_k(np.ascontiguousarray(e, dtype=np.float64))),
+        SETTLE_FLOOR)
     ts = settling_time(t, e, band)
     return {"iae": iae(t, e), "max": max_steady(t, e, params.steady_start),
             "settling_time": ts, "settled": ts is not None}

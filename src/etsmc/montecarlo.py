@@ -34,6 +34,7 @@ from etsmc._kernel import kernel
 from etsmc.config import Scenario, format_validation_error
 from etsmc.engine import run_loop, work_arrays
 from etsmc.metrics import (
+    SETTLE_FLOOR,
     energy_k,
     iae_k,
     max_steady_k,
@@ -257,8 +258,10 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
         out[r, 0] = code
         out[r, 2] = max_steady_k(dt, pos_err[:last], steady_start) if code == 0 else np.nan
         out[r, 3] = max_steady_k(dt, et, steady_start) if code == 0 else np.nan
-        out[r, 4] = settling_time_k(dt, ex, settle_fraction * peak_k(ex)) if code == 0 else np.nan
-        out[r, 5] = settling_time_k(dt, ey, settle_fraction * peak_k(ey)) if code == 0 else np.nan
+        out[r, 4] = (settling_time_k(dt, ex, max(settle_fraction * peak_k(ex), SETTLE_FLOOR))
+                     if code == 0 else np.nan)
+        out[r, 5] = (settling_time_k(dt, ey, max(settle_fraction * peak_k(ey), SETTLE_FLOOR))
+                     if code == 0 else np.nan)
         out[r, 6] = iae_k(dt, ex)
         out[r, 7] = iae_k(dt, ey)
         out[r, 8] = iae_k(dt, et)
