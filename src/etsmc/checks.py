@@ -36,6 +36,7 @@ from etsmc._kernel import python_function
 from etsmc.config import Scenario, ScenarioError
 from etsmc.functions import alpha_coefficients
 from etsmc.plant import posture_error
+from etsmc.result import jsonable
 from etsmc.surface import sliding_variable
 from etsmc.theory import (
     b_bound,
@@ -100,9 +101,9 @@ class Report:
         return [r for r in self.rows if r.holds is False]
 
     def to_dict(self) -> dict:
-        return {"scenario": self.scenario, "bounds": _json_safe(self.bounds),
+        return {"scenario": self.scenario, "bounds": jsonable(self.bounds),
                 "violated": [r.key for r in self.violated],
-                "rows": [_json_safe(asdict(r)) for r in self.rows]}
+                "rows": [jsonable(asdict(r)) for r in self.rows]}
 
     def to_text(self) -> str:
         """A plain-text table (``condition | equation | required | actual | holds``)."""
@@ -138,20 +139,6 @@ class Bounds:
     delta_bar: np.ndarray
     E0: np.ndarray
     s0: np.ndarray
-
-
-def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple, np.ndarray)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def _g(x: float) -> str:
