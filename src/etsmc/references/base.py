@@ -124,16 +124,23 @@ def sampled_bounds(reference, duration: float, n: int) -> ReferenceBounds:
     h = duration / (n - 1)
     s = reference.sample(t)
     v, w, vd, wd = s[:, 3], s[:, 4], s[:, 5], s[:, 6]
-    vd_bar = float(np.max(np.abs(vd)))
-    wd_bar = float(np.max(np.abs(wd)))
     wdd_bar = float(np.max(np.abs(np.diff(wd)))) / h if n > 1 else 0.0
+    return widened_bounds(t, h, v, w, wd, float(np.max(np.abs(vd))), float(np.max(np.abs(wd))),
+                          wdd_bar)
+
+
+def widened_bounds(t: np.ndarray, h: float, v: np.ndarray, w: np.ndarray, wd: np.ndarray,
+                   vd_bar: float, wd_bar: float, wdd_bar: float) -> ReferenceBounds:
+    """Assumption 1's bounds from samples of ``v_r``, ``omega_r``, ``omega_r'`` on the uniform
+    grid ``t`` of step ``h``, each widened by a bound of its rate (``vd_bar``, ``wd_bar``,
+    ``wdd_bar``) times ``h / 2``, so that they hold between the samples too."""
     i_g = int(np.argmin(np.abs(w)))
     return ReferenceBounds(
         v_m=float(np.max(np.abs(v))) + vd_bar * h / 2.0,
         omega_m=float(np.max(np.abs(w))) + wd_bar * h / 2.0,
         g=max(0.0, float(np.abs(w[i_g])) - wd_bar * h / 2.0),
         t_g=float(t[i_g]),
-        omega_dot_m=wd_bar + wdd_bar * h / 2.0)
+        omega_dot_m=float(np.max(np.abs(wd))) + wdd_bar * h / 2.0)
 
 
 class ReferenceKind:

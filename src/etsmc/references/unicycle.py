@@ -15,7 +15,7 @@ from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT
 from etsmc.reference import Reference
-from etsmc.references.base import ReferenceBounds, ReferenceKind
+from etsmc.references.base import ReferenceBounds, ReferenceKind, widened_bounds
 from etsmc.references.signal_spec import SignalSpec
 from etsmc.signals import Signal
 
@@ -44,25 +44,13 @@ class UnicycleReference(ReferenceKind):
         """Reference on the grid ``t``: shape ``(len(t), 7)``, columns ``REF_COLUMNS``."""
         return self.generator().sample(np.asarray(t, dtype=float))
 
-
-
     def bounds(self, duration: float, n: int) -> ReferenceBounds:
         """Assumption 1's bounds over ``[0, duration]`` from ``n`` samples of the signals,
         widened by the signals' exact rate bounds (sums of ``|amplitude| frequency^k``) times
         ``h / 2``: true bounds, not samples."""
         ref = self.generator()
         t = np.linspace(0.0, duration, n)
-        h = duration / (n - 1)
-        v = ref.v.values(t)[:, 0]
-        w = ref.omega.values(t)[:, 0]
-        wd = ref.omega.rates(t)[:, 0]
-        vd_bar = float(ref.v.rate_bound()[0])
-        wd_bar = float(ref.omega.rate_bound()[0])
-        wdd_bar = float(np.sum(np.abs(ref.omega.amp * ref.omega.freq**2)))
-        i_g = int(np.argmin(np.abs(w)))
-        return ReferenceBounds(
-            v_m=float(np.max(np.abs(v))) + vd_bar * h / 2.0,
-            omega_m=float(np.max(np.abs(w))) + wd_bar * h / 2.0,
-            g=max(0.0, float(np.abs(w[i_g])) - wd_bar * h / 2.0),
-            t_g=float(t[i_g]),
-            omega_dot_m=float(np.max(np.abs(wd))) + wdd_bar * h / 2.0)
+        return widened_bounds(t, duration / (n - 1), ref.v.values(t)[:, 0],
+                              ref.omega.values(t)[:, 0], ref.omega.rates(t)[:, 0],
+                              float(ref.v.rate_bound()[0]), float(ref.omega.rate_bound()[0]),
+                              float(np.sum(np.abs(ref.omega.amp * ref.omega.freq**2))))
