@@ -270,10 +270,10 @@ def run_loop(n, dt, ref, dist, noise, lost, ta, tb, kc, xp, pp, params, ws, x, z
 
 
 @kernel
-def work_arrays(n: int, delay: int, z0: np.ndarray, stages: int) -> tuple:
+def work_arrays(delay: int, z0: np.ndarray, stages: int) -> tuple:
     """``(z_next, pend, pend_flag, k_scratch)`` for :func:`run_loop` (the engine's runs and the
-    Monte Carlo batch allocate them here, once per run or per batch; ``n`` is unused since the
-    delay line became a ring buffer, kept so that callers need not change)."""
+    Monte Carlo batch allocate them here, once per run or per batch): the observer's second
+    buffer, the delay line as a ring buffer of ``delay + 1`` commands, the stage scratch."""
     return (np.empty_like(z0), np.zeros((delay + 1, 2)), np.zeros(delay + 1, dtype=np.bool_),
             np.empty((stages, 5)))
 
@@ -297,7 +297,7 @@ def _prepare(loop: Loop):
     flags = {"event": np.zeros(n, dtype=np.bool_), "lost": np.zeros(n, dtype=np.bool_)}
     lost = loop.lost if loop.lost is not None else np.zeros(n, dtype=np.bool_)
     z = loop.observer_z0.copy()
-    work = work_arrays(n, int(loop.delay), z, len(loop.tableau.b))
+    work = work_arrays(int(loop.delay), z, len(loop.tableau.b))
     states = {"x": loop.controller_x0.copy(), "z": z, "w": loop.trigger_w0.copy(),
               "ws": loop.sensor_w0.copy(), "wa": loop.actuator_w0.copy()}
     return n, logs, flags, lost, work, states

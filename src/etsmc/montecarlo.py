@@ -220,7 +220,7 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
     xp = np.empty_like(xp0s[0])
     x, z, w = np.empty_like(x0s[0]), np.empty_like(z0s[0]), np.empty_like(w0s[0])
     ws, wa = np.empty_like(ws0s[0]), np.empty_like(wa0s[0])
-    z_next, pend, pend_flag, k_scratch = work_arrays(n, delay, z, tb.shape[0])
+    z_next, pend, pend_flag, k_scratch = work_arrays(delay, z, tb.shape[0])
     q_log = np.empty((n, 3))
     E_log = np.empty((n, 3))
     Em_log = np.empty((n, 3))
