@@ -45,6 +45,7 @@ from pydantic import (
     Discriminator,
     Field,
     Tag,
+    TypeAdapter,
     ValidationError,
     model_validator,
 )
@@ -380,6 +381,39 @@ class Scenario(_Model):
                 raise ScenarioError(f"{where}: {path}: {'.'.join(keys[:-1])} is {_show(node)}, "
                                     "not a table or an array")
         return _validated(data, where)
+
+    def with_sections(self, **texts: str) -> Scenario:
+        """A copy with whole top-level sections replaced by JSON ``texts``
+        (``with_sections(robot='{"initial_pose": [1, 0, 0]}')``), each validated strictly as a
+        file's section is, then the whole scenario's cross-checks run again; the other sections
+        are this scenario's very objects.
+
+        What :meth:`replace` does for a few sections at a fraction of its cost (no encoding and
+        re-validating the rest): a Monte Carlo batch builds every run's scenario this way, and
+        :func:`etsmc.simulate.build_loop` (``like=``) repacks only the sections that differ.
+        Raises :class:`ScenarioError` (one line naming the key).
+        """
+        try:
+            update = {name: _section_adapter(name).validate_json(text, strict=True)
+                      for name, text in texts.items()}
+            new = BaseModel.model_copy(self, update=update)  # each section validated above
+            new._cross_checks()  # and the whole scenario here
+            return new
+        except ValueError:  # ValidationError too: the whole scenario's message, keys and all
+            data = self.model_dump(mode="json")
+            data.update({name: json.loads(text) for name, text in texts.items()})
+            _validated(data, f"{self.name}.with_sections")
+            raise
+
+
+@functools.cache
+def _section_adapter(name: str) -> TypeAdapter:
+    """The validator of the top-level section ``name`` of :class:`Scenario`, as the scenario's
+    own (a :class:`ScenarioError` for a name that is not a section)."""
+    f = Scenario.model_fields.get(name)
+    if f is None:
+        raise ScenarioError(f"{name!r} is not a section of a scenario")
+    return TypeAdapter(Annotated[f.annotation, *f.metadata] if f.metadata else f.annotation)
 
 
 def _child(node, key: str, at: str, path: str, where: str):
