@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+
 import numpy as np
 
 from etsmc.config import Scenario
@@ -23,43 +26,101 @@ def n_steps(scenario: Scenario) -> int:
     return max(1, int(round(sim.duration / sim.dt)))
 
 
-def build_loop(scenario: Scenario, reference: np.ndarray | None = None) -> Loop:
+_PACKED = ("robot", "disturbance", "surface", "controller", "observer", "trigger", "channel",
+           "sensor", "actuator", "plant")
+"""The sections :func:`build_loop` packs (besides the grid and the reference)."""
+
+
+class _Parts:
+    """What one scenario's packs are computed from; its initial pose and posture error, once."""
+
+    def __init__(self, scenario: Scenario, n: int, ref: np.ndarray) -> None:
+        self.sc, self.n, self.ref, self.dt = scenario, n, ref, scenario.simulation.dt
+
+    @functools.cached_property
+    def q0(self) -> np.ndarray:
+        return np.array(self.sc.robot.initial_pose, dtype=float)
+
+    @functools.cached_property
+    def E0(self) -> np.ndarray:
+        return np.array(posture_error(tuple(self.q0), self.ref[0]))
+
+
+def _f64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _plant_p(p: _Parts) -> np.ndarray:
+    plant, act = p.sc.plant, p.sc.actuator
+    if plant.kind == "mujoco":  # MuJoCo's plant is built by its driver (simulate_stepped)
+        return np.zeros(0)
+    free = act.free_wheels() if hasattr(act, "free_wheels") else None
+    return _f64(plant.pack(free) if free is not None and plant.kind == "dynamic" else plant.pack())
+
+
+def _plant_x0(p: _Parts) -> np.ndarray | None:
+    if p.sc.plant.kind == "mujoco":
+        return None
+    return _f64(p.sc.plant.initial_state(p.q0, p.sc.robot.initial_velocity))
+
+
+_PACKS = {  # field of Loop: (the sections it is computed from, how)
+    "q0": (("robot",), lambda p: p.q0),
+    "disturbance": (("disturbance",), lambda p: p.sc.disturbance.signal()),
+    "controller": (("controller",), lambda p: p.sc.controller),
+    "controller_p": (("controller", "surface"),
+                     lambda p: _f64(p.sc.controller.pack(p.sc.surface))),
+    "controller_x0": (("controller", "surface", "robot"), lambda p: _f64(
+        p.sc.controller.initial_state(p.sc.surface, p.E0, p.ref[0]))),
+    "observer": (("observer",), lambda p: p.sc.observer),
+    "observer_p": (("observer", "surface"), lambda p: _f64(p.sc.observer.pack(p.sc.surface))),
+    "observer_z0": (("observer", "surface", "robot"), lambda p: _f64(
+        p.sc.observer.initial_state(p.sc.surface, p.E0, p.ref[0]))),
+    "trigger": (("trigger",), lambda p: p.sc.trigger),
+    "trigger_p": (("trigger", "surface"), lambda p: _f64(p.sc.trigger.pack(p.dt, p.sc.surface))),
+    "trigger_w0": (("trigger",), lambda p: _f64(p.sc.trigger.initial_state())),
+    "delay": (("channel",), lambda p: p.sc.channel.delay_steps),
+    "lost": (("channel",), lambda p: lost_mask(p.sc, p.n + 1)),
+    "sensor": (("sensor",), lambda p: p.sc.sensor),
+    "sensor_p": (("sensor",), lambda p: _f64(p.sc.sensor.pack(p.dt))),
+    "sensor_w0": (("sensor", "robot"), lambda p: _f64(p.sc.sensor.initial_state(p.q0))),
+    "noise": (("sensor",), lambda p: _f64(p.sc.sensor.noise_table(p.n + 1))),
+    "actuator": (("actuator",), lambda p: p.sc.actuator),
+    "actuator_p": (("actuator",), lambda p: _f64(p.sc.actuator.pack(p.dt))),
+    "actuator_w0": (("actuator",), lambda p: _f64(p.sc.actuator.initial_state())),
+    "plant": (("plant",), lambda p: p.sc.plant),
+    "plant_p": (("plant", "actuator"), _plant_p),
+    "plant_x0": (("plant", "robot"), _plant_x0),
+}
+"""How :func:`build_loop` fills each field of :class:`etsmc.engine.Loop` but the grid's, and
+from which sections (a loop built ``like`` another repacks a field only when one of its sections
+differs)."""
+
+
+def build_loop(scenario: Scenario, reference: np.ndarray | None = None,
+               like: tuple[Scenario, Loop] | None = None) -> Loop:
     """Pack every component of ``scenario`` for :func:`etsmc.engine.run`.
 
     ``reference`` reuses an already sampled reference (same reference and grid), as Monte Carlo
-    studies do.
+    studies do. ``like = (other, its_loop)`` reuses the packed arrays of ``its_loop`` for every
+    field whose sections (:data:`_PACKS`) ``scenario`` shares with ``other`` (the very same
+    section objects, as :meth:`etsmc.config.Scenario.with_sections` leaves them): a Monte Carlo
+    run repacks only what its variations change. The reused arrays are shared, not copied.
     """
     sim = scenario.simulation
     n = n_steps(scenario)
     if reference is None:
         reference = reference_of(scenario).sample(np.arange(n + 1) * sim.dt)
-    ref = reference
-    q0 = np.array(scenario.robot.initial_pose, dtype=float)
-    E0 = np.array(posture_error(tuple(q0), ref[0]))
-    surf = scenario.surface
-    ctrl, obs, trig = scenario.controller, scenario.observer, scenario.trigger
-    sen, act, plant = scenario.sensor, scenario.actuator, scenario.plant
-    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
-    plant_p, plant_x0 = np.zeros(0), None
-    if plant.kind != "mujoco":  # MuJoCo's plant is built by its driver (simulate_stepped)
-        free = act.free_wheels() if hasattr(act, "free_wheels") else None
-        plant_p = plant.pack(free) if free is not None and plant.kind == "dynamic" else plant.pack()
-        plant_x0 = f64(plant.initial_state(q0, scenario.robot.initial_velocity))
-    return Loop(dt=sim.dt, n_steps=n, q0=q0, ref=ref, disturbance=scenario.disturbance.signal(),
-                tableau=INTEGRATORS[sim.integrator],
-                controller=ctrl, controller_p=f64(ctrl.pack(surf)),
-                controller_x0=f64(ctrl.initial_state(surf, E0, ref[0])),
-                observer=obs, observer_p=f64(obs.pack(surf)),
-                observer_z0=f64(obs.initial_state(surf, E0, ref[0])),
-                trigger=trig, trigger_p=f64(trig.pack(sim.dt, surf)),
-                trigger_w0=f64(trig.initial_state()),
-                max_error=sim.max_error, delay=scenario.channel.delay_steps,
-                lost=lost_mask(scenario, n + 1),
-                sensor=sen, sensor_p=f64(sen.pack(sim.dt)), sensor_w0=f64(sen.initial_state(q0)),
-                noise=f64(sen.noise_table(n + 1)),
-                actuator=act, actuator_p=f64(act.pack(sim.dt)),
-                actuator_w0=f64(act.initial_state()),
-                plant=plant, plant_p=f64(plant_p), plant_x0=plant_x0)
+    parts = _Parts(scenario, n, reference)
+    other, prev = like if like is not None else (None, None)
+    if prev is not None and (scenario.simulation is other.simulation
+                             and scenario.reference is other.reference):
+        differ = {s for s in _PACKED if getattr(scenario, s) is not getattr(other, s)}
+        return dataclasses.replace(prev, ref=reference, **{
+            name: make(parts) for name, (sections, make) in _PACKS.items()
+            if not differ.isdisjoint(sections)})
+    return Loop(dt=sim.dt, n_steps=n, ref=reference, tableau=INTEGRATORS[sim.integrator],
+                max_error=sim.max_error, **{name: make(parts) for name, (_, make) in _PACKS.items()})
 
 
 def lost_mask(scenario: Scenario, n: int) -> np.ndarray:
