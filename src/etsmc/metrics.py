@@ -78,16 +78,30 @@ def iae_k(dt: float, e: np.ndarray) -> float:
 
 
 @kernel
+def steady_index_k(dt: float, n: int, start: float) -> int:
+    """The first ``k`` of ``0 .. n`` with ``k dt >= start`` (to 1e-12 s), ``n`` if none: the
+    start of the steady-state window, found without testing every sample."""
+    bound = start - 1e-12
+    x = bound / dt
+    k = 0 if not x > 0.0 else (n if x >= n else int(math.ceil(x)))
+    while k > 0 and (k - 1) * dt >= bound:  # the rounding of x / dt, either way
+        k -= 1
+    while k < n and not k * dt >= bound:
+        k += 1
+    return k
+
+
+@kernel
 def max_steady_k(dt: float, e: np.ndarray, start: float) -> float:
     """Maximum of ``|e|`` over ``t = k dt >= start``; ``nan`` if the run ended before ``start``
     or a sample of the window is ``nan``."""
     out = -1.0
-    for i in range(e.shape[0]):
-        if i * dt >= start - 1e-12:
-            if math.isnan(e[i]):
-                return np.nan
-            if abs(e[i]) > out:
-                out = abs(e[i])
+    for i in range(steady_index_k(dt, e.shape[0], start), e.shape[0]):
+        a = abs(e[i])
+        if math.isnan(a):
+            return np.nan
+        if a > out:
+            out = a
     return out if out >= 0.0 else np.nan
 
 
@@ -108,11 +122,37 @@ def settling_time_k(dt: float, e: np.ndarray, band: float) -> float:
 
 @kernel
 def peak_k(e: np.ndarray) -> float:
-    """``max |e|``."""
+    """``max |e|`` (a ``nan`` sample is skipped, as Python's ``max`` skips it here)."""
     out = 0.0
     for i in range(e.shape[0]):
-        out = max(out, abs(e[i]))
+        a = abs(e[i])
+        if a > out:
+            out = a
     return out
+
+
+@kernel
+def max_abs_k(e: np.ndarray) -> float:
+    """``numpy.max(numpy.abs(e))`` without the temporary: ``nan`` if a sample is ``nan``; ``e``
+    must not be empty."""
+    out = abs(e[0])
+    for i in range(1, e.shape[0]):
+        a = abs(e[i])
+        if math.isnan(a):
+            return np.nan
+        if a > out:
+            out = a
+    return np.nan if math.isnan(out) else out
+
+
+@kernel
+def differ_count_k(a: np.ndarray, b: np.ndarray) -> int:
+    """Number of rows of the ``(n, 2)`` arrays ``a`` and ``b`` that differ in either column."""
+    count = 0
+    for i in range(a.shape[0]):
+        if a[i, 0] != b[i, 0] or a[i, 1] != b[i, 1]:
+            count += 1
+    return count
 
 
 @kernel
