@@ -35,8 +35,10 @@ from etsmc.config import Scenario, format_validation_error
 from etsmc.engine import run_loop, work_arrays
 from etsmc.metrics import (
     SETTLE_FLOOR,
+    differ_count_k,
     energy_k,
     iae_k,
+    max_abs_k,
     max_steady_k,
     peak_k,
     settling_time_k,
@@ -103,13 +105,23 @@ def input_columns(scenario: Scenario) -> list[str]:
     return cols
 
 
+def _nominals(scenario: Scenario, base: dict) -> list[float | None]:
+    """The nominal value at each variation's key (``None`` for a ``disc_pose``)."""
+    return [None if v.dist == "disc_pose" else _get(base, v.key.split("."))
+            for v in scenario.montecarlo.vary]
+
+
 def _draw(scenario: Scenario, base: dict, run: int, seed: int,
-          start: tuple[float, float] | None = None) -> list[float]:
+          start: tuple[float, float] | None = None,
+          nominals: list[float | None] | None = None) -> list[float]:
     """The sampled input values of run ``run``, in :func:`input_columns` order (a ``disc_pose``
-    gives three); ``start`` is the reference's initial position (computed when ``None``)."""
+    gives three); ``start`` is the reference's initial position and ``nominals`` the values of
+    :func:`_nominals` (each computed when ``None``)."""
     rng = np.random.default_rng([seed, run])
     values: list[float] = []
-    for v in scenario.montecarlo.vary:
+    if nominals is None:
+        nominals = _nominals(scenario, base)
+    for v, nominal in zip(scenario.montecarlo.vary, nominals, strict=True):
         if v.dist == "disc_pose":
             if start is None:
                 start = _start(scenario)
@@ -127,7 +139,6 @@ def _draw(scenario: Scenario, base: dict, run: int, seed: int,
             draw = v.truncated_normal(rng.random())
         else:
             draw = math.exp(rng.uniform(math.log(v.low), math.log(v.high)))
-        nominal = _get(base, v.key.split("."))
         value = draw if v.mode == "set" else (nominal * draw if v.mode == "scale"
                                               else nominal + draw)
         values.append(float(value))
@@ -234,7 +245,7 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
     lost_log = np.zeros(n, dtype=np.bool_)
     logs = (q_log, E_log, Em_log, V_log, Va_log, s_log, d_log, dh_log, r_log)
     flags = (ev_log, lost_log)
-    pos_err = np.empty(n)
+    pos_sq = np.empty(n)
     for r in range(xp0s.shape[0]):
         ev_log[:] = False
         lost_log[:] = False
@@ -250,13 +261,14 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
         code, last = run_loop(n, dt, ref, dist, noises[r], losts[r], ta, tb, kernel_codes, xp,
                               pps[r], params, ws, x, z, z_next, w, wa, max_error, delay, pend,
                               pend_flag, k_scratch, logs, flags, False)
-        for k in range(last):
-            pos_err[k] = math.sqrt(E_log[k, 0] ** 2 + E_log[k, 1] ** 2)
+        for k in range(last):  # squared: sqrt is monotonic, so it is taken of the maximum only
+            pos_sq[k] = E_log[k, 0] ** 2 + E_log[k, 1] ** 2
         ex = E_log[:last, 0]
         ey = E_log[:last, 1]
         et = E_log[:last, 2]
         out[r, 0] = code
-        out[r, 2] = max_steady_k(dt, pos_err[:last], steady_start) if code == 0 else np.nan
+        out[r, 2] = (math.sqrt(max_steady_k(dt, pos_sq[:last], steady_start)) if code == 0
+                     else np.nan)
         out[r, 3] = max_steady_k(dt, et, steady_start) if code == 0 else np.nan
         out[r, 4] = (settling_time_k(dt, ex, max(settle_fraction * peak_k(ex), SETTLE_FLOOR))
                      if code == 0 else np.nan)
@@ -268,16 +280,15 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
         out[r, 9] = energy_k(dt, V_log[:last])
         out[r, 10] = np.sum(ev_log[:last])
         if out.shape[1] > 11:  # EXTRA_OUTCOMES
-            out[r, 11] = np.max(np.abs(V_log[:last, 0]))
-            out[r, 12] = np.max(np.abs(V_log[:last, 1]))
-            out[r, 13] = dt * np.sum((V_log[:last, 0] != Va_log[:last, 0])
-                                     | (V_log[:last, 1] != Va_log[:last, 1]))
+            out[r, 11] = max_abs_k(V_log[:last, 0])
+            out[r, 12] = max_abs_k(V_log[:last, 1])
+            out[r, 13] = dt * differ_count_k(V_log[:last], Va_log[:last])
         if out.shape[1] > 14:  # JUDGE_OUTCOMES: what etsmc.checks.judge needs
             out[r, 14] = max_steady_k(dt, ex, steady_start)
             out[r, 15] = max_steady_k(dt, ey, steady_start)
             out[r, 16] = max_steady_k(dt, dh_log[:last, 0], steady_start)
             out[r, 17] = max_steady_k(dt, dh_log[:last, 1], steady_start)
-            out[r, 18] = pos_err[0]
+            out[r, 18] = math.sqrt(pos_sq[0])
             out[r, 19] = r_log[last - 1, 0]
             out[r, 20] = r_log[last - 1, 1]
     return out
@@ -287,29 +298,33 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
 
 @lru_cache(maxsize=8)
 def _base(scenario_json: str):
-    """The validated scenario, its plain data without ``[montecarlo]``, its packed loop, the
-    run template (:func:`_template`) and the reference's start, once per process and scenario."""
+    """Once per process and scenario: the validated scenario, its plain data without
+    ``[montecarlo]``, the nominal run (the scenario without ``[montecarlo]``) and its packed loop,
+    the run template (:func:`_template`), the reference's start and the variations' nominal
+    values (:func:`_draw`'s ``start`` and ``nominals``)."""
     from etsmc.simulate import build_loop
 
     sc = Scenario.model_validate_json(scenario_json)
     data = sc.model_dump(mode="json")
     base = _listify({k: v for k, v in data.items() if k != "montecarlo"})
     start = _start(sc) if any(v.dist == "disc_pose" for v in sc.montecarlo.vary) else None
-    return sc, base, build_loop(sc), _template(sc, base), start
+    nominal = sc.with_sections(montecarlo="{}")
+    return sc, base, nominal, build_loop(nominal), _template(sc, base), (start, _nominals(sc, base))
 
 
 _SLOT = "\x00etsmc-slot-{}\x00"
 
 
-def _template(sc: Scenario, base: dict) -> list[str] | None:
-    """The JSON text of one run as pieces between its sampled values, or ``None`` when two
-    variations touch the same key (then each run's data is built and encoded in full).
+def _template(sc: Scenario, base: dict) -> dict[str, tuple[list[str], list[int]]] | None:
+    """For each section the variations touch, its JSON text as pieces between the sampled
+    values and the values' indices, in text order; ``None`` when two variations touch the same
+    key (then each run's data is built and validated in full).
 
-    A run's scenario is the nominal one with the sampled values in place and without its
-    ``[montecarlo]`` section (the variations were checked on the whole study before any run,
-    :func:`check_variations`; a run does not use them): its text is the pieces joined around the
-    values' ``repr``, the text ``json.dumps`` would give, without copying and encoding the whole
-    scenario for every run.
+    A run's scenario is the nominal one (without its ``[montecarlo]`` section: the variations
+    were checked on the whole study before any run, :func:`check_variations`) with the sampled
+    values in place: the varied sections' texts are the pieces joined around the values'
+    ``repr`` (the text ``json.dumps`` would give), validated by
+    :meth:`etsmc.config.Scenario.with_sections`; the other sections are the nominal's.
     """
     keys = [v.key for v in sc.montecarlo.vary]
     if any(a == b or b.startswith(a + ".") for a in keys for b in keys if a is not b):
@@ -320,26 +335,35 @@ def _template(sc: Scenario, base: dict) -> list[str] | None:
         markers += [_SLOT.format(i + j) for j in range(n)]
         i += n
     data = _apply(sc, base, markers)
-    text = json.dumps(data, allow_nan=True)
-    pieces = []
-    for marker in markers:
-        token = json.dumps(marker)
-        if text.count(token) != 1:
+    tokens = [json.dumps(m) for m in markers]
+    out, seen = {}, 0
+    for section in dict.fromkeys(key.split(".")[0] for key in keys):
+        text = json.dumps(data[section], allow_nan=True)
+        if any(text.count(t) > 1 for t in tokens):
             return None
-        head, text = text.split(token)
-        pieces.append(head)
-    return [*pieces, text]
+        order = sorted((j for j, t in enumerate(tokens) if t in text),
+                       key=lambda j: text.index(tokens[j]))
+        pieces = []
+        for j in order:
+            head, text = text.split(tokens[j])
+            pieces.append(head)
+        out[section] = ([*pieces, text], order)
+        seen += len(order)
+    return out if seen == len(markers) else None
 
 
-def _run_scenario(sc: Scenario, base: dict, template: list[str] | None,
-                  values: list[float]) -> Scenario:
+def _run_scenario(sc: Scenario, base: dict, nominal: Scenario, template, values: list[float]
+                  ) -> Scenario:
     """The validated scenario of one run from its sampled ``values``."""
     if template is None:
         return Scenario.model_validate(_apply(sc, base, values))
-    parts = [template[0]]
-    for value, piece in zip(values, template[1:], strict=True):
-        parts += [repr(value), piece]
-    return Scenario.model_validate_json("".join(parts))
+    texts = {}
+    for section, (pieces, order) in template.items():
+        parts = [pieces[0]]
+        for i, piece in zip(order, pieces[1:], strict=True):
+            parts += [repr(values[i]), piece]
+        texts[section] = "".join(parts)
+    return nominal.with_sections(**texts)
 
 
 EXTRA_OUTCOMES = ("peak_v", "peak_omega", "time_saturated")
@@ -358,16 +382,15 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
     columns :data:`OUTCOMES` + :data:`EXTRA_OUTCOMES`."""
     from etsmc.simulate import build_loop
 
-    sc, base, loop0, template, centre = _base(scenario_json)
+    sc, base, nominal, loop0, template, drawing = _base(scenario_json)
     loops, inputs = [], []
     for run in range(start, stop):
-        values = _draw(sc, base, run, seed, centre)
-        loops.append(build_loop(_run_scenario(sc, base, template, values),
-                                reference=loop0.ref))
+        values = _draw(sc, base, run, seed, *drawing)
+        loops.append(build_loop(_run_scenario(sc, base, nominal, template, values),
+                                reference=loop0.ref, like=(nominal, loop0)))
         inputs.append(values)
-    stack = lambda name: np.ascontiguousarray(np.stack([getattr(lp, name) for lp in loops]))
-    dist = lambda name: np.ascontiguousarray(
-        np.stack([getattr(lp.disturbance, name) for lp in loops]))
+    stack = lambda name: _stack([getattr(lp, name) for lp in loops])
+    dist = lambda name: _stack([getattr(lp.disturbance, name) for lp in loops])
     n = loop0.n_steps + 1
     out = np.full((len(loops), len(OUTCOMES) + len(EXTRA_OUTCOMES) + len(JUDGE_OUTCOMES)),
                   np.nan)
@@ -380,11 +403,20 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
                   stack("controller_p"), stack("controller_x0"), stack("observer_p"),
                   stack("observer_z0"), stack("trigger_p"), stack("trigger_w0"),
                   stack("actuator_p"), stack("actuator_w0"), float(loop0.max_error),
-                  int(loop0.delay), np.stack([lp.lost for lp in loops]),
+                  int(loop0.delay), stack("lost"),
                   float(m.steady_start), float(m.settle_fraction), out)
     _judge(sc, loops, out)
     out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)
     return inputs, out
+
+
+def _stack(arrays: list[np.ndarray]) -> np.ndarray:
+    """The runs' arrays as rows of one C-contiguous array; one array shared by every run (a
+    section no variation touches, :func:`etsmc.simulate.build_loop`'s ``like``) is repeated."""
+    first = arrays[0]
+    if all(a is first for a in arrays):
+        return np.repeat(first[None], len(arrays), axis=0)
+    return np.ascontiguousarray(np.stack(arrays))
 
 
 def _judge(sc: Scenario, loops, out: np.ndarray) -> None:
