@@ -8,7 +8,9 @@ Prints, after warm-up and with logging included:
 - the same for the hand-fused compiled loop of ``benchmarks/ceiling.py``, and the ratio;
 - steps per second of every shipped scenario (each controller / observer / trigger combination
   the article uses);
-- robot-steps per second of a Monte Carlo batch on every core (median of 5 batches);
+- robot-steps per second of a Monte Carlo batch on every core (median of 7 batches), and its
+  ratio to the one-run figure, each batch timed right after one run (median of the 7 ratios:
+  a shared machine's load changes between the start of the script and its end);
 - the wall time of ``etsmc reproduce`` (every experiment, figure and table) from a cold start,
   i.e. with an empty numba cache (compilation included), and warm.
 
@@ -72,7 +74,15 @@ def single_run(repeat: int) -> dict:
     t_ceiling = timed(ceiling, repeat)
     agree = float(np.max(np.abs(flogs[1] - res.E)))
     return {"steps": n, "engine": n / t_engine, "ceiling": n / t_ceiling,
-            "ceiling_max_abs_diff_E": agree, "engine_ms": 1e3 * t_engine}
+            "ceiling_max_abs_diff_E": agree, "engine_ms": 1e3 * t_engine, "loop": lp}
+
+
+def one_run_rate(lp, repeat: int):
+    """``f()``: steps per second of one run of ``lp`` on the compiled engine, median of
+    ``repeat``, as :func:`single_run` measures it."""
+    from etsmc.engine import run
+
+    return lambda: (lp.n_steps + 1) / timed(lambda: run(lp), repeat)
 
 
 def every_scenario(repeat: int) -> list[tuple[str, str, float]]:
@@ -103,8 +113,10 @@ def _chunk(args):
     return len(rows), time.perf_counter() - t0
 
 
-def batch(runs_per_worker: int, repeat: int) -> dict:
-    """Median wall time of ``repeat`` batches of ``runs_per_worker`` runs on every worker."""
+def batch(runs_per_worker: int, repeat: int, one_run) -> dict:
+    """Median wall time of ``repeat`` batches of ``runs_per_worker`` runs on every worker, each
+    batch timed right after ``one_run()`` (steps per second of one run) so that the ratio of the
+    two is taken on the same state of a shared machine, round by round."""
     import etsmc
     from etsmc.montecarlo import run_chunk
 
@@ -112,18 +124,21 @@ def batch(runs_per_worker: int, repeat: int) -> dict:
     js = sc.model_dump_json()
     run_chunk(js, 0, 2, 0)  # compile before forking: the workers inherit the compiled kernels
     workers = os.cpu_count() or 1
+    steps = (int(round(sc.simulation.duration / sc.simulation.dt)) + 1) * workers * runs_per_worker
     with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
         list(pool.map(_chunk, [(js, 0, 2, 0)] * workers))  # warm every worker
         parts = [(js, i * runs_per_worker, (i + 1) * runs_per_worker, 0) for i in range(workers)]
-        walls = []
+        walls, ratios = [], []
         for _ in range(repeat):
+            single = one_run()
             t0 = time.perf_counter()
             done = list(pool.map(_chunk, parts))
             walls.append(time.perf_counter() - t0)
+            ratios.append(steps / walls[-1] / single)
         wall = statistics.median(walls)
-    steps = sum(n for n, _ in done) * (int(round(sc.simulation.duration / sc.simulation.dt)) + 1)
     return {"workers": workers, "runs": sum(n for n, _ in done), "wall_s": wall, "repeat": repeat,
-            "robot_steps_per_s": steps / wall}
+            "robot_steps_per_s": steps / wall, "ratio": statistics.median(ratios),
+            "ratio_range": (min(ratios), max(ratios))}
 
 
 def reproduce_wall(cold: bool) -> float:
@@ -158,13 +173,14 @@ def main() -> None:
     print("\nevery shipped scenario (etsmc.engine.run, after warm-up):")
     for name, combo, rate in every_scenario(3 if a.quick else 10):
         print(f"  {name:20s} {combo:36s} {rate / 1e6:6.2f} M steps/s")
-    b = batch(250 if a.quick else 1000, 1 if a.quick else 5)
+    b = batch(250 if a.quick else 1000, 1 if a.quick else 7, one_run_rate(s["loop"], 10))
     print(f"\nbatch: {b['runs']} runs on {b['workers']} worker processes in {b['wall_s']:.2f} s "
           f"(median of {b['repeat']}): "
           f"{b['robot_steps_per_s'] / 1e6:.2f} M robot-steps/s  target >= 8 M: "
           f"{verdict(b['robot_steps_per_s'] >= 8e6)}")
-    rb = b["robot_steps_per_s"] / s["engine"]
-    print(f"  batch / one run = {rb:4.2f}x  target >= 1.7x: {verdict(rb >= 1.7)}")
+    lo, hi = b["ratio_range"]
+    print(f"  batch / one run = {b['ratio']:4.2f}x (median of {b['repeat']} rounds, each timing one "
+          f"run then a batch; {lo:.2f}-{hi:.2f}x)  target >= 1.7x: {verdict(b['ratio'] >= 1.7)}")
     if not a.no_reproduce:
         cold, warm = reproduce_wall(True), reproduce_wall(False)
         print(f"\netsmc reproduce (every experiment, figure, table): cold start (empty numba "
