@@ -170,3 +170,22 @@ def test_shipped_tuning_scenarios_load_and_strip():
     for name in names:
         ts = load_tune_scenario(name)
         assert ts.spec.param and "[tune]" not in strip_tune(ts.text)
+
+
+DOC = Path(__file__).parent.parent / "docs" / "tuning.md"
+
+
+@pytest.mark.parametrize("name", shipped_tuning())
+def test_shipped_studies_reproduce_the_fronts_in_the_docs(tmp_path, name):
+    """Each front printed in ``docs/tuning.md`` is what ``etsmc tune`` computes from the shipped
+    scenario and seed, to the last printed digit (whole generations: on any number of workers)."""
+    import re
+
+    block = re.search(rf"\$ etsmc tune {name} --out out/{name} --workers 2\n(.*?)```",
+                      DOC.read_text(), re.S)
+    assert block, f"docs/tuning.md shows no study of {name}"
+    want = [line for line in block.group(1).splitlines() if line.startswith("|")]
+    r = _cli("tune", name, "--out", str(tmp_path / name), "--workers", "2", "--no-progress",
+             timeout=900)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert [line for line in r.stdout.splitlines() if line.startswith("|")] == want
