@@ -4,7 +4,8 @@ Prints the wall time of ``etsmc tune tune_exp1`` (200 trials, each scored on 50 
 Experiment 1, 60 s at 0.01 s) on every core, after one warm-up study of a few trials (numba's
 cache and the imports warm), beside the target (under 2 minutes); and, with ``--profile``, where
 one Monte Carlo chunk's time goes: the compiled batch against the per-run work in Python
-(sampling, validation, packing).
+(sampling, validation, packing), under ``cProfile`` and, without the profiler's own cost per
+call, by wall clocks around each step of the chunk (median of 5 chunks).
 """
 
 from __future__ import annotations
@@ -52,6 +53,55 @@ def profile_chunk(runs: int = 250) -> None:
     stats.sort_stats("cumulative").print_stats(12)
 
 
+def time_chunk(runs: int = 1000, repeat: int = 5) -> None:
+    """Wall time of each step of one chunk of ``runs`` runs, per run, median of ``repeat``
+    chunks: the functions ``run_batch`` calls, each wrapped in a clock (about 0.2 us a call)."""
+    import importlib
+    import statistics
+
+    import etsmc
+    from etsmc import montecarlo as mc
+
+    packing = importlib.import_module("etsmc.simulate")  # etsmc.simulate is also a function
+    js = etsmc.load_scenario("mc_exp1_robustness").model_dump_json()
+    mc.run_chunk(js, 0, 2, 0)
+    spent: dict[str, float] = {}
+
+    def clocked(name, fn):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
+        return wrapper
+
+    steps = {"drawing (_draw)": (mc, "_draw"), "run scenario (_run_scenario)": (mc, "_run_scenario"),
+             "packing (build_loop)": (packing, "build_loop"),
+             "compiled batch (batch_metrics)": (mc, "batch_metrics"), "judging (_judge)": (mc, "_judge")}
+    saved = {name: getattr(mod, attr) for name, (mod, attr) in steps.items()}
+    rows: dict[str, list[float]] = {name: [] for name in [*steps, "rest (stacking, rows)", "whole chunk"]}
+    try:
+        for name, (mod, attr) in steps.items():
+            setattr(mod, attr, clocked(name, saved[name]))
+        for _ in range(repeat):
+            spent.clear()
+            t0 = time.perf_counter()
+            mc.run_chunk(js, 1000, 1000 + runs, 0)
+            whole = time.perf_counter() - t0
+            for name in steps:
+                rows[name].append(spent.get(name, 0.0))
+            rows["rest (stacking, rows)"].append(whole - sum(spent.values()))
+            rows["whole chunk"].append(whole)
+    finally:
+        for name, (mod, attr) in steps.items():
+            setattr(mod, attr, saved[name])
+    print(f"\none chunk of {runs} runs of mc_exp1_robustness, wall clocks, median of {repeat}:")
+    for name, values in rows.items():
+        t = statistics.median(values)
+        print(f"  {name:32s} {1e6 * t / runs:8.1f} us per run")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=200)
@@ -65,6 +115,7 @@ def main() -> None:
           f"{'meets target' if wall < 120 else 'MISSES target'}")
     if a.profile:
         profile_chunk()
+        time_chunk()
 
 
 if __name__ == "__main__":
