@@ -92,16 +92,40 @@ def steady_index_k(dt: float, n: int, start: float) -> int:
 
 
 @kernel
+def abs_max_k(e: np.ndarray, start: int, skip_nan: bool) -> float:
+    """``max |e[i]|`` over ``i >= start``; ``-1.0`` when there is no sample (or, with
+    ``skip_nan``, no sample but ``nan`` ones); a ``nan`` sample gives ``nan`` unless
+    ``skip_nan``. Four interleaved maxima (a maximum does not depend on the order), so that four
+    comparisons run at once: about four times faster than one running maximum."""
+    n = e.shape[0]
+    o0 = o1 = o2 = o3 = -1.0
+    nan = False
+    i = start
+    while i + 4 <= n:
+        a0, a1, a2, a3 = abs(e[i]), abs(e[i + 1]), abs(e[i + 2]), abs(e[i + 3])
+        nan |= (a0 != a0) | (a1 != a1) | (a2 != a2) | (a3 != a3)
+        o0 = a0 if a0 > o0 else o0
+        o1 = a1 if a1 > o1 else o1
+        o2 = a2 if a2 > o2 else o2
+        o3 = a3 if a3 > o3 else o3
+        i += 4
+    while i < n:
+        a0 = abs(e[i])
+        nan |= a0 != a0
+        o0 = a0 if a0 > o0 else o0
+        i += 1
+    if nan and not skip_nan:
+        return np.nan
+    o0 = o1 if o1 > o0 else o0
+    o2 = o3 if o3 > o2 else o2
+    return o2 if o2 > o0 else o0
+
+
+@kernel
 def max_steady_k(dt: float, e: np.ndarray, start: float) -> float:
     """Maximum of ``|e|`` over ``t = k dt >= start``; ``nan`` if the run ended before ``start``
     or a sample of the window is ``nan``."""
-    out = -1.0
-    for i in range(steady_index_k(dt, e.shape[0], start), e.shape[0]):
-        a = abs(e[i])
-        if math.isnan(a):
-            return np.nan
-        if a > out:
-            out = a
+    out = abs_max_k(e, steady_index_k(dt, e.shape[0], start), False)
     return out if out >= 0.0 else np.nan
 
 
@@ -122,27 +146,15 @@ def settling_time_k(dt: float, e: np.ndarray, band: float) -> float:
 
 @kernel
 def peak_k(e: np.ndarray) -> float:
-    """``max |e|`` (a ``nan`` sample is skipped, as Python's ``max`` skips it here)."""
-    out = 0.0
-    for i in range(e.shape[0]):
-        a = abs(e[i])
-        if a > out:
-            out = a
-    return out
+    """``max |e|``, ``0`` for no sample (a ``nan`` sample is skipped)."""
+    return max(abs_max_k(e, 0, True), 0.0)
 
 
 @kernel
 def max_abs_k(e: np.ndarray) -> float:
     """``numpy.max(numpy.abs(e))`` without the temporary: ``nan`` if a sample is ``nan``; ``e``
     must not be empty."""
-    out = abs(e[0])
-    for i in range(1, e.shape[0]):
-        a = abs(e[i])
-        if math.isnan(a):
-            return np.nan
-        if a > out:
-            out = a
-    return np.nan if math.isnan(out) else out
+    return abs_max_k(e, 0, False)
 
 
 @kernel
@@ -150,8 +162,7 @@ def differ_count_k(a: np.ndarray, b: np.ndarray) -> int:
     """Number of rows of the ``(n, 2)`` arrays ``a`` and ``b`` that differ in either column."""
     count = 0
     for i in range(a.shape[0]):
-        if a[i, 0] != b[i, 0] or a[i, 1] != b[i, 1]:
-            count += 1
+        count += (a[i, 0] != b[i, 0]) | (a[i, 1] != b[i, 1])  # no branch
     return count
 
 
