@@ -77,7 +77,7 @@ def iae_k(dt: float, e: np.ndarray) -> float:
     return acc * dt
 
 
-@kernel
+@kernel(inline=False)
 def steady_index_k(dt: float, n: int, start: float) -> int:
     """The first ``k`` of ``0 .. n`` with ``k dt >= start`` (to 1e-12 s), ``n`` if none: the
     start of the steady-state window, found without testing every sample."""
@@ -91,7 +91,7 @@ def steady_index_k(dt: float, n: int, start: float) -> int:
     return k
 
 
-@kernel
+@kernel(inline=False)  # one compiled copy, called (not inlined) by the metrics below
 def abs_max_k(e: np.ndarray, start: int, skip_nan: bool) -> float:
     """``max |e[i]|`` over ``i >= start``; ``-1.0`` when there is no sample (or, with
     ``skip_nan``, no sample but ``nan`` ones); a ``nan`` sample gives ``nan`` unless
