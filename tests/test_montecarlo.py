@@ -107,11 +107,12 @@ def test_no_variation_nothing_to_sample(tmp_path):
 
 @pytest.mark.parametrize("vary, fragment", [
     ({"key": "controller.nope"}, "montecarlo.vary.0.key = 'controller.nope': no such key"),
-    ({"key": "simulation.dt"}, "'simulation.dt': the reference, the simulation grid, the study "
-                               "and component kinds cannot vary"),
+    ({"key": "simulation.dt"}, "'simulation.dt': the reference, the simulation grid, the metric "
+                               "definitions, the study and component kinds cannot vary"),
+    ({"key": "metrics.steady_start"}, "the metric definitions"),  # every run is scored alike
     ({"key": "controller.kind"}, "cannot vary"),
     ({"key": "channel.delay_steps"}, "an integer: only real-valued keys can vary"),
-    ({"key": "metrics.settle_band"}, "not a number"),
+    ({"key": "controller.switching"}, "not a number"),  # a choice of names
     ({"key": "disturbance.d1.sinusoids.3.amplitude"}, "no such key in the scenario "
                                                        "(disturbance.d1.sinusoids has 1 item(s))"),
     # the whole support, both ends
@@ -327,3 +328,43 @@ high = 0.2
             if out[run, 0] == STATUS_DEGRADED:
                 assert out[run, 1] == 0.0
     assert np.any(out[:, 0] == STATUS_DEGRADED)  # E_y is not controlled on a line
+
+
+def test_batch_judges_each_run_by_its_own_surface():
+    """Remark 8's set is the run's own: a study varying ``xi`` around a robot 4 cm off a line
+    (whose ``E_y`` stays uncontrolled) has runs degraded exactly where ``xi`` is below the error,
+    as ``etsmc.simulate`` says run by run (the nominal ``xi`` of 0.5 would call them all fine)."""
+    import warnings
+
+    import etsmc
+    from etsmc.montecarlo import STATUS_DEGRADED, _listify, run_batch, sample
+
+    sc = etsmc.parse_scenario("""
+name = "line_xi"
+[simulation]
+duration = 20.0
+[robot]
+initial_pose = [0.0, 0.04, 0.0]
+[reference]
+kind = "line"
+speed = 0.7
+[metrics]
+steady_start = 10.0
+[montecarlo]
+[[montecarlo.vary]]
+key = "surface.xi"
+dist = "uniform"
+low = 0.01
+high = 0.08
+""")
+    inputs, out = run_batch(sc.model_dump_json(), 0, 10, 2)
+    base = _listify(sc.model_dump(mode="json"))
+    degraded = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for run in range(10):
+            single = etsmc.simulate(etsmc.Scenario.model_validate(sample(sc, base, run, 2)[0]))
+            assert (out[run, 0] == STATUS_DEGRADED) == (single.status == "degraded"), run
+            degraded.append(single.status == "degraded")
+    assert any(degraded) and not all(degraded)
+    assert all(d == (x < 0.04) for d, (x,) in zip(degraded, inputs, strict=True))

@@ -193,7 +193,8 @@ class Variation(_Model):
 
     ``key`` is a dotted path into the scenario (``"disturbance.d1.sinusoids.0.amplitude"``,
     ``"controller.k"``, ``"robot.initial_pose.2"``): a real-valued key outside ``reference``,
-    ``simulation`` and ``montecarlo``. ``dist`` draws a number: ``uniform`` on ``[low, high]``
+    ``simulation``, ``metrics`` (every run is scored by the same definitions), ``montecarlo``
+    and ``tune``. ``dist`` draws a number: ``uniform`` on ``[low, high]``
     (default ``[0, 1]``), ``loguniform`` on ``[low, high]``, ``normal(mean, std)``, truncated to
     ``[low, high]`` when either is given (either may be left out). ``mode`` applies the draw:
     ``set`` (the value), ``scale`` (nominal times the draw) or ``offset`` (nominal plus the
@@ -284,8 +285,9 @@ class MonteCarloSpec(_Model):
     ``t >= metrics.steady_start`` is below this, m."""
 
 
-FIXED_SECTIONS = ("reference", "simulation", "montecarlo", "tune")
-"""Sections a Monte Carlo study cannot vary (the shared reference, the grid, the study)."""
+FIXED_SECTIONS = ("reference", "simulation", "metrics", "montecarlo", "tune")
+"""Sections a Monte Carlo study cannot vary (the shared reference, the grid, the metric
+definitions every run is scored by, the study)."""
 
 
 class Scenario(_Model):
@@ -774,8 +776,8 @@ def _check_variation(sc: Scenario, i: int, v: Variation) -> None:
     at = f"montecarlo.vary.{i}.key = {v.key!r}"
     keys = v.key.split(".")
     if keys[0] in FIXED_SECTIONS or keys[-1] == "kind":
-        raise ValueError(f"{at}: the reference, the simulation grid, the study and component "
-                         "kinds cannot vary")
+        raise ValueError(f"{at}: the reference, the simulation grid, the metric definitions, "
+                         "the study and component kinds cannot vary")
     loc: list[Any] = []
     node: Any = sc
     for k in keys:

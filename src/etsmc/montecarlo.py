@@ -383,11 +383,11 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
     from etsmc.simulate import build_loop
 
     sc, base, nominal, loop0, template, drawing = _base(scenario_json)
-    loops, inputs = [], []
+    runs, loops, inputs = [], [], []
     for run in range(start, stop):
         values = _draw(sc, base, run, seed, *drawing)
-        loops.append(build_loop(_run_scenario(sc, base, nominal, template, values),
-                                reference=loop0.ref, like=(nominal, loop0)))
+        runs.append(_run_scenario(sc, base, nominal, template, values))
+        loops.append(build_loop(runs[-1], reference=loop0.ref, like=(nominal, loop0)))
         inputs.append(values)
     stack = lambda name: _stack([getattr(lp, name) for lp in loops])
     dist = lambda name: _stack([getattr(lp.disturbance, name) for lp in loops])
@@ -405,7 +405,7 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
                   stack("actuator_p"), stack("actuator_w0"), float(loop0.max_error),
                   int(loop0.delay), stack("lost"),
                   float(m.steady_start), float(m.settle_fraction), out)
-    _judge(sc, loops, out)
+    _judge(nominal, runs, loops, out)
     out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)
     return inputs, out
 
@@ -419,44 +419,51 @@ def _stack(arrays: list[np.ndarray]) -> np.ndarray:
     return np.ascontiguousarray(np.stack(arrays))
 
 
-def _judge(sc: Scenario, loops, out: np.ndarray) -> None:
+def _judge(sc: Scenario, runs: list[Scenario], loops, out: np.ndarray) -> None:
     """Mark the finished runs that :func:`etsmc.checks.judge` finds broken down as degraded
-    (status 4), with each run's own initial error and disturbance bound."""
+    (status 4), each judged on its own scenario ``runs[i]`` (a study may vary the surface or the
+    observer, whose parameters set the thresholds), initial error and disturbance bound."""
     from etsmc import checks
     from etsmc.observers import AdaptiveObserver
     from etsmc.plant import posture_error
 
     j = len(OUTCOMES) + len(EXTRA_OUTCOMES)
     omega_m = checks.bounds(sc).omega_m
-    adaptive = isinstance(sc.observer, AdaptiveObserver)
-    # Runs that no rule of judge can flag, found at once (judge's own thresholds; a lower bound
-    # of the adaptive level): only the others are judged one by one.
-    x_tol = max(checks.ex_residual_bound(sc.surface, omega_m), sc.surface.xi)
+    adaptive = isinstance(sc.observer, AdaptiveObserver)  # kinds do not vary
     d_bar = np.stack([lp.disturbance.bound() for lp in loops])
+    # Runs that no rule of judge can flag, found at once (judge's own thresholds; a lower bound
+    # of the adaptive level): only the others are judged one by one. The thresholds are the
+    # nominal scenario's when no run changes its surface or observer, else each run's.
+    shared = all(r.surface is sc.surface and r.observer is sc.observer for r in runs)
+    surfaces = [sc.surface] if shared else [r.surface for r in runs]
+    x_tol = np.array([max(checks.ex_residual_bound(s, omega_m), s.xi) for s in surfaces])
+    y_tol = np.array([s.xi for s in surfaces])
     with np.errstate(invalid="ignore"):
-        suspect = ((out[:, j] > x_tol) | (out[:, j + 1] > sc.surface.xi)
+        suspect = ((out[:, j] > x_tol) | (out[:, j + 1] > y_tol)
                    | ((out[:, j + 4] >= checks.CONVERGE_FROM)
                       & (out[:, 2] >= checks.CONVERGE_FACTOR * out[:, j + 4]))
                    | np.any(out[:, j + 2:j + 4] > checks.ESTIMATE_FACTOR * d_bar
                             + checks.ESTIMATE_MARGIN, axis=1))
         if adaptive:  # r_bar >= adaptive_level of d_bar alone (Delta_bar_1 >= d_bar_1)
-            floor = checks.adaptive_level(sc.observer, d_bar)
+            floor = (checks.adaptive_level(sc.observer, d_bar) if shared else
+                     np.stack([checks.adaptive_level(r.observer, d) for r, d in zip(runs, d_bar,
+                                                                                   strict=True)]))
             suspect |= np.any(out[:, j + 5:j + 7] > checks.R_RUNAWAY * floor, axis=1)
     for i, lp in enumerate(loops):
         if out[i, 0] != 0 or not suspect[i]:
             continue
+        run_sc = runs[i]
         E0 = posture_error(tuple(lp.q0), lp.ref[0])
-        r_bar = (checks.adaptive_level(sc.observer, checks.region(sc.surface, omega_m, E0,
-                                                                  d_bar[i])[3])
-                 if adaptive else None)
+        r_bar = (checks.adaptive_level(run_sc.observer, checks.region(
+            run_sc.surface, omega_m, E0, d_bar[i])[3]) if adaptive else None)
         late = lambda v: None if not np.isfinite(v) else float(v)
         ex = late(out[i, j])
-        run = checks.RunSummary(ex=ex, ey=late(out[i, j + 1]), e_late=late(out[i, 2]),
-                                dh=(late(out[i, j + 2]), late(out[i, j + 3])),
-                                e0=float(out[i, j + 4]),
-                                r_end=(float(out[i, j + 5]), float(out[i, j + 6])))
-        if ex is not None and any(d.degrades for d in checks.judge(sc, omega_m, d_bar[i], r_bar,
-                                                                   run)):
+        summary = checks.RunSummary(ex=ex, ey=late(out[i, j + 1]), e_late=late(out[i, 2]),
+                                    dh=(late(out[i, j + 2]), late(out[i, j + 3])),
+                                    e0=float(out[i, j + 4]),
+                                    r_end=(float(out[i, j + 5]), float(out[i, j + 6])))
+        if ex is not None and any(d.degrades for d in checks.judge(run_sc, omega_m, d_bar[i],
+                                                                   r_bar, summary)):
             out[i, 0] = STATUS_DEGRADED
 
 
