@@ -26,11 +26,6 @@ def n_steps(scenario: Scenario) -> int:
     return max(1, int(round(sim.duration / sim.dt)))
 
 
-_PACKED = ("robot", "disturbance", "surface", "controller", "observer", "trigger", "channel",
-           "sensor", "actuator", "plant")
-"""The sections :func:`build_loop` packs (besides the grid and the reference)."""
-
-
 class _Parts:
     """What one scenario's packs are computed from; its initial pose and posture error, once."""
 
@@ -95,6 +90,8 @@ _PACKS = {  # field of Loop: (the sections it is computed from, how)
 """How :func:`build_loop` fills each field of :class:`etsmc.engine.Loop` but the grid's, and
 from which sections (a loop built ``like`` another repacks a field only when one of its sections
 differs)."""
+_PACKED = tuple(dict.fromkeys(s for sections, _ in _PACKS.values() for s in sections))
+"""The sections :func:`build_loop` packs (besides the grid and the reference)."""
 
 
 def build_loop(scenario: Scenario, reference: np.ndarray | None = None,
