@@ -135,6 +135,8 @@ BAD = [
      "empty range"),
     ('metric = "energy"', 'metric = "joules"', "must be one of"),
     ('checks = ["discrete.*", "theorem3.beta"]', 'checks = ["theorem9.*"]', "names no row"),
+    ('key = "controller.k"\nlow = 0.2', 'key = "metrics.steady_start"\nlow = 0.2',
+     "the metric definitions (by which trials are scored)"),
 ]
 
 
@@ -189,3 +191,16 @@ def test_shipped_studies_reproduce_the_fronts_in_the_docs(tmp_path, name):
              timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     assert [line for line in r.stdout.splitlines() if line.startswith("|")] == want
+
+
+def test_a_tuned_key_without_a_default_has_no_defaults_point(tmp_path):
+    """A key the schema leaves unset (a velocity limit) has no "today's default": the study
+    scores the scenario's own values only, instead of failing on the missing default."""
+    from etsmc.tuning.study import default_values, load_tune_scenario, nominal_values
+
+    text = SMALL.replace("[surface]", '[actuator]\nkind = "limited"\nv_max = 3.0\n\n[surface]', 1)
+    text = text.replace('key = "controller.k"\nlow = 0.2', 'key = "actuator.v_max"\nlow = 2.0', 1)
+    assert 'key = "actuator.v_max"' in text and "v_max = 3.0" in text
+    ts = load_tune_scenario(str(_write(tmp_path, text, "vmax.toml")))
+    assert default_values(ts.scenario, ts.spec) is None
+    assert nominal_values(ts.scenario, ts.spec)["actuator.v_max"] == 3.0

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from etsmc.config import (
+    FIXED_SECTIONS,
     Scenario,
     ScenarioError,
     format_validation_error,
@@ -178,7 +179,10 @@ def default_values(sc: Scenario, spec: TuneSpec) -> dict[str, float] | None:
         except Exception:
             return None
         v = _node(filled, keys)
-        out[p.key] = float(v[0] if isinstance(v, list) else v)
+        v = v[0] if isinstance(v, list) else v
+        if v is None:  # e.g. a limit the schema leaves unset (actuator.v_max)
+            return None
+        out[p.key] = float(v)
     return out
 
 
@@ -196,10 +200,9 @@ def check_spec(sc: Scenario, spec: TuneSpec, source: str) -> None:
         at = f"{source}: tune.param.{i}.key = {p.key!r}"
         keys = p.key.split(".")
         node = _node(data, keys)
-        if keys[0] in ("simulation", "reference", "montecarlo", "name", "description") or \
-                keys[-1] == "kind":
-            raise TuneError(f"{at}: the grid, the reference, the study and component kinds "
-                            "cannot be tuned")
+        if keys[0] in (*FIXED_SECTIONS, "name", "description") or keys[-1] == "kind":
+            raise TuneError(f"{at}: the grid, the reference, the metric definitions (by which "
+                            "trials are scored), the study and component kinds cannot be tuned")
         if node is None or len(keys) < 2:
             section = data.get(keys[0])
             allowed = (f"; keys of [{keys[0]}]: {', '.join(sorted(section))}"
