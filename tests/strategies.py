@@ -294,7 +294,8 @@ def channel(draw: st.DrawFn, n_steps: int) -> dict[str, Any]:
 
 def montecarlo() -> st.SearchStrategy[dict[str, Any]]:
     """``[montecarlo]`` (read by ``etsmc montecarlo``; ``etsmc run`` must accept and ignore it):
-    a disc of initial poses and an offset of a disturbance constant, keys every scenario has."""
+    a disc of initial poses and an offset of a disturbance constant, keys every scenario has,
+    each at most once."""
     heading = st.floats(-math.pi, math.pi)
     disc = st.tuples(heading, heading, _log_uniform(1e-3, 10.0)).map(
         lambda x: {"key": "robot.initial_pose", "dist": "disc_pose", "low": min(x[:2]),
@@ -304,7 +305,7 @@ def montecarlo() -> st.SearchStrategy[dict[str, Any]]:
                      "std": std})
     return st.fixed_dictionaries({}, optional={
         "max_position_error": _log_uniform(1e-4, 10.0),
-        "vary": st.lists(disc | offset, max_size=2)})
+        "vary": st.lists(disc | offset, max_size=2, unique_by=lambda v: v["key"])})
 
 
 # --- a small TOML writer (tomli_w is not a dependency) -----------------------------------------

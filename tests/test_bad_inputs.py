@@ -234,6 +234,13 @@ CASES: dict[str, Case] = {
     "mc_unknown_dist": Case(vary("key = 'controller.lam'\ndist = 'cauchy'"),
                             ["montecarlo.vary.0.dist", "'uniform', 'normal', 'loguniform', "
                              "'disc_pose'"], command="montecarlo"),
+    "mc_key_twice": Case(vary("key = 'controller.lam'") + "[[montecarlo.vary]]\n"
+                         "key = 'controller.lam'\n",
+                         ["montecarlo.vary.1.key = 'controller.lam' overlaps montecarlo.vary.0",
+                          "a key may vary once"], command="montecarlo"),
+    "mc_metrics_key": Case(vary("key = 'metrics.steady_start'"),
+                           ["'metrics.steady_start'", "the metric definitions", "cannot vary"],
+                           command="montecarlo"),
     "mc_nothing_to_sample": Case(QUIET + "[montecarlo]\nmax_position_error = 0.01\n",
                                  ["[montecarlo] has no 'vary' entries"], command="montecarlo"),
     # usage errors

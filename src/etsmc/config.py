@@ -284,6 +284,17 @@ class MonteCarloSpec(_Model):
     """Success: the run finished (status ok) and ``max sqrt(E_x^2 + E_y^2)`` over
     ``t >= metrics.steady_start`` is below this, m."""
 
+    @model_validator(mode="after")
+    def _each_key_once(self):
+        keys = [v.key for v in self.vary]
+        for j, b in enumerate(keys):
+            for i, a in enumerate(keys[:j]):
+                if a == b or b.startswith(a + ".") or a.startswith(b + "."):
+                    raise ValueError(f"montecarlo.vary.{j}.key = {b!r} overlaps "
+                                     f"montecarlo.vary.{i}.key = {a!r}: a key may vary once (the "
+                                     "later draw would overwrite the earlier one)")
+        return self
+
 
 FIXED_SECTIONS = ("reference", "simulation", "metrics", "montecarlo", "tune")
 """Sections a Monte Carlo study cannot vary (the shared reference, the grid, the metric

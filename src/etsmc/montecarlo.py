@@ -317,8 +317,9 @@ _SLOT = "\x00etsmc-slot-{}\x00"
 
 def _template(sc: Scenario, base: dict) -> dict[str, tuple[list[str], list[int]]] | None:
     """For each section the variations touch, its JSON text as pieces between the sampled
-    values and the values' indices, in text order; ``None`` when two variations touch the same
-    key (then each run's data is built and validated in full).
+    values and the values' indices, in text order; ``None`` if a value's place cannot be found
+    once in its section's text (then each run's data is built and validated in full; a key
+    varies once, :class:`etsmc.config.MonteCarloSpec`).
 
     A run's scenario is the nominal one (without its ``[montecarlo]`` section: the variations
     were checked on the whole study before any run, :func:`check_variations`) with the sampled
@@ -327,8 +328,6 @@ def _template(sc: Scenario, base: dict) -> dict[str, tuple[list[str], list[int]]
     :meth:`etsmc.config.Scenario.with_sections`; the other sections are the nominal's.
     """
     keys = [v.key for v in sc.montecarlo.vary]
-    if any(a == b or b.startswith(a + ".") for a in keys for b in keys if a is not b):
-        return None
     markers, i = [], 0
     for v in sc.montecarlo.vary:
         n = 3 if v.dist == "disc_pose" else 1
