@@ -693,11 +693,11 @@ def finish(out: Path, scenario: Scenario, header: list[str], runs: int, chunk_si
 
 def summarize(scenario: Scenario, header: list[str], table: np.ndarray) -> dict:
     col = {name: table[:, header.index(name)] for name in header}
-    ok = col["status"] == 0
+    finished = (col["status"] == 0) | (col["status"] == STATUS_DEGRADED)
     inputs = header[1:header.index("status")]
     quant = {}
-    for key in SUMMARY_KEYS:
-        vals = col[key][ok & np.isfinite(col[key])]
+    for key in SUMMARY_KEYS:  # over every finished run: ok and degraded alike
+        vals = col[key][finished & np.isfinite(col[key])]
         quant[key] = ({f"q{int(q * 100):02d}": float(np.quantile(vals, q)) for q in QUANTILES}
                       | {"mean": float(vals.mean()), "finite": len(vals)}
                       if len(vals) else {"finite": 0})
@@ -705,7 +705,7 @@ def summarize(scenario: Scenario, header: list[str], table: np.ndarray) -> dict:
     worst = [{"run": int(col["run"][i]), "status": STATUS_NAMES[int(col["status"][i])],
               "position_error": float(col["position_error"][i]),
               **{name: float(col[name][i]) for name in inputs}} for i in order[::-1][:5]]
-    return {"runs": len(table), "criterion": (
+    return {"runs": len(table), "finished": int(np.sum(finished)), "criterion": (
                 f"status ok and max sqrt(E_x^2 + E_y^2) over t >= "
                 f"{scenario.metrics.steady_start:g} s below "
                 f"{scenario.montecarlo.max_position_error:g} m"),
@@ -721,12 +721,18 @@ def summary_markdown(s: dict) -> str:
     lines = [f"# Monte Carlo summary: {s['runs']} runs\n",
              f"Success: {s['criterion']}. **Success rate {100 * s['success_rate']:.2f} %**.\n",
              "Status: " + ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()) + ".\n",
-             "| quantity | " + " | ".join(f"q{int(q * 100):02d}" for q in QUANTILES) + " | mean |",
-             "|---" * (len(QUANTILES) + 2) + "|"]
+             f"Quantiles over the {s['finished']} finished runs (ok and degraded; a diverged or "
+             "singular run has no numbers), each over the runs where the quantity is defined "
+             "(`runs`; a settling time is undefined for a run that never settles):\n",
+             "| quantity | runs | " + " | ".join(f"q{int(q * 100):02d}" for q in QUANTILES)
+             + " | mean |",
+             "|---" * (len(QUANTILES) + 3) + "|"]
     for key, q in s["quantiles"].items():
         if q.get("finite"):
-            lines.append(f"| {key} | " + " | ".join(fmt(q[f'q{int(p * 100):02d}'])
-                                                   for p in QUANTILES) + f" | {fmt(q['mean'])} |")
+            lines.append(f"| {key} | {q['finite']} | " + " | ".join(
+                fmt(q[f'q{int(p * 100):02d}']) for p in QUANTILES) + f" | {fmt(q['mean'])} |")
+        else:
+            lines.append(f"| {key} | 0 | " + " | ".join("-" for _ in QUANTILES) + " | - |")
     lines.append("\nWorst runs by position error:\n")
     keys = list(s["worst"][0]) if s["worst"] else []
     lines.append("| " + " | ".join(keys) + " |")
