@@ -204,3 +204,69 @@ def test_a_tuned_key_without_a_default_has_no_defaults_point(tmp_path):
     ts = load_tune_scenario(str(_write(tmp_path, text, "vmax.toml")))
     assert default_values(ts.scenario, ts.spec) is None
     assert nominal_values(ts.scenario, ts.spec)["actuator.v_max"] == 3.0
+
+
+def _complete_rows(out: Path) -> list[tuple]:
+    """Every complete trial of ``out/trials.csv`` but its number (which moves past failed
+    trials), sorted."""
+    with open(out / "trials.csv") as fh:
+        rows = list(csv.reader(fh))
+    head = rows[0]
+    keep = [i for i, c in enumerate(head) if c != "number"]
+    return sorted(tuple(r[i] for i in keep) for r in rows[1:] if r[head.index("state")] == "COMPLETE")
+
+
+@pytest.mark.parametrize("stop_at", [5, 11])  # scoring generation 0, then 2 (4 trials each)
+def test_stopped_and_resumed_studies_are_the_uninterrupted_study(tmp_path, monkeypatch, stop_at):
+    """A study stopped at a trial count inside a generation, or interrupted while a generation is
+    being scored, and then resumed, holds the same trials (parameters, objectives, margins) as
+    one that never stopped: the sampler's random states are saved with the study, and the
+    parents of an interrupted generation are chosen again."""
+    import etsmc.tuning.study as study_mod
+
+    path = _write(tmp_path)
+    quiet = {"workers": 1, "progress": False, "log": lambda _: None}
+    run_tune(str(path), 12, tmp_path / "whole", **quiet)
+    run_tune(str(path), 6, tmp_path / "counted", **quiet)  # half-way through generation 2
+    run_tune(str(path), 12, tmp_path / "counted", resume=True, **quiet)
+    real, calls = study_mod.score, []
+
+    def interrupted(*args):
+        calls.append(1)
+        if len(calls) == stop_at:  # after the two reference points, the trials in order
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(study_mod, "score", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_tune(str(path), 12, tmp_path / "stopped", **quiet)
+    monkeypatch.setattr(study_mod, "score", real)
+    run_tune(str(path), 12, tmp_path / "stopped", resume=True, **quiet)
+    whole = _complete_rows(tmp_path / "whole")
+    assert len(whole) == 12
+    assert _complete_rows(tmp_path / "counted") == whole
+    assert _complete_rows(tmp_path / "stopped") == whole
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_stops_a_study_in_one_line(tmp_path, workers):
+    """Ctrl-C (in the compiled batch with one worker, while waiting for workers with two) stops
+    the study with exit 130 and one line, and ``--resume`` finishes it."""
+    proc = subprocess.Popen([sys.executable, "-m", "etsmc.cli", "tune", "tune_exp1", "--out",
+                             str(tmp_path / "s"), "--workers", workers, "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    db, t0 = tmp_path / "s" / "study.db", time.monotonic()
+    while time.monotonic() - t0 < 300:  # one generation told, then Ctrl-C
+        time.sleep(0.2)
+        try:
+            if len(_complete(db)) >= 20:
+                break
+        except sqlite3.Error:  # not created yet
+            pass
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip() == "etsmc: interrupted", err
+    r = _cli("tune", "tune_exp1", "--out", str(tmp_path / "s"), "--workers", workers,
+             "--no-progress", "--resume", timeout=600)
+    assert r.returncode == 0 and "200 complete trials, 99 feasible, 6 on the front" in r.stdout

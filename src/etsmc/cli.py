@@ -41,8 +41,32 @@ _NO_ARGS = getattr(_click, "NoArgsIsHelpError", ())
 _ABORT = tuple(x for x in (getattr(_click, "Abort", None), typer.Abort, KeyboardInterrupt) if x)
 
 
+def _interrupted(exc: BaseException) -> bool:
+    """``exc`` is, or was raised while handling, a Ctrl-C (a compiled kernel interrupted by one
+    returns a ``SystemError`` chained to the ``KeyboardInterrupt``)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 class _OneLineErrors(TyperGroup):
     """Usage errors (unknown option, missing argument, bad value) as one line, exit 2."""
+
+    def invoke(self, ctx):
+        """A Ctrl-C in a command as an abort (which :meth:`main` reports), not as typer's silent
+        exit 130."""
+        try:
+            return super().invoke(ctx)
+        except Exception as exc:
+            if _interrupted(exc):
+                raise typer.Abort() from exc
+            raise
+        except KeyboardInterrupt as exc:
+            raise typer.Abort() from exc
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         try:

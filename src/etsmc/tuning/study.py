@@ -18,12 +18,15 @@ Every trial is scored on the same robustness set: runs ``0 .. runs - 1`` of the 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing
 import os
 import re
+import signal
 import socket
+import threading
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -297,6 +300,52 @@ def make_sampler(spec: TuneSpec):
     return optuna.samplers.RandomSampler(seed=spec.seed)
 
 
+RNG_ATTR = "sampler_random_states"
+"""Study attribute holding the sampler's random states after the last generation was drawn."""
+
+
+def _random_states(sampler) -> list:
+    """The numpy random states ``sampler`` draws from: its own and its random fallback's
+    (private attributes of optuna's samplers, read defensively: none found, none saved)."""
+    out = []
+    for obj in (sampler, getattr(sampler, "_random_sampler", None)):
+        rng = getattr(getattr(obj, "_rng", None), "rng", None)
+        if rng is not None and hasattr(rng, "get_state"):
+            out.append(rng)
+    return out
+
+
+def save_random_states(study, states: list) -> None:
+    """Store the sampler's random ``states`` (``RandomState.get_state()`` of each of
+    :func:`_random_states`) in the study, so that a resumed study draws what the uninterrupted
+    one would have drawn next (a fresh sampler would start its stream again)."""
+    study.set_user_attr(RNG_ATTR, [[name, keys.tolist(), pos, gauss, cached]
+                                   for name, keys, pos, gauss, cached in states])
+
+
+def restore_random_states(study, done: int, population: int) -> None:
+    """Put back the states :func:`save_random_states` stored (nothing stored: nothing done).
+
+    When the study stopped between generations (``done`` complete trials, a multiple of
+    ``population``) and the stopped run had already chosen the parents of the next generation,
+    that choice is forgotten so that it is made again: NSGA-II breaks its ties at random, and an
+    uninterrupted study draws them there, before the children (optuna caches the choice in the
+    study; a private key, cleared defensively)."""
+    saved = study.user_attrs.get(RNG_ATTR)
+    rngs = _random_states(study.sampler)
+    if not saved or len(saved) != len(rngs):
+        return
+    for rng, (name, keys, pos, gauss, cached) in zip(rngs, saved, strict=True):
+        rng.set_state((name, np.array(keys, dtype=np.uint32), pos, gauss, cached))
+    prefix = getattr(study.sampler, "_get_parent_cache_key_prefix", None)
+    if prefix is None or done == 0 or done % population:
+        return
+    key = prefix() + str(done // population)
+    with contextlib.suppress(AttributeError):
+        if study._storage.get_study_system_attrs(study._study_id).get(key) is not None:
+            study._storage.set_study_system_attr(study._study_id, key, None)
+
+
 def open_study(ts: TuneScenario, storage_url: str):
     import optuna
 
@@ -393,8 +442,9 @@ def _alive(pid: int) -> bool:
 
 
 def recover(study, log: Callable[[str], None]) -> int:
-    """Fail the trials left running by a process of this machine that no longer exists, and
-    queue their parameters again; return how many."""
+    """Fail the trials left running by a process of this machine that no longer exists; return
+    how many. Their generation is drawn again from the sampler's saved random states
+    (:func:`optimize`), so the study goes on as if it had not stopped."""
     from optuna.trial import TrialState
 
     host, n = socket.gethostname(), 0
@@ -402,10 +452,9 @@ def recover(study, log: Callable[[str], None]) -> int:
         owner = t.user_attrs.get("owner", ["", -1])
         if owner[0] == host and not _alive(int(owner[1])):
             study.tell(t.number, state=TrialState.FAIL)
-            study.enqueue_trial(t.params, user_attrs={"retry_of": t.number})
             n += 1
     if n:
-        log(f"resuming: {n} trial(s) interrupted by the stop are run again")
+        log(f"resuming: {n} trial(s) interrupted by the stop are drawn and run again")
     return n
 
 
@@ -429,6 +478,7 @@ def optimize(ts: TuneScenario, study, trials: int, *, workers: int = 1,
     done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
     if done:
         log(f"resuming: {done} trial(s) already finished, {max(trials - done, 0)} to go")
+    restore_random_states(study, done, spec.population)
     bar = tqdm(total=trials, initial=min(done, trials), unit="trial", disable=not progress,
                leave=False, dynamic_ncols=True)
     pool = executor(workers, scheduler)
@@ -443,48 +493,76 @@ def optimize(ts: TuneScenario, study, trials: int, *, workers: int = 1,
             k = min(spec.population - done % spec.population, todo)
             batch = []
             for _ in range(k):
-                trial = study.ask()
-                trial.set_user_attr("owner", [host, pid])
-                batch.append(trial)
-                in_flight.append(trial.number)
-            jobs = []
-            for trial in batch:
+                with _deferred_interrupts():  # no trial is created without being tracked
+                    trial = study.ask()
+                    trial.set_user_attr("owner", [host, pid])
+                    batch.append(trial)
+                    in_flight.append(trial.number)
+            drawn = []
+            for trial in batch:  # every draw of the batch first, then the states, then scoring
                 values = suggest(trial, spec)
                 try:
-                    tsc = trial_scenario(data, spec, values)
+                    drawn.append((trial, trial_scenario(data, spec, values)))
                 except ValidationError as exc:
                     trial.set_user_attr("error", format_validation_error(exc))
-                    jobs.append((trial, None, None))
-                    continue
-                jobs.append((trial, tsc, pool.submit(score, tsc.model_dump_json(), spec.runs,
-                                                     spec.seed)))
-            for trial, tsc, fut in jobs:
-                if fut is None:
-                    study.tell(trial, state=TrialState.FAIL)
-                else:
-                    res = evaluate(spec, tsc, fut.result())
-                    trial.set_user_attr("margins", res["margins"])
-                    for key, margin in res["margins"].items():  # optuna's constraints, <= 0 holds
-                        trial.set_constraint(key, margin)
-                    trial.set_user_attr("summary", _finite(res["summary"]))
-                    study.tell(trial, [_clip(v) for v in res["values"]])
-                    finished += 1
-                    bar.update(1)
-                in_flight.remove(trial.number)
+                    drawn.append((trial, None))
+            after_draws = [rng.get_state() for rng in _random_states(study.sampler)]
+            jobs = [(trial, tsc, None if tsc is None else pool.submit(
+                score, tsc.model_dump_json(), spec.runs, spec.seed)) for trial, tsc in drawn]
+            # the whole batch is scored before any of it is told: a stop fails all of it, and the
+            # batch is drawn again on resume from the states saved after the previous one
+            outcomes = [(trial, tsc, None if fut is None else fut.result())
+                        for trial, tsc, fut in jobs]
+            with _deferred_interrupts():  # the batch told and the states saved, or neither
+                _tell(study, spec, outcomes, in_flight, bar)
+                save_random_states(study, after_draws)
+                finished += sum(outcome is not None for _, _, outcome in outcomes)
     except BaseException:
         pool.close(cancel=True)
-        for number in in_flight:  # interrupted trials: failed, their parameters queued again
-            try:
-                t = study.get_trials(deepcopy=False)[number]
+        for number in in_flight:  # interrupted trials: failed, drawn again on resume
+            with contextlib.suppress(Exception):
                 study.tell(number, state=TrialState.FAIL)
-                study.enqueue_trial(t.params, user_attrs={"retry_of": number})
-            except Exception:
-                pass
         raise
     finally:
         bar.close()
     pool.close()
     return finished
+
+
+def _tell(study, spec: TuneSpec, outcomes, in_flight: list, bar) -> None:
+    """Tell the study a scored batch: each trial's objectives and constraint margins, or its
+    failure (a scenario the trial's parameters made invalid)."""
+    from optuna.trial import TrialState
+
+    for trial, tsc, outcome in outcomes:
+        if outcome is None:
+            study.tell(trial, state=TrialState.FAIL)
+        else:
+            res = evaluate(spec, tsc, outcome)
+            trial.set_user_attr("margins", res["margins"])
+            for key, margin in res["margins"].items():  # optuna's constraints, <= 0 holds
+                trial.set_constraint(key, margin)
+            trial.set_user_attr("summary", _finite(res["summary"]))
+            study.tell(trial, [_clip(v) for v in res["values"]])
+            bar.update(1)
+        in_flight.remove(trial.number)
+
+
+@contextlib.contextmanager
+def _deferred_interrupts():
+    """Hold Ctrl-C back until the block is done: a SIGINT during it is remembered, and raised as
+    ``KeyboardInterrupt`` at its end (in the main thread; elsewhere nothing is held)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda *_: caught.append(True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def _clip(v: float) -> float:
