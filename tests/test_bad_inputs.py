@@ -32,6 +32,8 @@ kind = "none"
 kind = "nath"
 [trigger]
 kind = "nath"
+[metrics]
+steady_start = 0.5
 """
 
 

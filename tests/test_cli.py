@@ -121,3 +121,20 @@ def test_full_disk_is_one_line(tmp_path, monkeypatch):
     out = CliRunner().invoke(cli.app, ["run", "exp1_case1", "--out", str(tmp_path), "--no-figures"])
     assert out.exit_code == 2
     assert "No space left on device" in out.output and "Traceback" not in out.output
+
+
+def test_a_steady_window_after_the_run_is_said(tmp_path):
+    """A run shorter than ``metrics.steady_start`` has no steady-state error: ``etsmc run`` and
+    ``etsmc montecarlo`` say so before running instead of printing ``MAX -`` and a 0 % success
+    rate without a reason."""
+    path = tmp_path / "short.toml"
+    path.write_text('name = "short"\n[simulation]\nduration = 5.0\n[montecarlo]\n'
+                    '[[montecarlo.vary]]\nkey = "controller.k"\nlow = 0.5\nhigh = 2.0\n')
+    for args in (["run", str(path), "--out", str(tmp_path / "r")],
+                 ["montecarlo", str(path), "--runs", "4", "--out", str(tmp_path / "m"),
+                  "--no-progress"]):
+        r = etsmc(*args)
+        assert r.returncode == 0, r.stderr
+        assert ("metrics.steady_start = 30 s is after the end of the run (5 s)" in r.stderr), args
+    # every run's steady-state error undefined, near-equal energies: the figures are still drawn
+    assert (tmp_path / "m" / "histograms.png").exists()

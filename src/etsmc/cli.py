@@ -140,6 +140,11 @@ def _guard(sc):
     """The theory checks before a run: warnings on stderr, exit 2 under on_violation = error."""
     from etsmc.checks import CheckError, guard
 
+    start, end = sc.metrics.steady_start, sc.simulation.n_steps * sc.simulation.dt
+    if start > end + 1e-12:
+        warn(f"{sc.name}: metrics.steady_start = {start:g} s is after the end of the run "
+             f"({end:g} s): the steady-state errors (MAX, a Monte Carlo run's position error "
+             "and so its success) are undefined; set metrics.steady_start below the duration")
     try:
         return guard(sc, log=lambda line: typer.echo(line, err=True))
     except CheckError as exc:

@@ -773,7 +773,7 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     from etsmc import plots
 
     col = {name: table[:, header.index(name)] for name in header}
-    ok = col["status"] == 0
+    ok = (col["status"] == 0) | (col["status"] == STATUS_DEGRADED)  # finished, as the summary
     color = plots.SCHEMES["proposed"].color
     fig, axes = plots.plt.subplots(2, 2, figsize=(9, 6.5))
     keys = ("settling_time_x", "iae_x", "energy", "position_error")
@@ -781,7 +781,9 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
         vals = col[key][ok & np.isfinite(col[key])]
         if key == "position_error" and len(vals):
             vals = np.log10(np.maximum(vals, 1e-12))
-        ax.hist(vals, bins=50, color=color)
+        # one bin when the values are equal to rounding (50 bins of no width cannot be drawn)
+        spread = len(vals) and np.ptp(vals) > 1e-9 * max(float(np.max(np.abs(vals))), 1e-300)
+        ax.hist(vals, bins=50 if spread else 1, color=color)
         ax.set_xlabel(AXIS_NAMES[key])
         ax.set_ylabel("runs (count)")
         ax.grid(alpha=0.3)
