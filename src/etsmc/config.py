@@ -200,7 +200,8 @@ class Variation(_Model):
     ``set`` (the value), ``scale`` (nominal times the draw) or ``offset`` (nominal plus the
     draw). ``dist = "disc_pose"`` (``key = "robot.initial_pose"``) places the robot uniformly in a
     disc of ``radius`` around the reference's initial position with a heading uniform on
-    ``[low, high]`` (rad).
+    ``[low, high]`` (rad, absolute: not relative to the reference's heading); the nominal
+    ``robot.initial_pose`` is not used.
 
     Every value the variation can give, over the whole support of its distribution, must lie in
     the key's allowed range: a ``normal`` variation of a bounded key (``surface.xi``, a positive
