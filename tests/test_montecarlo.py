@@ -60,7 +60,7 @@ def test_inputs_follow_the_declared_distributions(tmp_path):
 
 
 def test_resume_after_kill_equals_uninterrupted(tmp_path):
-    runs, chunk = 600, 20  # 30 chunks of about 50 ms each: room to kill part-way
+    runs, chunk = 1200, 20  # 60 chunks of about 26 ms each: room to kill part-way
     full = tmp_path / "full"
     run_montecarlo(load_scenario(SCENARIO), runs, 3, full, workers=1, chunk_size=chunk,
                    progress=False, log=lambda _: None)
@@ -180,7 +180,7 @@ def _children(pid):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
-    runs, chunk = 1000, 20  # 50 chunks of about 40 ms each over 2 workers
+    runs, chunk = 3000, 15  # 200 chunks of about 20 ms each over 2 workers: about 2 s
     out = tmp_path / "part"
     cmd = [sys.executable, "-m", "etsmc.cli", "montecarlo", SCENARIO, "--runs", str(runs),
            "--seed", "4", "--out", str(out), "--workers", "2", "--chunk-size", str(chunk),

@@ -137,6 +137,9 @@ BAD = [
     ('checks = ["discrete.*", "theorem3.beta"]', 'checks = ["theorem9.*"]', "names no row"),
     ('key = "controller.k"\nlow = 0.2', 'key = "metrics.steady_start"\nlow = 0.2',
      "the metric definitions (by which trials are scored)"),
+    ('key = "disturbance.d1.sinusoids.0.amplitude"\ndist = "uniform"\nmode = "scale"',
+     'key = "controller.k"\ndist = "uniform"\nmode = "set"',
+     "[montecarlo] sets 'controller.k' in every run (mode = 'set'), so tuning it changes nothing"),
 ]
 
 
@@ -270,3 +273,23 @@ def test_ctrl_c_stops_a_study_in_one_line(tmp_path, workers):
     r = _cli("tune", "tune_exp1", "--out", str(tmp_path / "s"), "--workers", workers,
              "--no-progress", "--resume", timeout=600)
     assert r.returncode == 0 and "200 complete trials, 99 feasible, 6 on the front" in r.stdout
+
+
+def test_a_limit_on_an_undefined_metric_is_not_met():
+    """A run shorter than the steady window has no steady-state error: a limit on it is violated
+    (a large margin), not met by default."""
+    import numpy as np
+
+    from etsmc.montecarlo import EXTRA_OUTCOMES, OUTCOMES
+    from etsmc.tuning.objectives import metric_margins
+    from etsmc.tuning.spec import parse_tune
+
+    spec = parse_tune({"param": [{"key": "controller.k", "low": 0.5, "high": 2.0}],
+                       "objective": [{"metric": "energy"}],
+                       "limit": [{"metric": "position_error", "stat": "max", "max": 0.01}]},
+                      "test")
+    out = np.zeros((3, len(OUTCOMES) + len(EXTRA_OUTCOMES)))
+    out[:, OUTCOMES.index("position_error")] = np.nan
+    assert metric_margins(spec, out, 10.0)["limit.max_position_error"] > 0.0
+    out[:, OUTCOMES.index("position_error")] = 0.001
+    assert metric_margins(spec, out, 10.0)["limit.max_position_error"] == 0.0

@@ -61,6 +61,8 @@ class _OneLineErrors(TyperGroup):
         exit 130."""
         try:
             return super().invoke(ctx)
+        except (typer.Exit, _click.ClickException):  # a command's own ending (it said why)
+            raise
         except Exception as exc:
             if _interrupted(exc):
                 raise typer.Abort() from exc

@@ -79,7 +79,7 @@ def metric_margins(spec: TuneSpec, out: np.ndarray, horizon: float) -> dict[str,
         margins["success"] = spec.min_success - float(np.mean(out[:, _COL["success"]] == 1))
     for lim in spec.limit:
         v = statistic(per_run(out, lim.metric, horizon), lim.stat)
-        worst = 0.0
+        worst = math.inf if math.isnan(v) else 0.0  # undefined (no steady window): not met
         if lim.max is not None:
             worst = max(worst, _relative(v - lim.max, lim.max))
         if lim.min is not None:

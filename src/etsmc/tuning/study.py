@@ -220,6 +220,15 @@ def check_spec(sc: Scenario, spec: TuneSpec, source: str) -> None:
             except ValidationError as exc:
                 raise TuneError(f"{at}: {end} = {value:g} leaves the key's allowed range: "
                                 f"{format_validation_error(exc)}") from None
+    for i, p in enumerate(spec.param):
+        for v in sc.montecarlo.vary:
+            a, b = p.key, v.key
+            if (v.mode == "set" or v.dist == "disc_pose") and (
+                    a == b or a.startswith(b + ".") or b.startswith(a + ".")):
+                raise TuneError(f"{source}: tune.param.{i}.key = {a!r}: [montecarlo] sets "
+                                f"{b!r} in every run (mode = 'set'), so tuning it changes "
+                                "nothing; vary it with mode = 'scale' or 'offset', or tune "
+                                "another key")
     report = check(sc)
     keys = [row.key for row in report.rows]
     import fnmatch
