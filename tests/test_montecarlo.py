@@ -178,6 +178,12 @@ def _children(pid):
     return kids
 
 
+def _ctrl_c_default() -> None:
+    """In the child: Ctrl-C's default disposition (a shell's background job inherits it ignored,
+    and Python then installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
     runs, chunk = 3000, 15  # 200 chunks of about 20 ms each over 2 workers: about 2 s
@@ -186,7 +192,7 @@ def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
            "--seed", "4", "--out", str(out), "--workers", "2", "--chunk-size", str(chunk),
            "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_ctrl_c_default)
     chunks = out / "chunks"
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:

@@ -257,7 +257,8 @@ def test_ctrl_c_stops_a_study_in_one_line(tmp_path, workers):
     the study with exit 130 and one line, and ``--resume`` finishes it."""
     proc = subprocess.Popen([sys.executable, "-m", "etsmc.cli", "tune", "tune_exp1", "--out",
                              str(tmp_path / "s"), "--workers", workers, "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     db, t0 = tmp_path / "s" / "study.db", time.monotonic()
     while time.monotonic() - t0 < 300:  # one generation told, then Ctrl-C
         time.sleep(0.2)
