@@ -520,12 +520,12 @@ def optimize(ts: TuneScenario, study, trials: int, *, workers: int = 1,
                 score, tsc.model_dump_json(), spec.runs, spec.seed)) for trial, tsc in drawn]
             # the whole batch is scored before any of it is told: a stop fails all of it, and the
             # batch is drawn again on resume from the states saved after the previous one
-            outcomes = [(trial, tsc, None if fut is None else fut.result())
-                        for trial, tsc, fut in jobs]
+            outcomes = [(trial, None if fut is None else evaluate(spec, tsc, fut.result()))
+                        for trial, tsc, fut in jobs]  # evaluated as the scores arrive
             with _deferred_interrupts():  # the batch told and the states saved, or neither
-                _tell(study, spec, outcomes, in_flight, bar)
+                _tell(study, outcomes, in_flight, bar)
                 save_random_states(study, after_draws)
-                finished += sum(outcome is not None for _, _, outcome in outcomes)
+                finished += sum(res is not None for _, res in outcomes)
     except BaseException:
         pool.close(cancel=True)
         for number in in_flight:  # interrupted trials: failed, drawn again on resume
@@ -538,16 +538,15 @@ def optimize(ts: TuneScenario, study, trials: int, *, workers: int = 1,
     return finished
 
 
-def _tell(study, spec: TuneSpec, outcomes, in_flight: list, bar) -> None:
-    """Tell the study a scored batch: each trial's objectives and constraint margins, or its
-    failure (a scenario the trial's parameters made invalid)."""
+def _tell(study, outcomes, in_flight: list, bar) -> None:
+    """Tell the study a scored batch, ``(trial, evaluation)`` pairs: each trial's objectives and
+    constraint margins, or its failure (``None``: a scenario its parameters made invalid)."""
     from optuna.trial import TrialState
 
-    for trial, tsc, outcome in outcomes:
-        if outcome is None:
+    for trial, res in outcomes:
+        if res is None:
             study.tell(trial, state=TrialState.FAIL)
         else:
-            res = evaluate(spec, tsc, outcome)
             trial.set_user_attr("margins", res["margins"])
             for key, margin in res["margins"].items():  # optuna's constraints, <= 0 holds
                 trial.set_constraint(key, margin)
