@@ -61,7 +61,7 @@ from etsmc.controllers import (
 )
 from etsmc.metrics import MetricsParams
 from etsmc.observers import AdaptiveObserver, Do1Observer, Do2Observer, NullObserver
-from etsmc.params import Positive
+from etsmc.params import Positive, keys_overlap
 from etsmc.plants import DynamicPlant, KinematicPlant
 from etsmc.plants.mujoco import MujocoPlantSpec
 from etsmc.references import (
@@ -290,7 +290,7 @@ class MonteCarloSpec(_Model):
         keys = [v.key for v in self.vary]
         for j, b in enumerate(keys):
             for i, a in enumerate(keys[:j]):
-                if a == b or b.startswith(a + ".") or a.startswith(b + "."):
+                if keys_overlap(a, b):
                     raise ValueError(f"montecarlo.vary.{j}.key = {b!r} overlaps "
                                      f"montecarlo.vary.{i}.key = {a!r}: a key may vary once (the "
                                      "later draw would overwrite the earlier one)")

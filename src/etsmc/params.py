@@ -27,3 +27,9 @@ NonNegative = Annotated[float, Field(ge=0.0)]
 UnitInterval = Annotated[float, Field(gt=0.0, lt=1.0)]
 Pair = tuple[Positive, Positive]
 """Per-channel positive gains ``(i = 1, 2)``."""
+
+
+def keys_overlap(a: str, b: str) -> bool:
+    """The dotted scenario keys ``a`` and ``b`` name the same value, or one holds the other
+    (``"controller.beta"`` and ``"controller.beta.0"``)."""
+    return a == b or a.startswith(b + ".") or b.startswith(a + ".")

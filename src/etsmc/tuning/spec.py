@@ -36,6 +36,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from etsmc.params import keys_overlap
+
 METRICS: dict[str, str] = {
     "position_error": "steady-state position error max sqrt(E_x^2 + E_y^2) over t >= "
                       "metrics.steady_start, m",
@@ -161,7 +163,7 @@ class TuneSpec(_Model):
         keys = [p.key for p in self.param]
         for i, a in enumerate(keys):
             for b in keys[i + 1:]:
-                if a == b or a.startswith(b + ".") or b.startswith(a + "."):
+                if keys_overlap(a, b):
                     raise ValueError(f"param keys {a!r} and {b!r} overlap: each key is tuned "
                                      "once")
         names = [o.name for o in self.objective]

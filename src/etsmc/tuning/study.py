@@ -42,6 +42,7 @@ from etsmc.config import (
     format_validation_error,
     parse_scenario,
 )
+from etsmc.params import keys_overlap
 from etsmc.tuning.objectives import check_margins, metric_margins, objective_values, summary
 from etsmc.tuning.spec import TuneError, TuneSpec, parse_tune
 
@@ -223,8 +224,7 @@ def check_spec(sc: Scenario, spec: TuneSpec, source: str) -> None:
     for i, p in enumerate(spec.param):
         for v in sc.montecarlo.vary:
             a, b = p.key, v.key
-            if (v.mode == "set" or v.dist == "disc_pose") and (
-                    a == b or a.startswith(b + ".") or b.startswith(a + ".")):
+            if (v.mode == "set" or v.dist == "disc_pose") and keys_overlap(a, b):
                 raise TuneError(f"{source}: tune.param.{i}.key = {a!r}: [montecarlo] sets "
                                 f"{b!r} in every run (mode = 'set'), so tuning it changes "
                                 "nothing; vary it with mode = 'scale' or 'offset', or tune "
