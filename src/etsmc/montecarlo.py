@@ -57,6 +57,8 @@ STATUS_DEGRADED = 4
 """A run that finished but that :func:`etsmc.checks.judge` finds broken down (tracking outside
 Remark 8's set or not converging, an estimate far outside the disturbance bound, a runaway
 adaptive gain), as ``etsmc run`` would call it ``degraded``; never a success."""
+FINISHED = (0, STATUS_DEGRADED)
+"""Statuses of the runs that reached their end (ok, degraded): their numbers are defined."""
 SUMMARY_KEYS = ("settling_time_x", "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy",
                 "events", "position_error")
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
@@ -693,7 +695,7 @@ def finish(out: Path, scenario: Scenario, header: list[str], runs: int, chunk_si
 
 def summarize(scenario: Scenario, header: list[str], table: np.ndarray) -> dict:
     col = {name: table[:, header.index(name)] for name in header}
-    finished = (col["status"] == 0) | (col["status"] == STATUS_DEGRADED)
+    finished = np.isin(col["status"], FINISHED)
     inputs = header[1:header.index("status")]
     quant = {}
     for key in SUMMARY_KEYS:  # over every finished run: ok and degraded alike
@@ -773,7 +775,7 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     from etsmc import plots
 
     col = {name: table[:, header.index(name)] for name in header}
-    ok = (col["status"] == 0) | (col["status"] == STATUS_DEGRADED)  # finished, as the summary
+    ok = np.isin(col["status"], FINISHED)  # as the summary
     color = plots.SCHEMES["proposed"].color
     fig, axes = plots.plt.subplots(2, 2, figsize=(9, 6.5))
     keys = ("settling_time_x", "iae_x", "energy", "position_error")

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from etsmc.montecarlo import EXTRA_OUTCOMES, OUTCOMES, STATUS_DEGRADED
+from etsmc.montecarlo import EXTRA_OUTCOMES, FINISHED, OUTCOMES
 from etsmc.tuning.spec import METRICS, TuneSpec, statistic
 
 COLUMNS = (*OUTCOMES, *EXTRA_OUTCOMES)
@@ -25,7 +25,7 @@ _COL = {name: i for i, name in enumerate(COLUMNS)}
 def finished(out: np.ndarray) -> np.ndarray:
     """Runs that reached their end: status ok, or degraded (:data:`STATUS_DEGRADED`; a degraded
     run is never a success, the ``success`` column says so)."""
-    return np.isin(out[:, _COL["status"]], (0, STATUS_DEGRADED))
+    return np.isin(out[:, _COL["status"]], FINISHED)
 
 
 def per_run(out: np.ndarray, metric: str, horizon: float) -> np.ndarray:
