@@ -1,4 +1,7 @@
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import matplotlib
 
@@ -11,3 +14,15 @@ from hypothesis import settings
 # the test.
 settings.register_profile("etsmc", deadline=None)
 settings.load_profile("etsmc")
+
+
+def pytest_configure(config):
+    """Before several test workers start (``pytest -n``), compile the engine once (see
+    ``tests/warm.py``): with an empty numba cache each worker would compile it again."""
+    if hasattr(config, "workerinput") or not config.getoption("numprocesses", None):
+        return
+    from etsmc._kernel import JIT
+
+    if not JIT:
+        return
+    subprocess.run([sys.executable, str(Path(__file__).with_name("warm.py")), "all"], check=False)

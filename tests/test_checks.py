@@ -3,12 +3,11 @@ a priori bounds of the scenario, and guards runs (warnings, on_violation, degrad
 
 import json
 import math
-import subprocess
-import sys
 import warnings
 
 import numpy as np
 import pytest
+from helpers import cli as etsmc_cli
 
 import etsmc
 from etsmc.checks import CheckError, CheckWarning, bounds, check, diagnose, guard
@@ -159,10 +158,6 @@ def test_straight_line_run_is_degraded_not_ok():
     ok = etsmc.simulate(etsmc.load_scenario("exp1_case1"))
     assert ok.status == "ok" and ok.diagnostics["run"] == []
 
-
-def etsmc_cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "etsmc.cli", *args], capture_output=True,
-                          text=True, cwd=cwd)
 
 
 def test_cli_check_and_guarded_run(tmp_path):

@@ -5,17 +5,16 @@ import subprocess
 import sys
 
 import numpy as np
+from helpers import cli as etsmc
 
 from etsmc.result import Result
 
 
-def etsmc(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "etsmc.cli", *args], capture_output=True,
-                          text=True, cwd=cwd)
-
-
 def test_run_writes_result_metrics_and_figures(tmp_path):
-    p = etsmc("run", "exp1_case1", "--out", str(tmp_path))
+    """Through a real process, as a user runs it (the other tests run the commands in-process,
+    :func:`helpers.cli`)."""
+    p = subprocess.run([sys.executable, "-m", "etsmc.cli", "run", "exp1_case1", "--out",
+                        str(tmp_path)], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     for name in ("result.npz", "result.json", "result_events.csv", "metrics.json", "errors.png",
                  "inputs.png"):
@@ -77,7 +76,8 @@ def test_usage_errors_are_one_line(tmp_path):
 def test_version_schema_and_scenarios(tmp_path):
     from etsmc import __version__
 
-    p = etsmc("--version")
+    p = subprocess.run([sys.executable, "-m", "etsmc.cli", "--version"], capture_output=True,
+                       text=True)
     assert p.returncode == 0 and p.stdout.strip() == f"etsmc {__version__}"
     p = etsmc("schema", "--out", str(tmp_path / "schema.json"))
     assert p.returncode == 0
@@ -130,7 +130,7 @@ def test_a_steady_window_after_the_run_is_said(tmp_path):
     path = tmp_path / "short.toml"
     path.write_text('name = "short"\n[simulation]\nduration = 5.0\n[montecarlo]\n'
                     '[[montecarlo.vary]]\nkey = "controller.k"\nlow = 0.5\nhigh = 2.0\n')
-    for args in (["run", str(path), "--out", str(tmp_path / "r")],
+    for args in (["run", str(path), "--out", str(tmp_path / "r"), "--no-figures"],
                  ["montecarlo", str(path), "--runs", "4", "--out", str(tmp_path / "m"),
                   "--no-progress"]):
         r = etsmc(*args)

@@ -1,14 +1,7 @@
 """The output commands: run with --format/--dpi and its index, export, animate."""
 
-import subprocess
-import sys
-
+from helpers import cli as etsmc
 from PIL import Image
-
-
-def etsmc(*args):
-    return subprocess.run([sys.executable, "-m", "etsmc.cli", *args], capture_output=True,
-                          text=True)
 
 
 def _short_scenario(tmp_path):

@@ -86,6 +86,7 @@ def test_readme_links_the_site_pages():
 @pytest.mark.skipif(importlib.util.find_spec("mkdocs") is None
                     or importlib.util.find_spec("mkdocstrings") is None,
                     reason="mkdocs and mkdocstrings not installed (pip install '.[docs]')")
+@pytest.mark.slow
 def test_mkdocs_build_strict(tmp_path):
     exe = shutil.which("mkdocs", path=str(Path(sys.executable).parent)) or "mkdocs"
     p = subprocess.run([exe, "build", "--strict", "--site-dir", str(tmp_path / "site")],

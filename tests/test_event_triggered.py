@@ -172,6 +172,7 @@ def test_delay_breaks_the_loop_beyond_a_few_steps():
     assert err[2] < 0.05 < 1.0 < err[25]
 
 
+@pytest.mark.slow
 def test_reproduce_exp2(tmp_path):
     exp2.reproduce(tmp_path, log=lambda _: None)
     d = tmp_path / "exp2"

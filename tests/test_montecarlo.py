@@ -59,6 +59,7 @@ def test_inputs_follow_the_declared_distributions(tmp_path):
     assert np.all((amp >= 0) & (amp <= 0.4)) and amp.std() > 0.05
 
 
+@pytest.mark.slow
 def test_resume_after_kill_equals_uninterrupted(tmp_path):
     runs, chunk = 1200, 20  # 60 chunks of about 26 ms each: room to kill part-way
     full = tmp_path / "full"
@@ -184,6 +185,7 @@ def _ctrl_c_default() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
     runs, chunk = 3000, 15  # 200 chunks of about 20 ms each over 2 workers: about 2 s
@@ -234,6 +236,7 @@ def test_ctrl_c_stops_promptly_keeps_chunks_and_leaves_no_worker(tmp_path):
     assert hf == hp and np.array_equal(f, p, equal_nan=True)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_workers_die_with_a_killed_parent(tmp_path):
     """SIGKILL leaves the study no chance to clean up: the kernel stops the workers."""
@@ -284,6 +287,7 @@ def test_interrupt_in_process_raises_and_keeps_chunks(tmp_path, monkeypatch):
     assert list(table(tmp_path)[1][:, 0]) == list(range(20))
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_local_numbers(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     sc = short()

@@ -26,6 +26,7 @@ def test_workers_start_by_spawn_by_default():
     assert "spawn" in multiprocessing.get_all_start_methods()
 
 
+@pytest.mark.slow
 def test_spawned_workers_give_the_numbers_of_forked_and_serial_runs(tmp_path, monkeypatch):
     serial = _study(tmp_path / "serial", 1, "spawn", monkeypatch)
     spawned = _study(tmp_path / "spawn", 2, "spawn", monkeypatch)

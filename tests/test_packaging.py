@@ -28,6 +28,7 @@ def _wheel(dist) -> Path:
     return wheel
 
 
+@pytest.mark.slow
 def test_wheel_holds_the_scenarios_py_typed_and_every_data_glob(dist):
     names = set(zipfile.ZipFile(_wheel(dist)).namelist())
     assert "etsmc/py.typed" in names
@@ -46,6 +47,7 @@ def test_wheel_holds_the_scenarios_py_typed_and_every_data_glob(dist):
     assert "etsmc/cli.py" in names and not any(n.startswith("tests/") for n in names)
 
 
+@pytest.mark.slow
 def test_sdist_holds_the_licence_changelog_and_sources(dist):
     import tarfile
 
@@ -57,6 +59,7 @@ def test_sdist_holds_the_licence_changelog_and_sources(dist):
         assert needed in names, needed
 
 
+@pytest.mark.slow
 def test_the_wheel_installs_and_runs(dist, tmp_path):
     site = tmp_path / "site"
     p = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index",

@@ -80,8 +80,12 @@ def _draw_all(results: dict, tmp_path, title: str = "run") -> None:
 
 # --------------------------------------------------------------------------- lengths
 
-@pytest.mark.parametrize(("n", "dt"), [(2, 0.01), (3, 0.5), (101, 0.01), (1001, 0.01),
-                                       (6001, 0.01)])
+SLOW = pytest.mark.slow  # the long tier: the same drawing on more inputs
+
+
+@pytest.mark.parametrize(("n", "dt"), [(2, 0.01), pytest.param(3, 0.5, marks=SLOW),
+                                       pytest.param(101, 0.01, marks=SLOW),
+                                       pytest.param(1001, 0.01, marks=SLOW), (6001, 0.01)])
 def test_every_figure_draws_runs_of_any_length(tmp_path, n, dt):
     _draw_all({"proposed": synthetic(n, dt)}, tmp_path)
 
@@ -118,7 +122,8 @@ def test_inset_inside_short_runs_and_none_when_too_short():
 
 # --------------------------------------------------------------------------- diverged
 
-@pytest.mark.parametrize("kind", ["huge", "inf", "nan", "mixed"])
+@pytest.mark.parametrize("kind", [pytest.param("huge", marks=SLOW), "inf",
+                                  pytest.param("nan", marks=SLOW), "mixed"])
 def test_diverged_runs_draw_with_bounded_memory(tmp_path, kind):
     _draw_all({"proposed": diverged(kind), "fine": synthetic(1500)}, tmp_path)
 
@@ -179,7 +184,8 @@ def test_event_triggered_runs(tmp_path):
 
 # --------------------------------------------------------------------------- names
 
-@pytest.mark.parametrize("name", ODD_NAMES)
+@pytest.mark.parametrize("name", [n if i < 2 else pytest.param(n, marks=SLOW)
+                                  for i, n in enumerate(ODD_NAMES)])
 def test_odd_names_are_drawn_literally(tmp_path, name):
     _draw_all({name: synthetic(200)}, tmp_path, title=name)
 
@@ -358,7 +364,8 @@ def test_output_options_and_bad_formats(tmp_path):
         plots.check_dpi(0)
 
 
-@pytest.mark.parametrize("kind", ["short", "long", "diverged", "event"])
+@pytest.mark.parametrize("kind", ["short", pytest.param("long", marks=SLOW),
+                                  pytest.param("diverged", marks=SLOW), "event"])
 def test_every_figure_in_every_format(tmp_path, kind):
     events = np.zeros(3000, bool)
     events[::13] = True

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, example, given, settings
 from strategies import scenarios, to_toml
 from typer.testing import CliRunner
@@ -229,6 +230,7 @@ def check_run(data: dict[str, Any], figures: bool) -> None:
                         f"{name} neither written nor skipped with a reason{context}"
 
 
+@pytest.mark.slow
 @settings(max_examples=200, **COMMON)
 @given(data=scenarios())
 @example(data=STRAIGHT_LINE)
@@ -240,6 +242,7 @@ def test_run_ends_honestly(data: dict[str, Any]) -> None:
     check_run(data, figures=False)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, **COMMON)
 @given(data=scenarios(max_steps=FIGURE_MAX_STEPS))
 @example(data=TEN_SECONDS)

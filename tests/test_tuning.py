@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import cli
 
 pytest.importorskip("optuna")
 
@@ -80,6 +81,7 @@ def test_study_writes_front_trials_and_checked_points(tmp_path):
     assert [r["mean_energy"] for r in res2["rows"]] == [r["mean_energy"] for r in res["rows"]]
 
 
+@pytest.mark.slow
 def test_killed_study_resumes_without_losing_or_repeating_a_trial(tmp_path):
     scenario, out = _write(tmp_path), tmp_path / "study"
     db = out / "study.db"
@@ -147,7 +149,7 @@ BAD = [
 def test_bad_tune_sections_exit_2_in_one_line(tmp_path, old, new, message):
     assert old in SMALL
     path = _write(tmp_path, SMALL.replace(old, new, 1))
-    r = _cli("tune", str(path), "--trials", "2", "--out", str(tmp_path / "out"))
+    r = cli("tune", str(path), "--trials", "2", "--out", str(tmp_path / "out"))
     assert r.returncode == 2, r.stdout + r.stderr
     assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not (tmp_path / "out" / "trials.csv").exists()
@@ -155,13 +157,13 @@ def test_bad_tune_sections_exit_2_in_one_line(tmp_path, old, new, message):
 
 def test_bad_storage_and_unmeetable_constraint(tmp_path):
     path = _write(tmp_path)
-    r = _cli("tune", str(path), "--trials", "2", "--out", str(tmp_path / "o"),
-             "--storage", "postgresql+nosuchdriver://nobody@nowhere/x")
+    r = cli("tune", str(path), "--trials", "2", "--out", str(tmp_path / "o"),
+            "--storage", "postgresql+nosuchdriver://nobody@nowhere/x")
     assert r.returncode == 2 and "cannot open the study storage" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     impossible = SMALL.replace("max = 1.0", "max = 1e-12")
-    r = _cli("tune", str(_write(tmp_path, impossible, "imp.toml")), "--trials", "4", "--out",
-             str(tmp_path / "imp"), "--no-progress")
+    r = cli("tune", str(_write(tmp_path, impossible, "imp.toml")), "--trials", "4", "--out",
+            str(tmp_path / "imp"), "--no-progress")
     assert r.returncode == 4
     assert "no trial meets every constraint; closest: trial" in r.stderr
     assert "limit.max_position_error" in r.stderr
@@ -180,6 +182,7 @@ def test_shipped_tuning_scenarios_load_and_strip():
 DOC = Path(__file__).parent.parent / "docs" / "tuning.md"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", shipped_tuning())
 def test_shipped_studies_reproduce_the_fronts_in_the_docs(tmp_path, name):
     """Each front printed in ``docs/tuning.md`` is what ``etsmc tune`` computes from the shipped
@@ -251,6 +254,7 @@ def test_stopped_and_resumed_studies_are_the_uninterrupted_study(tmp_path, monke
     assert _complete_rows(tmp_path / "stopped") == whole
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_ctrl_c_stops_a_study_in_one_line(tmp_path, workers):
     """Ctrl-C (in the compiled batch with one worker, while waiting for workers with two) stops

@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from etsmc.signals import Signal
 
@@ -41,6 +40,8 @@ class Reference:
         elif self.v.is_constant and self.omega.is_constant:
             out[:, :3] = _arc(self.q0, float(out[0, 3]), float(out[0, 4]), t)
         else:
+            from scipy.integrate import solve_ivp  # scipy on first use
+
             def rhs(tt, q):
                 vr = self.v.value(tt)[0]
                 return [vr * np.cos(q[2]), vr * np.sin(q[2]), self.omega.value(tt)[0]]
@@ -55,6 +56,8 @@ class Reference:
 
     def _integrated(self, rhs, t: np.ndarray) -> np.ndarray:
         """Pose at arbitrary times ``t`` (any order, either sign), integrated from ``q0`` at 0."""
+        from scipy.integrate import solve_ivp
+
         out = np.empty((len(t), 3))
         for side in (t >= 0.0, t < 0.0):
             if not side.any():

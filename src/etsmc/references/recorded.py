@@ -33,7 +33,6 @@ from typing import Annotated, ClassVar, Literal
 import numpy as np
 from pydantic import Field, ValidationInfo, model_validator
 from pydantic.dataclasses import dataclass
-from scipy.interpolate import BSpline, make_splprep
 
 from etsmc.params import STRICT, NonNegative, Positive
 from etsmc.references.base import (
@@ -181,6 +180,8 @@ class CsvReference(ReferenceKind):
         xy = rec.data[:, 1:3]
         at = f"reference.file: {rec.path}"
         try:
+            from scipy.interpolate import BSpline, make_splprep  # scipy on first use
+
             spl, _ = make_splprep([xy[:, 0], xy[:, 1]], u=t, k=self.degree,
                                   s=2.0 * len(t) * self.smoothing**2)
         except ValueError as exc:

@@ -24,7 +24,6 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import model_validator
 from pydantic.dataclasses import dataclass
-from scipy.interpolate import make_interp_spline
 
 from etsmc.params import STRICT, Positive
 from etsmc.references.base import (
@@ -117,6 +116,8 @@ class WaypointsReference(ReferenceKind):
 
     @cached_property
     def _fitted(self) -> tuple[np.ndarray, SplinePath]:
+        from scipy.interpolate import make_interp_spline  # scipy on first use
+
         pts = np.array(self.points, dtype=float)
         if self.closed:
             pts = np.vstack([pts, pts[:1]])
