@@ -239,6 +239,7 @@ def simulation(draw: st.DrawFn, max_steps: int = MAX_STEPS) -> dict[str, Any]:
         "on_violation": annotation_strategy(fields["on_violation"].annotation),
         # up to 1e300: the run goes on until the values themselves overflow
         "max_error": st.sampled_from([1e300]) | _log_uniform(1e-2, 1e6),
+        "seed": st.integers(0, 2**63 - 1),
     }))
     return table
 

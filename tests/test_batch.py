@@ -21,10 +21,11 @@ from strategies import scenarios
 import etsmc
 from etsmc.config import Scenario, ScenarioError
 from etsmc.engine import Loop
-from etsmc.metrics import differ_count_k, max_abs_k, max_steady_k, steady_index_k
+from etsmc.metrics import METRICS, M, run_metrics
+from etsmc.metrics.kernels import abs_max_k, steady_index_k, window_max_k
 from etsmc.montecarlo import (
-    EXTRA_OUTCOMES,
-    OUTCOMES,
+    COL_METRICS,
+    COL_STATUS,
     STATUS_DEGRADED,
     _listify,
     run_batch,
@@ -135,61 +136,52 @@ def test_steady_index_is_the_first_sample_of_the_window(dt, n, start):
 def test_max_kernels_agree_with_numpy(e, dt, start):
     e = np.array(e)
     with np.errstate(invalid="ignore", over="ignore"):
-        assert np.array_equal(max_abs_k(e), np.max(np.abs(e)), equal_nan=True)
+        assert np.array_equal(abs_max_k(e, 0, False), np.max(np.abs(e)), equal_nan=True)
+        k = steady_index_k(dt, len(e), start)
         window = np.abs(e[np.arange(len(e)) * dt >= start - 1e-12])
         expected = np.max(window) if window.size else math.nan
-        assert np.array_equal(max_steady_k(dt, e, start), expected, equal_nan=True)
-        sq = e * e  # the batch's position error: the root of the largest square
-        roots = np.sqrt(sq[np.arange(len(e)) * dt >= start - 1e-12])
-        assert np.array_equal(math.sqrt(max_steady_k(dt, sq, start)),
-                              np.max(roots) if roots.size else math.nan, equal_nan=True)
-
-
-def test_differ_count_counts_rows():
-    a = np.array([[0.0, 1.0], [2.0, 3.0], [np.nan, 0.0], [1.0, 1.0]])
-    b = np.array([[0.0, 1.0], [2.0, 4.0], [np.nan, 0.0], [0.0, 1.0]])
-    assert differ_count_k(a, b) == np.sum((a[:, 0] != b[:, 0]) | (a[:, 1] != b[:, 1])) == 3
+        assert np.array_equal(window_max_k(e, k), expected, equal_nan=True)
 
 
 # --------------------------------------------------------------------------- batch = single runs
 
 def test_batch_outcomes_are_the_single_runs_numbers():
-    """Every outcome of the batch, for a study varying five sections, is what ``etsmc.simulate``
-    and the metric functions give for the same draw, to the last bit."""
-    from etsmc.metrics import MetricsParams, error_metrics
-
+    """Every metric of the batch, for a study varying five sections, is what a single run of the
+    same draw gives (``etsmc.simulate`` then ``etsmc.metrics.run_metrics``), to the last bit, and
+    agrees with definitions written out here with numpy."""
     sc = _many_sections()
     runs = 6
     _, out = run_batch(sc.model_dump_json(), 0, runs, 11)
     base = _listify(sc.model_dump(mode="json"))
-    m = MetricsParams(steady_start=sc.metrics.steady_start,
-                      settle_fraction=sc.metrics.settle_fraction)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for run in range(runs):
             data, _ = sample(sc, base, run, 11)
-            r = etsmc.simulate(etsmc.Scenario.model_validate(data))
+            run_sc = etsmc.Scenario.model_validate(data)
+            r = etsmc.simulate(run_sc)
             assert r.status == "ok"
-            got = dict(zip(OUTCOMES + EXTRA_OUTCOMES, out[run], strict=False))
-            ex, ey, et = (error_metrics(r.t, r.E[:, i], m) for i in range(3))
-            pos = np.sqrt(r.E[:, 0] ** 2 + r.E[:, 1] ** 2)  # the batch's definition, not hypot
-            want = {"status": 0.0 if r.status == "ok" else STATUS_DEGRADED,
-                    "position_error": float(np.max(pos[r.t >= m.steady_start - 1e-12])),
-                    "heading_error": et["max"], "settling_time_x": ex["settling_time"],
-                    "settling_time_y": ey["settling_time"], "iae_x": ex["iae"],
-                    "iae_y": ey["iae"], "iae_theta": et["iae"],
-                    "energy": float(np.sum(np.hypot(r.V[:-1, 0], r.V[:-1, 1])) * r.dt),
-                    "events": float(np.sum(r.event)),
-                    "peak_v": float(np.max(np.abs(r.V[:, 0]))),
-                    "peak_omega": float(np.max(np.abs(r.V[:, 1]))),
-                    "time_saturated": r.dt * float(np.sum(np.any(r.V != r.V_applied, axis=1)))}
-            for key, value in want.items():
-                value = math.nan if value is None else value
-                if key == "energy":  # summed in another order by numpy
-                    assert got[key] == pytest.approx(value, rel=1e-12), (run, key)
-                else:
-                    assert np.array_equal(got[key], value, equal_nan=True), (run, key)
-    assert np.any(out[:runs, 13] > 0.0)  # the velocity limit acted in some run
+            assert out[run, COL_STATUS] == (0.0 if r.status == "ok" else STATUS_DEGRADED)
+            single = run_metrics(r, run_sc.metrics)
+            for m in METRICS:
+                want = math.nan if single[m.key] is None else single[m.key]
+                got = out[run, COL_METRICS + M._fields.index(m.key)]
+                assert np.array_equal(got, want, equal_nan=True), (run, m.key, got, want)
+            # the definitions, written out independently of the reducer
+            late = r.t >= run_sc.metrics.steady_start - 1e-12
+            pos = np.hypot(r.E[:, 0], r.E[:, 1])
+            assert single["position_error"] == pytest.approx(np.max(pos[late]), rel=1e-14)
+            assert single["energy"] == pytest.approx(
+                np.sum(np.hypot(r.V[:-1, 0], r.V[:-1, 1])) * r.dt, rel=1e-12)
+            assert single["energy_applied"] == pytest.approx(
+                np.sum(np.hypot(r.V_applied[:-1, 0], r.V_applied[:-1, 1])) * r.dt, rel=1e-12)
+            assert single["iae_x"] == pytest.approx(np.trapezoid(np.abs(r.E[:, 0]), r.t),
+                                                    rel=1e-12)
+            assert single["peak_v"] == np.max(np.abs(r.V[:, 0]))
+            assert single["transmissions"] == np.sum(r.event)
+            differs = np.any(np.abs(r.V_applied[:-1] - r.V[:-1])
+                             > 1e-12 * (1 + np.abs(r.V[:-1])), axis=1)
+            assert single["time_saturated"] == pytest.approx(np.sum(differs) * r.dt, abs=1e-12)
+    assert np.any(out[:runs, COL_METRICS + M.time_saturated] > 0.0)  # the limit acted in a run
 
 
 def _many_sections() -> Scenario:

@@ -25,8 +25,10 @@ def test_run_writes_result_metrics_and_figures(tmp_path):
     res = Result.load(tmp_path)
     assert res.E.shape == (6001, 3) and res.r.shape == (6001, 2)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert set(metrics) == {"E_x", "E_y", "E_theta", "energy", "transmissions", "actuator",
-                            "status", "diagnostics"}
+    from etsmc.metrics import METRICS
+
+    assert set(metrics) == {m.json[0] for m in METRICS} | {"status", "diagnostics"}
+    assert metrics["energy_applied"] == metrics["energy"]  # the ideal actuator
     assert metrics["actuator"]["saturated_time"] == 0.0  # the ideal actuator
     assert metrics["transmissions"]["events"] == 6001 == metrics["transmissions"]["continuous"]
     assert "event_times" not in metrics["transmissions"]  # per-event data: result_events.csv

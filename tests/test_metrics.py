@@ -59,7 +59,7 @@ def test_settles_where_the_error_enters_the_band_for_good():
     t = np.arange(6) * DT
     e = np.array([1.0, 0.5, 0.2, 0.05, 0.01, 0.0])
     assert settling_time(t, e, 0.1) == pytest.approx(3 * DT)
-    m = error_metrics(t, e, MetricsParams(settle_band=0.1, steady_start=0.0))
+    m = error_metrics(t, e, MetricsParams(settle_band=0.1, steady_start=0.0, settle_hold=0.0))
     assert m["settled"] is True and m["settling_time"] == pytest.approx(3 * DT)
 
 
@@ -73,7 +73,7 @@ def test_never_settles_is_none_with_settled_false():
     t = np.arange(5) * DT
     e = np.ones(5)
     assert settling_time(t, e, 0.1) is None
-    m = error_metrics(t, e, MetricsParams(settle_band=0.1))
+    m = error_metrics(t, e, MetricsParams(settle_band=0.1, settle_hold=0.0))
     assert m["settling_time"] is None and m["settled"] is False
 
 
@@ -81,7 +81,7 @@ def test_entering_the_band_only_at_the_last_sample_is_not_settling():
     t = np.arange(5) * DT
     e = np.array([1.0, 1.0, 1.0, 1.0, 0.0])
     assert settling_time(t, e, 0.1) is None
-    assert error_metrics(t, e, MetricsParams(settle_band=0.1))["settled"] is False
+    assert error_metrics(t, e, MetricsParams(settle_band=0.1, settle_hold=0.0))["settled"] is False
     # one more in-band sample, and it has settled at the first of the two
     e2 = np.array([1.0, 1.0, 1.0, 0.0, 0.0])
     assert settling_time(t, e2, 0.1) == pytest.approx(3 * DT)
@@ -91,7 +91,7 @@ def test_relative_band_last_sample_case():
     # peak 1, band 1 %: only the last sample is inside
     t = np.arange(4) * DT
     e = np.array([1.0, 0.5, 0.2, 0.001])
-    assert error_metrics(t, e, MetricsParams())["settled"] is False
+    assert error_metrics(t, e, MetricsParams(settle_hold=0.0))["settled"] is False
 
 
 def test_nan_samples_are_outside_the_band():
@@ -103,9 +103,31 @@ def test_nan_samples_are_outside_the_band():
 
 
 def test_kernel_uses_nan_for_never():
-    assert math.isnan(settling_time_k(DT, np.array([1.0, 0.0]), 0.1))
-    assert settling_time_k(DT, np.array([1.0, 0.0, 0.0]), 0.1) == pytest.approx(DT)
-    assert math.isnan(settling_time_k(DT, np.array([0.0]), 0.1))  # one sample cannot settle
+    assert math.isnan(settling_time_k(DT, np.array([1.0, 0.0]), 0.1, 0.0))
+    assert settling_time_k(DT, np.array([1.0, 0.0, 0.0]), 0.1, 0.0) == pytest.approx(DT)
+    assert math.isnan(settling_time_k(DT, np.array([0.0]), 0.1, 0.0))  # one sample cannot settle
+
+
+def test_settling_needs_the_hold_time_in_the_band():
+    """An error that enters the band only in the last samples has not been seen to settle: it
+    must stay there ``settle_hold`` seconds to the end (default 1 s)."""
+    t = np.arange(6001) * DT  # 60 s
+    e = np.full(6001, 1.0)
+    e[-2:] = 0.001  # in the band at the last two samples only
+    m = error_metrics(t, e, MetricsParams(settle_band=0.01))
+    assert m["settled"] is False and m["settling_time"] is None
+    assert error_metrics(t, e, MetricsParams(settle_band=0.01, settle_hold=0.0))["settled"]
+    e[-101:] = 0.001  # in the band for the last 1.00 s: settled at 59 s
+    m = error_metrics(t, e, MetricsParams(settle_band=0.01))
+    assert m["settled"] is True and m["settling_time"] == pytest.approx(59.0)
+    e[-101] = 1.0  # 0.99 s: not yet
+    assert error_metrics(t, e, MetricsParams(settle_band=0.01))["settled"] is False
+    # an error that sits just under the band's edge for most of the run, then leaves it once
+    # near the end, settles only after that last excursion (and not in the last second)
+    e = np.full(6001, 0.009)
+    e[0] = 1.0
+    e[5950] = 0.02
+    assert error_metrics(t, e, MetricsParams(settle_fraction=0.01))["settled"] is False
 
 
 # --------------------------------------------------------------------------- other metrics
@@ -123,8 +145,8 @@ def test_short_run_metrics_are_json_safe():
     res = synthetic(50)  # 0.49 s, all windows of the default parameters are empty
     m = tracking_metrics(res)
     assert all(m[k]["max"] is None for k in ("E_x", "E_y", "E_theta"))
-    assert chattering(res.t, res.V, 30.0) == {"tv_v": None, "tv_omega": None}
-    est = estimation_metrics(res.t, res.d, res.d_hat, 30.0)
+    assert chattering(res) == {"tv_v": None, "tv_omega": None}
+    est = estimation_metrics(res)
     assert set(est.values()) == {None}
     text = dumps_json({"tracking": m, "estimation": est})
     assert strict_loads(text)["tracking"]["E_x"]["max"] is None

@@ -285,7 +285,7 @@ def test_a_limit_on_an_undefined_metric_is_not_met():
     (a large margin), not met by default."""
     import numpy as np
 
-    from etsmc.montecarlo import EXTRA_OUTCOMES, OUTCOMES
+    from etsmc.montecarlo import OUTCOMES
     from etsmc.tuning.objectives import metric_margins
     from etsmc.tuning.spec import parse_tune
 
@@ -293,7 +293,7 @@ def test_a_limit_on_an_undefined_metric_is_not_met():
                        "objective": [{"metric": "energy"}],
                        "limit": [{"metric": "position_error", "stat": "max", "max": 0.01}]},
                       "test")
-    out = np.zeros((3, len(OUTCOMES) + len(EXTRA_OUTCOMES)))
+    out = np.zeros((3, len(OUTCOMES)))
     out[:, OUTCOMES.index("position_error")] = np.nan
     assert metric_margins(spec, out, 10.0)["limit.max_position_error"] > 0.0
     out[:, OUTCOMES.index("position_error")] = 0.001

@@ -502,21 +502,31 @@ class RunSummary:
     e0: float
     r_end: tuple[float, float]
 
+    @classmethod
+    def from_row(cls, row: np.ndarray) -> RunSummary:
+        """The summary in a metric row (:func:`etsmc.metrics.metric_row`, offsets
+        :data:`etsmc.metrics.M`): single runs and the Monte Carlo batch judge the same numbers."""
+        from etsmc.metrics import M
+
+        late = lambda v: None if not np.isfinite(v) else float(v)
+        window = (row[M.max_x], row[M.max_y], row[M.position_error], row[M.dhat_max_1],
+                  row[M.dhat_max_2])
+        if not np.all(np.isfinite(window)):  # no steady window (or a nan in it): no verdict
+            return cls(ex=None, ey=None, e_late=None, dh=None,
+                       e0=float(row[M.initial_position_error]),
+                       r_end=(float(row[M.r_end_1]), float(row[M.r_end_2])))
+        return cls(ex=late(row[M.max_x]), ey=late(row[M.max_y]),
+                   e_late=late(row[M.position_error]),
+                   dh=(late(row[M.dhat_max_1]), late(row[M.dhat_max_2])),
+                   e0=float(row[M.initial_position_error]),
+                   r_end=(float(row[M.r_end_1]), float(row[M.r_end_2])))
+
 
 def summarize_run(sc: Scenario, result) -> RunSummary:
-    """The :class:`RunSummary` of a result."""
-    late = result.t >= sc.metrics.steady_start - 1e-12
-    reached = len(result.t) >= 2 and result.t[-1] >= sc.metrics.steady_start \
-        and np.count_nonzero(late) >= 2
-    E = result.E
-    mx = lambda a: float(np.nanmax(a)) if reached else None
-    return RunSummary(ex=mx(np.abs(E[late, 0])), ey=mx(np.abs(E[late, 1])),
-                      e_late=mx(np.hypot(E[late, 0], E[late, 1])),
-                      dh=(mx(np.abs(result.d_hat[late, 0])), mx(np.abs(result.d_hat[late, 1])))
-                      if reached else None,
-                      e0=float(np.hypot(E[0, 0], E[0, 1])) if len(E) else 0.0,
-                      r_end=(float(result.r[-1, 0]), float(result.r[-1, 1])) if len(E)
-                      else (math.nan, math.nan))
+    """The :class:`RunSummary` of a result (its metric row, :meth:`RunSummary.from_row`)."""
+    from etsmc.metrics import metric_row
+
+    return RunSummary.from_row(metric_row(result, sc.metrics))
 
 
 def judge(sc: Scenario, omega_m: float, d_bar, r_bar, run: RunSummary) -> list[Diagnostic]:

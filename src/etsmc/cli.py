@@ -179,7 +179,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     figures and an index (index.html, README.md) to OUT. The theory checks run first (see
     'etsmc check')."""
     from etsmc.checks import CheckWarning
-    from etsmc.metrics import actuator_metrics, event_metrics, tracking_metrics
+    from etsmc.metrics import metrics_json
     from etsmc.plants.mujoco import PlantError
     from etsmc.result import write_json_atomic
     from etsmc.simulate import attach_diagnostics, simulate
@@ -200,10 +200,9 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
             fail(f"{scenario}: plant: {exc}")
     attach_diagnostics(sc, res, report)
     elapsed = time.perf_counter() - t0
-    metrics = tracking_metrics(res, sc.metrics)
-    ev = event_metrics(res)
-    metrics["transmissions"] = {**ev, "continuous": len(res.t)}
-    metrics["actuator"] = actuator_metrics(res)
+    metrics = metrics_json(res, sc.metrics)
+    ev = metrics["transmissions"]
+    ev["continuous"] = len(res.t)
     metrics["status"] = res.status
     metrics["diagnostics"] = res.diagnostics
     try:
@@ -220,13 +219,16 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
                   else "never settles")
         typer.echo(f"  {name:8s} IAE {_num(m['iae'], '.4g')}  MAX {_num(m['max'], '.3g')}  "
                    f"settling {settle}")
-    typer.echo(f"  energy   {_num(metrics['energy'], '.4g')}")
     act = metrics["actuator"]
     if act["saturated_time"] > 0.0:
+        typer.echo(f"  energy   {_num(metrics['energy'], '.4g')} commanded, "
+                   f"{_num(metrics['energy_applied'], '.4g')} applied")
         typer.echo(f"  actuator applied command differed from the commanded one for "
                    f"{act['saturated_time']:.3g} s ({100 * act['saturated_fraction']:.1f} % of "
-                   f"the run); peak |v| commanded {act['peak_commanded']['v']:.3g}, applied "
-                   f"{act['peak_applied']['v']:.3g} m/s")
+                   f"the run); peak |v| commanded {_num(act['peak_commanded']['v'], '.3g')}, "
+                   f"applied {_num(act['peak_applied']['v'], '.3g')} m/s")
+    else:
+        typer.echo(f"  energy   {_num(metrics['energy'], '.4g')}")
     gaps = ev["inter_event"]
     typer.echo(f"  events   {ev['events']} of {len(res.t)} samples, lost {ev['lost']}; inter-event "
                f"min {_num(gaps['min'], '.3g')} s, mean {_num(gaps['mean'], '.3g')} s, "

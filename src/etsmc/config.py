@@ -106,6 +106,10 @@ class SimulationSpec(_Model):
     on_violation: Literal["warn", "error"] = "warn"
     """What a violated condition of the theory checks (:mod:`etsmc.checks`) does before a run:
     ``"warn"`` prints one line per condition and runs; ``"error"`` refuses to run (exit 2)."""
+    seed: int = Field(0, ge=0, le=2**63 - 1)
+    """The run's seed: every random stage (sensor noise, packet loss) draws from its own stream
+    of it (:mod:`etsmc.randomness`). A Monte Carlo study gives each run a seed of its own (the
+    ``simulation.seed`` column of ``runs.csv``) unless ``[montecarlo] common_noise = true``."""
 
     @property
     def n_steps(self) -> int:
@@ -185,7 +189,13 @@ class ChannelSpec(_Model):
     """Steps between an event and the moment its command takes effect; at most the number of
     steps of the run."""
     seed: int = Field(0, ge=0)
-    """Seed of the loss process (``numpy.random.default_rng``)."""
+    """The channel's own seed: with the run's ``simulation.seed`` it picks which packets are
+    lost (:mod:`etsmc.randomness`)."""
+
+    @property
+    def random(self) -> bool:
+        """Whether the channel draws random numbers (a loss probability above 0)."""
+        return self.loss > 0.0
 
 
 class Variation(_Model):
@@ -281,6 +291,11 @@ class MonteCarloSpec(_Model):
     """What a Monte Carlo study varies, and what counts as a success."""
 
     vary: list[Variation] = Field(default_factory=list)
+    common_noise: bool = False
+    """``false`` (default): every run gets a seed of its own, drawn from the study's seed and the
+    run's index, so each run sees a new realisation of the sensor noise and the packet losses;
+    ``true``: every run keeps ``simulation.seed`` (common random numbers). Only for a scenario
+    with a random stage (a noisy sensor, a lossy channel)."""
     max_position_error: Positive = 0.01
     """Success: the run finished (status ok) and ``max sqrt(E_x^2 + E_y^2)`` over
     ``t >= metrics.steady_start`` is below this, m."""
@@ -296,6 +311,9 @@ class MonteCarloSpec(_Model):
                                      "later draw would overwrite the earlier one)")
         return self
 
+
+RANDOM_KEYS = ("sensor.noise_std", "channel.loss")
+"""Keys whose value makes a stage random (:mod:`etsmc.randomness`)."""
 
 FIXED_SECTIONS = ("reference", "simulation", "metrics", "montecarlo", "tune")
 """Sections a Monte Carlo study cannot vary (the shared reference, the grid, the metric
@@ -358,6 +376,11 @@ class Scenario(_Model):
                              f"{self.channel.delay_steps:,}")
         for i, v in enumerate(self.montecarlo.vary):
             _check_variation(self, i, v)
+        varied = any(v.key.startswith(RANDOM_KEYS) for v in self.montecarlo.vary)
+        if self.montecarlo.common_noise and not (self.random or varied):
+            raise ValueError("montecarlo.common_noise = true, but the scenario has no random "
+                             "stage to share (sensor.noise_std is zero or the sensor is ideal, "
+                             "and channel.loss = 0): remove common_noise or add noise or loss")
         self.reference.check_horizon(self.simulation.duration)
         act = self.actuator
         if getattr(act, "v_max", None) is not None or getattr(act, "omega_max", None) is not None:
@@ -367,12 +390,22 @@ class Scenario(_Model):
                 raise ValueError(f"actuator.faults.{i}.start must satisfy start < duration = "
                                  f"{_num(self.simulation.duration)} (a fault from then on never "
                                  f"acts), got {_num(f.start)}")
+        for key in ("wheel_radius", "track_width"):  # one robot: one geometry
+            a, b = getattr(self.actuator, key, None), getattr(self.plant, key, None)
+            if a is not None and b is not None and not math.isclose(a, b, rel_tol=1e-12):
+                raise ValueError(f"actuator.{key} = {_num(a)} m and plant.{key} = {_num(b)} m "
+                                 "describe one robot and must agree")
         free = [f for f in getattr(self.actuator, "faults", ()) if f.kind == "free"]
         if free and self.plant.kind == "kinematic":
             raise ValueError("actuator.faults: a 'free' (free-spinning) wheel transmits no "
                              "torque, which a kinematic plant cannot express; use [plant] kind "
                              "= 'dynamic' (or 'mujoco')")
         return self
+
+    @property
+    def random(self) -> bool:
+        """Whether a stage of the run draws random numbers (:mod:`etsmc.randomness`)."""
+        return bool(getattr(self.sensor, "random", False) or self.channel.random)
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with top-level sections (or ``"section.key"`` paths) replaced, re-validated.

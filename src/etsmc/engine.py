@@ -106,6 +106,8 @@ class Loop:
     plant_p: np.ndarray = field(default_factory=lambda: np.zeros(0))
     plant_x0: np.ndarray | None = None
     """Initial plant state (the pose first); ``None``: the pose ``q0``."""
+    seed: int = 0
+    """The run's seed (:mod:`etsmc.randomness`): ``noise`` and ``lost`` were drawn with it."""
 
     def kernel_codes(self) -> np.ndarray:
         return np.array(codes(self.controller, self.observer, self.trigger, self.sensor,

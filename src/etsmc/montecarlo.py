@@ -31,26 +31,22 @@ from pathlib import Path
 import numpy as np
 
 from etsmc._kernel import kernel
-from etsmc.config import Scenario, format_validation_error
+from etsmc.config import RANDOM_KEYS, Scenario, format_validation_error
 from etsmc.engine import run_loop, work_arrays
-from etsmc.metrics import (
-    SETTLE_FLOOR,
-    differ_count_k,
-    energy_k,
-    iae_k,
-    max_abs_k,
-    max_steady_k,
-    peak_k,
-    settling_time_k,
-)
-from etsmc.result import write_text_atomic
+from etsmc.metrics import METRICS, M
+from etsmc.metrics import axis_name as metric_axis
+from etsmc.metrics.kernels import run_metrics_k
+from etsmc.randomness import run_seed
+from etsmc.result import write_json_atomic, write_text_atomic
 from etsmc.signals import sample_stages
 
-OUTCOMES = ("status", "success", "position_error", "heading_error", "settling_time_x",
-            "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy", "events")
-"""Per-run outcome columns (after ``run`` and the varied inputs). ``status``: 0 ok, 1 non-finite,
-2 error bound exceeded, 3 singular controller (:mod:`etsmc.engine` codes), 4 degraded
-(:data:`STATUS_DEGRADED`)."""
+OUTCOMES = ("status", "success", *(m.key for m in METRICS))
+"""Per-run outcome columns (after ``run`` and the varied inputs): the status, the success and
+every metric of :data:`etsmc.metrics.METRICS` (what a single run's ``metrics.json`` has).
+``status``: 0 ok, 1 non-finite, 2 error bound exceeded, 3 singular controller
+(:mod:`etsmc.engine` codes), 4 degraded (:data:`STATUS_DEGRADED`)."""
+COL_STATUS, COL_SUCCESS, COL_METRICS = 0, 1, 2
+"""Offsets of the outcome columns: the status, the success, then the metric row."""
 STATUS_NAMES = {0: "ok", 1: "diverged (non-finite)", 2: "diverged (max_error)", 3: "singular",
                 4: "degraded"}
 STATUS_DEGRADED = 4
@@ -60,7 +56,7 @@ adaptive gain), as ``etsmc run`` would call it ``degraded``; never a success."""
 FINISHED = (0, STATUS_DEGRADED)
 """Statuses of the runs that reached their end (ok, degraded): their numbers are defined."""
 SUMMARY_KEYS = ("settling_time_x", "settling_time_y", "iae_x", "iae_y", "iae_theta", "energy",
-                "events", "position_error")
+                "energy_applied", "transmissions", "time_saturated", "position_error")
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
 
 
@@ -96,15 +92,28 @@ def _listify(obj):
     return obj
 
 
+SEED_COLUMN = "simulation.seed"
+"""The input column of a run's own seed (:func:`etsmc.randomness.run_seed`)."""
+
+
+def seeds_per_run(scenario: Scenario) -> bool:
+    """Whether a study gives every run a seed of its own (:mod:`etsmc.randomness`): the scenario
+    has a random stage, or varies one, and does not ask for ``common_noise``."""
+    mc = scenario.montecarlo
+    return not mc.common_noise and (scenario.random or any(
+        v.key.startswith(RANDOM_KEYS) for v in mc.vary))
+
+
 def input_columns(scenario: Scenario) -> list[str]:
-    """Names of the sampled inputs, in drawing order."""
+    """Names of the sampled inputs, in drawing order; the run's seed last
+    (:data:`SEED_COLUMN`, when :func:`seeds_per_run`)."""
     cols = []
     for v in scenario.montecarlo.vary:
         if v.dist == "disc_pose":
             cols += [f"{v.key}.x", f"{v.key}.y", f"{v.key}.theta"]
         else:
             cols.append(v.key)
-    return cols
+    return cols + ([SEED_COLUMN] if seeds_per_run(scenario) else [])
 
 
 def _nominals(scenario: Scenario, base: dict) -> list[float | None]:
@@ -167,11 +176,16 @@ def _apply(scenario: Scenario, base: dict, values: list[float]) -> dict:
     return data
 
 
-def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, list[float]]:
-    """The scenario dictionary of run ``run`` and its sampled input values (``base``, the
+def sample(scenario: Scenario, base: dict, run: int, seed: int) -> tuple[dict, list]:
+    """The scenario dictionary of run ``run`` (with its own ``simulation.seed`` when
+    :func:`seeds_per_run`) and its input values, in :func:`input_columns` order (``base``, the
     scenario's plain data, is not modified)."""
     values = _draw(scenario, base, run, seed)
-    return _apply(scenario, base, values), values
+    data = _apply(scenario, base, values)
+    if seeds_per_run(scenario):
+        own = run_seed(seed, run)
+        return _with(data, ["simulation", "seed"], own), [*values, own]
+    return data, values
 
 
 def check_variations(scenario: Scenario, source: str = "scenario") -> None:
@@ -219,14 +233,16 @@ class MonteCarloInterrupted(MonteCarloError):
 @kernel(inline=False)
 def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc, kernel_codes,
                   pps, pss, ws0s, noises, pcs, x0s, pos, z0s, pts, w0s, pas, wa0s, max_error,
-                  delay, losts, steady_start, settle_fraction, out):
+                  delay, losts, mp, out):
     """Run every row of the per-run arrays through :func:`etsmc.engine.run_loop`; write outcomes
     to ``out``.
 
     Per run ``r``: the plant's initial state ``xp0s[r]`` and parameters ``pps[r]``, the sensor's
     parameters, memory and draws (``pss``, ``ws0s``, ``noises``), the controller's, observer's,
-    trigger's and actuator's parameters and initial states. ``out[r]`` follows :data:`OUTCOMES`
-    (``success`` is filled by the caller). The logs and the disturbance table are allocated once
+    trigger's and actuator's parameters and initial states, the channel's losses. ``out[r]``
+    follows :data:`OUTCOMES`: the engine's status code, then (``success`` is filled by the
+    caller) every metric of the run's logs by :func:`etsmc.metrics.kernels.run_metrics_k` with
+    the packed metric parameters ``mp``. The logs and the disturbance table are allocated once
     and reused, so memory does not grow with the number of runs.
     """
     dist = np.empty((2, n, tc.shape[0]))
@@ -247,7 +263,6 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
     lost_log = np.zeros(n, dtype=np.bool_)
     logs = (q_log, E_log, Em_log, V_log, Va_log, s_log, d_log, dh_log, r_log)
     flags = (ev_log, lost_log)
-    pos_sq = np.empty(n)
     for r in range(xp0s.shape[0]):
         ev_log[:] = False
         lost_log[:] = False
@@ -263,36 +278,9 @@ def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, t
         code, last = run_loop(n, dt, ref, dist, noises[r], losts[r], ta, tb, kernel_codes, xp,
                               pps[r], params, ws, x, z, z_next, w, wa, max_error, delay, pend,
                               pend_flag, k_scratch, logs, flags, False)
-        for k in range(last):  # squared: sqrt is monotonic, so it is taken of the maximum only
-            pos_sq[k] = E_log[k, 0] ** 2 + E_log[k, 1] ** 2
-        ex = E_log[:last, 0]
-        ey = E_log[:last, 1]
-        et = E_log[:last, 2]
-        out[r, 0] = code
-        out[r, 2] = (math.sqrt(max_steady_k(dt, pos_sq[:last], steady_start)) if code == 0
-                     else np.nan)
-        out[r, 3] = max_steady_k(dt, et, steady_start) if code == 0 else np.nan
-        out[r, 4] = (settling_time_k(dt, ex, max(settle_fraction * peak_k(ex), SETTLE_FLOOR))
-                     if code == 0 else np.nan)
-        out[r, 5] = (settling_time_k(dt, ey, max(settle_fraction * peak_k(ey), SETTLE_FLOOR))
-                     if code == 0 else np.nan)
-        out[r, 6] = iae_k(dt, ex)
-        out[r, 7] = iae_k(dt, ey)
-        out[r, 8] = iae_k(dt, et)
-        out[r, 9] = energy_k(dt, V_log[:last])
-        out[r, 10] = np.sum(ev_log[:last])
-        if out.shape[1] > 11:  # EXTRA_OUTCOMES
-            out[r, 11] = max_abs_k(V_log[:last, 0])
-            out[r, 12] = max_abs_k(V_log[:last, 1])
-            out[r, 13] = dt * differ_count_k(V_log[:last], Va_log[:last])
-        if out.shape[1] > 14:  # JUDGE_OUTCOMES: what etsmc.checks.judge needs
-            out[r, 14] = max_steady_k(dt, ex, steady_start)
-            out[r, 15] = max_steady_k(dt, ey, steady_start)
-            out[r, 16] = max_steady_k(dt, dh_log[:last, 0], steady_start)
-            out[r, 17] = max_steady_k(dt, dh_log[:last, 1], steady_start)
-            out[r, 18] = math.sqrt(pos_sq[0])
-            out[r, 19] = r_log[last - 1, 0]
-            out[r, 20] = r_log[last - 1, 1]
+        out[r, COL_STATUS] = code
+        run_metrics_k(dt, last, E_log, V_log, Va_log, d_log, dh_log, r_log, ev_log, lost_log,
+                      mp, out[r, COL_METRICS:])
     return out
 
 
@@ -367,35 +355,27 @@ def _run_scenario(sc: Scenario, base: dict, nominal: Scenario, template, values:
     return nominal.with_sections(**texts)
 
 
-EXTRA_OUTCOMES = ("peak_v", "peak_omega", "time_saturated")
-JUDGE_OUTCOMES = ("ex_late", "ey_late", "dh1_late", "dh2_late", "e0", "r1_end", "r2_end")
-"""What :func:`etsmc.checks.judge` needs of each run, computed by the batch after
-:data:`EXTRA_OUTCOMES` (not in the tables)."""
-"""Outcomes beyond :data:`OUTCOMES` that :func:`run_batch` also gives (``etsmc tune`` reads
-them; the Monte Carlo table does not hold them): the largest commanded ``|v|`` (m/s) and
-``|omega|`` (rad/s), and the time during which the actuator applied another command than the
-controller's (s: its limits or faults)."""
-
-
 def run_batch(scenario_json: str, start: int, stop: int, seed: int
               ) -> tuple[list[list[float]], np.ndarray]:
-    """The sampled inputs of runs ``start .. stop - 1`` and their outcomes, an array of
-    columns :data:`OUTCOMES` + :data:`EXTRA_OUTCOMES`."""
+    """The sampled inputs of runs ``start .. stop - 1`` and their outcomes, an array of columns
+    :data:`OUTCOMES` (the metric row of run ``i`` is ``out[i, COL_METRICS:]``, offsets
+    :data:`etsmc.metrics.M`)."""
     from etsmc.simulate import build_loop
 
     sc, base, nominal, loop0, template, drawing = _base(scenario_json)
+    own_seeds = seeds_per_run(sc)
     runs, loops, inputs = [], [], []
     for run in range(start, stop):
         values = _draw(sc, base, run, seed, *drawing)
         runs.append(_run_scenario(sc, base, nominal, template, values))
-        loops.append(build_loop(runs[-1], reference=loop0.ref, like=(nominal, loop0)))
-        inputs.append(values)
+        run_sd = run_seed(seed, run) if own_seeds else None
+        loops.append(build_loop(runs[-1], reference=loop0.ref, like=(nominal, loop0),
+                                seed=run_sd))
+        inputs.append(values if run_sd is None else [*values, run_sd])
     stack = lambda name: _stack([getattr(lp, name) for lp in loops])
     dist = lambda name: _stack([getattr(lp.disturbance, name) for lp in loops])
     n = loop0.n_steps + 1
-    out = np.full((len(loops), len(OUTCOMES) + len(EXTRA_OUTCOMES) + len(JUDGE_OUTCOMES)),
-                  np.nan)
-    m = sc.metrics
+    out = np.full((len(loops), len(OUTCOMES)), np.nan)
     kinds = loop0.kernel_codes()
     tab = loop0.tableau
     batch_metrics(n, loop0.dt, loop0.ref, np.stack([lp.plant_state() for lp in loops]),
@@ -404,10 +384,10 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
                   stack("controller_p"), stack("controller_x0"), stack("observer_p"),
                   stack("observer_z0"), stack("trigger_p"), stack("trigger_w0"),
                   stack("actuator_p"), stack("actuator_w0"), float(loop0.max_error),
-                  int(loop0.delay), stack("lost"),
-                  float(m.steady_start), float(m.settle_fraction), out)
+                  int(loop0.delay), stack("lost"), sc.metrics.pack(), out)
     _judge(nominal, runs, loops, out)
-    out[:, 1] = (out[:, 0] == 0) & (out[:, 2] < sc.montecarlo.max_position_error)
+    out[:, COL_SUCCESS] = ((out[:, COL_STATUS] == 0) & (out[:, COL_METRICS + M.position_error]
+                                                        < sc.montecarlo.max_position_error))
     return inputs, out
 
 
@@ -428,7 +408,7 @@ def _judge(sc: Scenario, runs: list[Scenario], loops, out: np.ndarray) -> None:
     from etsmc.observers import AdaptiveObserver
     from etsmc.plant import posture_error
 
-    j = len(OUTCOMES) + len(EXTRA_OUTCOMES)
+    rows = out[:, COL_METRICS:]
     omega_m = checks.bounds(sc).omega_m
     adaptive = isinstance(sc.observer, AdaptiveObserver)  # kinds do not vary
     d_bar = np.stack([lp.disturbance.bound() for lp in loops])
@@ -439,40 +419,35 @@ def _judge(sc: Scenario, runs: list[Scenario], loops, out: np.ndarray) -> None:
     surfaces = [sc.surface] if shared else [r.surface for r in runs]
     x_tol = np.array([max(checks.ex_residual_bound(s, omega_m), s.xi) for s in surfaces])
     y_tol = np.array([s.xi for s in surfaces])
+    dh = rows[:, [M.dhat_max_1, M.dhat_max_2]]
+    e0 = rows[:, M.initial_position_error]
     with np.errstate(invalid="ignore"):
-        suspect = ((out[:, j] > x_tol) | (out[:, j + 1] > y_tol)
-                   | ((out[:, j + 4] >= checks.CONVERGE_FROM)
-                      & (out[:, 2] >= checks.CONVERGE_FACTOR * out[:, j + 4]))
-                   | np.any(out[:, j + 2:j + 4] > checks.ESTIMATE_FACTOR * d_bar
-                            + checks.ESTIMATE_MARGIN, axis=1))
+        suspect = ((rows[:, M.max_x] > x_tol) | (rows[:, M.max_y] > y_tol)
+                   | ((e0 >= checks.CONVERGE_FROM)
+                      & (rows[:, M.position_error] >= checks.CONVERGE_FACTOR * e0))
+                   | np.any(dh > checks.ESTIMATE_FACTOR * d_bar + checks.ESTIMATE_MARGIN, axis=1))
         if adaptive:  # r_bar >= adaptive_level of d_bar alone (Delta_bar_1 >= d_bar_1)
             floor = (checks.adaptive_level(sc.observer, d_bar) if shared else
                      np.stack([checks.adaptive_level(r.observer, d) for r, d in zip(runs, d_bar,
                                                                                    strict=True)]))
-            suspect |= np.any(out[:, j + 5:j + 7] > checks.R_RUNAWAY * floor, axis=1)
+            suspect |= np.any(rows[:, [M.r_end_1, M.r_end_2]] > checks.R_RUNAWAY * floor, axis=1)
     for i, lp in enumerate(loops):
-        if out[i, 0] != 0 or not suspect[i]:
+        if out[i, COL_STATUS] != 0 or not suspect[i]:
             continue
         run_sc = runs[i]
         E0 = posture_error(tuple(lp.q0), lp.ref[0])
         r_bar = (checks.adaptive_level(run_sc.observer, checks.region(
             run_sc.surface, omega_m, E0, d_bar[i])[3]) if adaptive else None)
-        late = lambda v: None if not np.isfinite(v) else float(v)
-        ex = late(out[i, j])
-        summary = checks.RunSummary(ex=ex, ey=late(out[i, j + 1]), e_late=late(out[i, 2]),
-                                    dh=(late(out[i, j + 2]), late(out[i, j + 3])),
-                                    e0=float(out[i, j + 4]),
-                                    r_end=(float(out[i, j + 5]), float(out[i, j + 6])))
-        if ex is not None and any(d.degrades for d in checks.judge(run_sc, omega_m, d_bar[i],
-                                                                   r_bar, summary)):
-            out[i, 0] = STATUS_DEGRADED
+        summary = checks.RunSummary.from_row(rows[i])
+        if any(d.degrades for d in checks.judge(run_sc, omega_m, d_bar[i], r_bar, summary)):
+            out[i, COL_STATUS] = STATUS_DEGRADED
 
 
 def run_chunk(scenario_json: str, start: int, stop: int, seed: int) -> list[list]:
     """Rows ``[run, *inputs, *outcomes]`` of runs ``start .. stop - 1``."""
     inputs, out = run_batch(scenario_json, start, stop, seed)
     return [[run, *vals, *row] for run, vals, row in
-            zip(range(start, stop), inputs, out[:, :len(OUTCOMES)].tolist(), strict=True)]
+            zip(range(start, stop), inputs, out.tolist(), strict=True)]
 
 
 # --------------------------------------------------------------------------- the study
@@ -485,12 +460,20 @@ def _chunk_path(out: Path, index: int) -> Path:
     return out / "chunks" / f"chunk_{index:05d}.csv"
 
 
+INT_COLUMNS = {"run", "status", "success", SEED_COLUMN, *(m.key for m in METRICS if m.count)}
+"""Columns of whole numbers, written without a decimal point (a seed copied from ``runs.csv``
+into a scenario file must be a TOML integer)."""
+
+
 def _write_rows(path: Path, header: list[str], rows: Iterable[list]) -> None:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
+    whole = [name in INT_COLUMNS for name in header]
     for row in rows:
-        w.writerow([repr(float(v)) if isinstance(v, float) else v for v in row])
+        w.writerow([int(v) if w_ and isinstance(v, float) and v.is_integer() else
+                    repr(float(v)) if isinstance(v, float) else v
+                    for v, w_ in zip(row, whole, strict=True)])
     write_text_atomic(path, buf.getvalue())
 
 
@@ -687,7 +670,7 @@ def finish(out: Path, scenario: Scenario, header: list[str], runs: int, chunk_si
     rows = [[int(r[0]), *r[1:].tolist()] for r in table]
     _write_rows(out / "runs.csv", header, rows)
     summary = summarize(scenario, header, table)
-    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_json_atomic(out / "summary.json", summary)
     write_text_atomic(out / "summary.md", summary_markdown(summary))
     _figures(out, header, table, scenario)
     return summary
@@ -703,7 +686,9 @@ def summarize(scenario: Scenario, header: list[str], table: np.ndarray) -> dict:
         quant[key] = ({f"q{int(q * 100):02d}": float(np.quantile(vals, q)) for q in QUANTILES}
                       | {"mean": float(vals.mean()), "finite": len(vals)}
                       if len(vals) else {"finite": 0})
-    order = np.argsort(np.where(np.isfinite(col["position_error"]), col["position_error"], np.inf))
+    # the worst first: runs that did not finish, then the largest steady-state position error
+    order = np.argsort(np.where(finished & np.isfinite(col["position_error"]),
+                                col["position_error"], np.inf), kind="stable")
     worst = [{"run": int(col["run"][i]), "status": STATUS_NAMES[int(col["status"][i])],
               "position_error": float(col["position_error"][i]),
               **{name: float(col[name][i]) for name in inputs}} for i in order[::-1][:5]]
@@ -745,12 +730,6 @@ def summary_markdown(s: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-AXIS_NAMES = {"settling_time_x": "settling time of $E_x$ (s)",
-              "iae_x": "IAE of $E_x$ (m s)", "energy": "control energy (4.9)",
-              "position_error": r"$\log_{10}$ steady-state position error (m)"}
-"""Axis names of the histograms."""
-
-
 def axis_name(key: str) -> str:
     """A readable axis name for an input column: ``disturbance.d1.sinusoids.0.amplitude`` ->
     ``d1 sinusoid 0 amplitude``, ``robot.initial_pose.theta`` -> ``initial pose theta``."""
@@ -786,7 +765,8 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
         # one bin when the values are equal to rounding (50 bins of no width cannot be drawn)
         spread = len(vals) and np.ptp(vals) > 1e-9 * max(float(np.max(np.abs(vals))), 1e-300)
         ax.hist(vals, bins=50 if spread else 1, color=color)
-        ax.set_xlabel(AXIS_NAMES[key])
+        ax.set_xlabel(metric_axis(key) if key != "position_error"
+                      else r"$\log_{10}$ steady-state position error (m)")
         ax.set_ylabel("runs (count)")
         ax.grid(alpha=0.3)
     fig.suptitle(plots.escape(f"{scenario.name}: {len(table)} runs, {int(ok.sum())} finished"))
@@ -819,5 +799,5 @@ def _figures(out: Path, header: list[str], table: np.ndarray, scenario: Scenario
     plots.save(fig, out / "scatter.png")
 
 
-__all__ = ["EXTRA_OUTCOMES", "MonteCarloError", "MonteCarloInterrupted", "read_table", "run_batch",
+__all__ = ["OUTCOMES", "MonteCarloError", "MonteCarloInterrupted", "read_table", "run_batch",
            "run_chunk", "run_montecarlo"]

@@ -20,6 +20,7 @@ computers, :class:`SensorSide` and :class:`ActuatorSide` compose the same kernel
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import struct
@@ -28,6 +29,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from etsmc._kernel import python_function
 from etsmc.dispatch import (
     actuator_apply,
     controller_compute,
@@ -100,6 +102,26 @@ class Parts:
     noise: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
     lost: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
     fingerprint: str = ""
+    """A hash of the configuration (not of the random draws, which follow ``seed``)."""
+    seed: int = 0
+    """The seed ``noise`` and ``lost`` were drawn with (:mod:`etsmc.randomness`)."""
+    scenario: Any = None
+    """The scenario the parts were packed from (draws for another seed come from it)."""
+    velocity0: tuple[float, float] = (0.0, 0.0)
+    """The robot's body velocity at the first step (``robot.initial_velocity``): the
+    actuator's acceleration limits act against it."""
+
+    def with_seed(self, seed: int) -> Parts:
+        """The same parts with the random draws of a run of seed ``seed``: the scenario's sensor
+        noise and channel losses over its horizon (:func:`etsmc.simulate.build_loop`)."""
+        if self.scenario is None:
+            return dataclasses.replace(self, seed=int(seed))
+        from etsmc.simulate import lost_mask, n_steps
+
+        n = n_steps(self.scenario) + 1
+        noise = np.ascontiguousarray(self.scenario.sensor.noise_table(n, seed), dtype=np.float64)
+        return dataclasses.replace(self, seed=int(seed), noise=noise,
+                                   lost=lost_mask(self.scenario, n, seed))
 
     @classmethod
     def from_scenario(cls, scenario) -> Parts:
@@ -111,11 +133,13 @@ class Parts:
         return cls._make(lp.dt, lp.kernel_codes(), scenario.surface, lp.controller, lp.observer,
                          lp.trigger, lp.sensor, lp.actuator, delay=int(lp.delay),
                          max_error=float(lp.max_error), ref=lp.ref, reference=scenario.reference,
-                         noise=lp.noise, lost=lp.lost)
+                         noise=lp.noise, lost=lp.lost, seed=lp.seed, scenario=scenario,
+                         velocity0=tuple(scenario.robot.initial_velocity))
 
     @classmethod
     def _make(cls, dt, kc, surface, controller, observer, trigger, sensor, actuator, **kw):
         from etsmc.dispatch import codes
+        from etsmc.simulate import n_steps
 
         kc = np.array(codes(controller, observer, trigger, sensor, actuator), dtype=np.int64) \
             if kc is None else np.asarray(kc, dtype=np.int64)
@@ -124,24 +148,31 @@ class Parts:
                   f64(trigger.pack(dt, surface)), f64(actuator.pack(dt)))
         h = hashlib.sha256(repr((float(dt), kc.tolist(), kw.get("delay", 0),
                                  kw.get("max_error", math.inf))).encode())
-        for a in (*params, kw.get("ref"), kw.get("noise"), kw.get("lost")):
+        for a in (*params, kw.get("ref")):
             if a is not None:
                 h.update(np.ascontiguousarray(a).tobytes())
+        if kw.get("scenario") is not None:  # the random stages' configuration (not their draws)
+            sc = kw["scenario"]
+            h.update(repr((sc.sensor, sc.channel, n_steps(sc))).encode())
         kw = {k: v for k, v in kw.items() if v is not None}
         return cls(dt=float(dt), kc=kc, params=params, surface=surface, controller=controller,
                    observer=observer, trigger=trigger, sensor=sensor, actuator=actuator,
                    fingerprint=h.hexdigest()[:16], **kw)
 
     def initial_states(self, q: tuple, r: tuple) -> tuple:
-        """``(sensor w, controller x, observer z, trigger w, actuator w)`` at the first
-        measurement ``q`` with reference row ``r`` (a robot starts where it is)."""
+        """``(sensor w, controller x, observer z, trigger w, actuator w)`` at the first pose
+        ``q`` with reference row ``r`` (a robot starts where it is). The observer and the
+        controller start from the error the sensor measures there (its noise and quantisation
+        at the first step), as :func:`etsmc.simulate.simulate`'s do."""
         f64 = lambda a: np.array(a, dtype=np.float64)
-        E0 = np.array(posture_error(q, r))
+        ws = f64(self.sensor.initial_state(np.array(q)))
+        noise0 = tuple(self.noise[0].tolist())
+        qm = python_function(self.sensor.measure)(self.params[0], ws.copy(), 0, tuple(q), noise0)
+        E0 = np.array(posture_error(tuple(qm), r))
         r0 = np.array(r)
-        return (f64(self.sensor.initial_state(np.array(q))),
-                f64(self.controller.initial_state(self.surface, E0, r0)),
+        return (ws, f64(self.controller.initial_state(self.surface, E0, r0)),
                 f64(self.observer.initial_state(self.surface, E0, r0)),
-                f64(self.trigger.initial_state()), f64(self.actuator.initial_state()))
+                f64(self.trigger.initial_state()), f64(self.actuator.initial_state(self.velocity0)))
 
     def ref_row(self, t: float, ref) -> tuple:
         """The reference row at ``t``: ``ref`` when given (7 values,
@@ -185,6 +216,14 @@ def _inputs(parts, t_prev: float, t, pose, ref):
     if t <= t_prev:
         raise ValueError(f"t: {t!r} s does not follow the previous step's {t_prev!r} s")
     return t, _vector(pose, 3, "pose"), parts.ref_row(t, ref)
+
+
+def _seed(seed) -> int:
+    """``seed`` as a run seed (an integer in ``[0, 2**63)``), or a one-line ``ValueError``."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) \
+            or not 0 <= int(seed) < 2**63:
+        raise ValueError(f"seed: expected an integer in [0, 2**63), got {seed!r}")
+    return int(seed)
 
 
 def _time(t) -> float:
@@ -286,8 +325,15 @@ class Tracker:
 
     # -- the loop ----------------------------------------------------------------------------
 
-    def reset(self) -> None:
-        """Forget everything: the next :meth:`step` is the first instant."""
+    def reset(self, seed: int | None = None) -> None:
+        """Forget everything: the next :meth:`step` is the first instant. ``seed`` is the new
+        run's seed (:mod:`etsmc.randomness`): the scenario's sensor noise and channel losses are
+        drawn anew for it (by default the tracker keeps its seed, and so its draws)."""
+        if seed is not None:
+            seed = _seed(seed)
+            if seed != self.parts.seed:
+                self.parts = self.parts.with_seed(seed)
+                self._several = self.parts.noise.shape[0] > 1
         self._k = 0
         self._t_prev = -math.inf
         self._mem = (0.0,) * MEMORY
@@ -368,7 +414,8 @@ class Tracker:
 
     def state(self) -> dict:
         """The tracker's state as JSON-serialisable data (``json.dumps`` it as it is)."""
-        out = {"format": STATE_FORMAT, "config": self.parts.fingerprint, "k": self._k,
+        out = {"format": STATE_FORMAT, "config": self.parts.fingerprint, "seed": self.parts.seed,
+               "k": self._k,
                "t_prev": None if self._k == 0 else self._t_prev, "mem": _enc(self._mem),
                "pend": _enc(self._pend), "pend_flag": [bool(b) for b in self._pend_flag],
                "past_horizon_told": self._past_horizon_told}
@@ -396,6 +443,7 @@ class Tracker:
             flags = np.array([bool(b) for b in state["pend_flag"]], dtype=np.bool_)
             t_prev = -math.inf if state["t_prev"] is None else float(state["t_prev"])
             told = bool(state.get("past_horizon_told", False))
+            seed = _seed(state.get("seed", self.parts.seed))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"state: missing or malformed entry {exc}") from None
         if flags.shape != (d + 1,):
@@ -410,6 +458,9 @@ class Tracker:
             if missing:
                 raise ValueError(f"state: missing entry {missing[0]!r}")
             states = tuple(_dec(state[n], m, n) for n, m in zip(_STATE_NAMES, sizes, strict=True))
+        if seed != self.parts.seed:
+            self.parts = self.parts.with_seed(seed)
+            self._several = self.parts.noise.shape[0] > 1
         self._k, self._t_prev, self._mem = k, t_prev, mem
         self._pend, self._pend_flag, self._past_horizon_told = pend, flags, told
         self._states = states
@@ -572,7 +623,7 @@ class ActuatorSide:
         if self._x is None:
             E, r = np.array(packet.E), np.array(packet.ref)
             self._x = np.array(p.controller.initial_state(p.surface, E, r), dtype=np.float64)
-            self._wa = np.array(p.actuator.initial_state(), dtype=np.float64)
+            self._wa = np.array(p.actuator.initial_state(p.velocity0), dtype=np.float64)
         V, self.s, self._x = controller_compute(self._cc, p.params[1], self._x, packet.t,
                                                 packet.t - self._t_last, tuple(packet.E),
                                                 tuple(packet.ref), tuple(packet.d_hat))

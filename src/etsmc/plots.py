@@ -506,8 +506,45 @@ def figure_sliding(results: dict, title: str):
 
 
 def figure_inputs(results: dict, title: str):
-    """Control inputs ``v, omega`` with a zoomed inset of the steady state (Figures 10, 11, 17)."""
-    return _stacked(results, "V", INPUT_LABELS, title, zoom=INPUT_ZOOM)
+    """Control inputs ``v, omega`` with a zoomed inset of the steady state (Figures 10, 11, 17).
+
+    Where the actuator applied another command than the controller's (limits, faults), the
+    applied command is drawn beside the commanded one, dashed in the scheme's colour: the figure
+    shows what the robot did, not only what it was told."""
+    fig = _stacked(results, "V", INPUT_LABELS, title, zoom=INPUT_ZOOM)
+    results = _results(results)
+    look = styles(results)
+    applied = {label: res for label, res in results.items() if _applied_differs(res)}
+    if not applied:
+        return fig
+    panels = fig.axes[:len(INPUT_LABELS)]  # the subplots come first, their insets after
+    for label, res in applied.items():
+        name, kw = look[label]
+        for i, ax in enumerate(panels):
+            y = np.asarray(res.V_applied[:, i], dtype=float)
+            idx = decimate(y)
+            ax.plot(res.t[idx], y[idx], ls="--", lw=1.1, color=kw["color"], zorder=5,
+                    label=f"{name}, applied")
+    legend = panels[0].get_legend()
+    handles = list(legend.legend_handles) + [
+        Line2D([], [], ls="--", lw=1.1, color=look[k][1]["color"]) for k in applied]
+    labels = [x.get_text() for x in legend.get_texts()] + [f"{look[k][0]}, applied"
+                                                             for k in applied]
+    panels[0].legend(handles, labels, fontsize=8, loc="lower center",
+                     bbox_to_anchor=(0.5, 1.0), ncol=min(len(labels), 3), frameon=False)
+    return fig
+
+
+def _applied_differs(res) -> bool:
+    """Whether the applied command of ``res`` differs from the commanded one anywhere (the
+    tolerance of the ``time_saturated`` metric, :data:`etsmc.metrics.SATURATION_TOL`)."""
+    from etsmc.metrics import SATURATION_TOL
+
+    V, Va = np.asarray(res.V, dtype=float), np.asarray(res.V_applied, dtype=float)
+    if Va is V or Va.shape != V.shape:
+        return False
+    with np.errstate(invalid="ignore"):
+        return bool(np.any(np.abs(Va - V) > SATURATION_TOL * (1.0 + np.abs(V))))
 
 
 def figure_estimation_error(results: dict, title: str):

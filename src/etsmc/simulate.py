@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 
 import numpy as np
 
+from etsmc._kernel import python_function
 from etsmc.config import Scenario
 from etsmc.engine import Loop, run, run_stepped
 from etsmc.integrators import INTEGRATORS
 from etsmc.plant import posture_error
+from etsmc.randomness import generator
 from etsmc.result import STATUS_DEGRADED, STATUS_OK, Result
 
 
@@ -29,16 +32,28 @@ def n_steps(scenario: Scenario) -> int:
 class _Parts:
     """What one scenario's packs are computed from; its initial pose and posture error, once."""
 
-    def __init__(self, scenario: Scenario, n: int, ref: np.ndarray) -> None:
+    def __init__(self, scenario: Scenario, n: int, ref: np.ndarray, seed: int) -> None:
         self.sc, self.n, self.ref, self.dt = scenario, n, ref, scenario.simulation.dt
+        self.seed = seed
 
     @functools.cached_property
     def q0(self) -> np.ndarray:
         return np.array(self.sc.robot.initial_pose, dtype=float)
 
     @functools.cached_property
+    def noise(self) -> np.ndarray:
+        return _f64(self.sc.sensor.noise_table(self.n + 1, self.seed))
+
+    @functools.cached_property
     def E0(self) -> np.ndarray:
-        return np.array(posture_error(tuple(self.q0), self.ref[0]))
+        """The error the robot measures at ``t = 0`` (its sensor's first measurement, noise
+        and quantisation included): what the observer and the controller start from."""
+        sensor = self.sc.sensor
+        q = tuple(float(v) for v in self.q0)
+        qm = python_function(sensor.measure)(_f64(sensor.pack(self.dt)),
+                                             _f64(sensor.initial_state(self.q0)), 0, q,
+                                             tuple(float(v) for v in self.noise[0]))
+        return np.array(posture_error(tuple(qm), self.ref[0]))
 
 
 def _f64(a) -> np.ndarray:
@@ -65,39 +80,42 @@ _PACKS = {  # field of Loop: (the sections it is computed from, how)
     "controller": (("controller",), lambda p: p.sc.controller),
     "controller_p": (("controller", "surface"),
                      lambda p: _f64(p.sc.controller.pack(p.sc.surface))),
-    "controller_x0": (("controller", "surface", "robot"), lambda p: _f64(
+    "controller_x0": (("controller", "surface", "robot", "sensor", "seed"), lambda p: _f64(
         p.sc.controller.initial_state(p.sc.surface, p.E0, p.ref[0]))),
     "observer": (("observer",), lambda p: p.sc.observer),
     "observer_p": (("observer", "surface"), lambda p: _f64(p.sc.observer.pack(p.sc.surface))),
-    "observer_z0": (("observer", "surface", "robot"), lambda p: _f64(
+    "observer_z0": (("observer", "surface", "robot", "sensor", "seed"), lambda p: _f64(
         p.sc.observer.initial_state(p.sc.surface, p.E0, p.ref[0]))),
     "trigger": (("trigger",), lambda p: p.sc.trigger),
     "trigger_p": (("trigger", "surface"), lambda p: _f64(p.sc.trigger.pack(p.dt, p.sc.surface))),
     "trigger_w0": (("trigger",), lambda p: _f64(p.sc.trigger.initial_state())),
     "delay": (("channel",), lambda p: p.sc.channel.delay_steps),
-    "lost": (("channel",), lambda p: lost_mask(p.sc, p.n + 1)),
+    "lost": (("channel", "seed"), lambda p: lost_mask(p.sc, p.n + 1, p.seed)),
     "sensor": (("sensor",), lambda p: p.sc.sensor),
     "sensor_p": (("sensor",), lambda p: _f64(p.sc.sensor.pack(p.dt))),
     "sensor_w0": (("sensor", "robot"), lambda p: _f64(p.sc.sensor.initial_state(p.q0))),
-    "noise": (("sensor",), lambda p: _f64(p.sc.sensor.noise_table(p.n + 1))),
+    "noise": (("sensor", "seed"), lambda p: p.noise),
     "actuator": (("actuator",), lambda p: p.sc.actuator),
     "actuator_p": (("actuator",), lambda p: _f64(p.sc.actuator.pack(p.dt))),
-    "actuator_w0": (("actuator",), lambda p: _f64(p.sc.actuator.initial_state())),
+    "actuator_w0": (("actuator", "robot"), lambda p: _f64(
+        p.sc.actuator.initial_state(p.sc.robot.initial_velocity))),
     "plant": (("plant",), lambda p: p.sc.plant),
     "plant_p": (("plant", "actuator"), _plant_p),
     "plant_x0": (("plant", "robot"), _plant_x0),
 }
 """How :func:`build_loop` fills each field of :class:`etsmc.engine.Loop` but the grid's, and
-from which sections (a loop built ``like`` another repacks a field only when one of its sections
-differs)."""
-_PACKED = tuple(dict.fromkeys(s for sections, _ in _PACKS.values() for s in sections))
+from which sections (``"seed"``: the run's seed; a loop built ``like`` another repacks a field
+only when one of its sections differs)."""
+_PACKED = tuple(dict.fromkeys(s for sections, _ in _PACKS.values() for s in sections
+                              if s != "seed"))
 """The sections :func:`build_loop` packs (besides the grid and the reference)."""
 
 
 def build_loop(scenario: Scenario, reference: np.ndarray | None = None,
-               like: tuple[Scenario, Loop] | None = None) -> Loop:
+               like: tuple[Scenario, Loop] | None = None, seed: int | None = None) -> Loop:
     """Pack every component of ``scenario`` for :func:`etsmc.engine.run`.
 
+    ``seed`` is the run's seed (:mod:`etsmc.randomness`; default ``simulation.seed``).
     ``reference`` reuses an already sampled reference (same reference and grid), as Monte Carlo
     studies do. ``like = (other, its_loop)`` reuses the packed arrays of ``its_loop`` for every
     field whose sections (:data:`_PACKS`) ``scenario`` shares with ``other`` (the very same
@@ -108,24 +126,30 @@ def build_loop(scenario: Scenario, reference: np.ndarray | None = None,
     n = n_steps(scenario)
     if reference is None:
         reference = reference_of(scenario).sample(np.arange(n + 1) * sim.dt)
-    parts = _Parts(scenario, n, reference)
+    seed = sim.seed if seed is None else int(seed)
+    parts = _Parts(scenario, n, reference, seed)
     other, prev = like if like is not None else (None, None)
     if prev is not None and (scenario.simulation is other.simulation
                              and scenario.reference is other.reference):
         differ = {s for s in _PACKED if getattr(scenario, s) is not getattr(other, s)}
-        return dataclasses.replace(prev, ref=reference, **{
+        if seed != prev.seed:
+            differ.add("seed")
+        return dataclasses.replace(prev, ref=reference, seed=seed, **{
             name: make(parts) for name, (sections, make) in _PACKS.items()
             if not differ.isdisjoint(sections)})
     return Loop(dt=sim.dt, n_steps=n, ref=reference, tableau=INTEGRATORS[sim.integrator],
-                max_error=sim.max_error, **{name: make(parts) for name, (_, make) in _PACKS.items()})
+                max_error=sim.max_error, seed=seed,
+                **{name: make(parts) for name, (_, make) in _PACKS.items()})
 
 
-def lost_mask(scenario: Scenario, n: int) -> np.ndarray:
-    """Which of the ``n`` instants would lose a sample sent then (seeded, reproducible)."""
+def lost_mask(scenario: Scenario, n: int, seed: int | None = None) -> np.ndarray:
+    """Which of the ``n`` instants would lose a sample sent then, in a run of seed ``seed``
+    (default ``simulation.seed``): stream ``channel`` of :mod:`etsmc.randomness`."""
     ch = scenario.channel
-    if ch.loss == 0.0:
+    if not ch.random:
         return np.zeros(n, dtype=np.bool_)
-    return np.random.default_rng(ch.seed).random(n) < ch.loss
+    seed = scenario.simulation.seed if seed is None else seed
+    return generator(seed, "channel", ch.seed).random(n) < ch.loss
 
 
 def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) -> Result:
@@ -150,13 +174,27 @@ def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) 
     if scenario.plant.kind == "mujoco":
         from etsmc.plants.mujoco import MujocoPlant
 
-        result = run_stepped(loop, MujocoPlant.from_spec(scenario.plant, scenario.simulation.dt),
-                             config=config, velocity=scenario.robot.initial_velocity)
+        plant = MujocoPlant.from_spec(scenario.plant, scenario.simulation.dt)
+        check_geometry(scenario, plant)
+        result = run_stepped(loop, plant, config=config, velocity=scenario.robot.initial_velocity)
     else:
         result = run(loop, config=config, engine=engine)
     if report is not None:
         attach_diagnostics(scenario, result, report)
     return result
+
+
+def check_geometry(scenario: Scenario, plant) -> None:
+    """Refuse an actuator whose wheel radius or track width is not the MuJoCo model's (one robot,
+    one geometry): :class:`etsmc.plants.mujoco.PlantError`, one line naming both."""
+    from etsmc.plants.mujoco import PlantError
+
+    for key in ("wheel_radius", "track_width"):
+        a = getattr(scenario.actuator, key, None)
+        b = getattr(plant, key)
+        if a is not None and not math.isclose(a, b, rel_tol=1e-9):
+            raise PlantError(f"actuator.{key} = {a:g} m, but the model {plant.path} has "
+                             f"{key} = {b:.6g} m: set actuator.{key} to the model's")
 
 
 def attach_diagnostics(scenario: Scenario, result: Result, report) -> None:

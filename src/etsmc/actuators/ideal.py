@@ -28,7 +28,8 @@ class IdealActuator:
     def pack(self, dt: float) -> np.ndarray:
         return np.ones(1)  # p[0] = 1: the observer sees the applied command (the same here)
 
-    def initial_state(self) -> np.ndarray:
+    def initial_state(self, velocity=(0.0, 0.0)) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     apply = staticmethod(ideal_apply)

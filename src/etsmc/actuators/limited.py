@@ -5,15 +5,21 @@ At each step the held command ``V = (v, omega)`` becomes the applied one in this
 
 1. body limits ``|v| <= v_max``, ``|omega| <= omega_max`` (each clipped);
 2. acceleration limits ``|v'| <= accel_max``, ``|omega'| <= alpha_max`` against the previous
-   applied command (before faults: the motor set-points are rate-limited);
+   applied command before faults (the motor set-points are rate-limited); at the first step the
+   previous command is the robot's initial velocity (``robot.initial_velocity``, at rest by
+   default), so a robot at rest is not handed a full-speed command at ``t = 0``;
 3. wheel limits: the wheel speeds ``w_R = (v + omega L / 2) / r``, ``w_L = (v - omega L / 2) / r``
    (wheel radius ``r``, track width ``L``) are scaled together so that both stay within
-   ``wheel_speed_max`` (the turning radius is kept). Limits 1 and 3 always hold; a step that
-   the wheel limit scales down may change faster than 2 allows (the hard limit wins);
+   ``wheel_speed_max`` (the turning radius is kept). A step that the wheel limit scales down may
+   change faster than 2 allows (the hard limit wins);
 4. faults, each from its start time on: ``effectiveness`` (the wheel delivers ``value`` times its
    speed, ``0 <= value``), ``bias`` (adds ``value`` rad/s to the wheel speed), ``stuck`` (the
    wheel does not turn). A ``free`` (free-spinning) wheel transmits no torque: that needs a plant
-   with dynamics (``[plant] kind = "dynamic"``), where it is applied.
+   with dynamics (``[plant] kind = "dynamic"``), where it is applied;
+5. the wheel-speed limit once more, on each faulty wheel: a motor cannot turn faster than it can,
+   whatever the fault, so a bias that would drive a wheel past ``wheel_speed_max`` saturates it
+   there. Limits 1 and 3 then hold for the applied command before faults, and the wheel-speed
+   limit for the applied command always (faults included).
 
 The applied command is ``v = r (w_R + w_L) / 2``, ``omega = r (w_R - w_L) / L``.
 """
@@ -35,7 +41,7 @@ WHEELS = {"right": 0, "left": 1}
 # Packed parameters (names of the offsets):
 P_OBS, P_VMAX, P_WMAX, P_WHEEL, P_R, P_L, P_ACC, P_ALPHA, P_NF, P_F0 = range(10)
 FAULT_WIDTH = 4  # (code, wheel, start, value) per fault, from P_F0 on
-W_V, W_OMEGA, W_STARTED = 0, 1, 2  # memory: the limited command before faults, a flag
+W_V, W_OMEGA = 0, 1  # memory: the limited command before faults (the initial velocity at first)
 OBSERVER_SEES = {"commanded": 0.0, "applied": 1.0, "limited": 2.0}
 """Codes of ``observer_sees`` in ``p[P_OBS]``; with 2 the engine reads the limited command from
 the memory ``w[W_V], w[W_OMEGA]``."""
@@ -72,15 +78,16 @@ def limited_apply(p: np.ndarray, w: np.ndarray, t: float, V, dt: float):
     r, L = p[P_R], p[P_L]
     v = _clip(V[0], p[P_VMAX])
     om = _clip(V[1], p[P_WMAX])
-    if w[W_STARTED] > 0.0:
-        v = w[W_V] + _clip(v - w[W_V], p[P_ACC] * dt)
-        om = w[W_OMEGA] + _clip(om - w[W_OMEGA], p[P_ALPHA] * dt)
+    v = w[W_V] + _clip(v - w[W_V], p[P_ACC] * dt)
+    om = w[W_OMEGA] + _clip(om - w[W_OMEGA], p[P_ALPHA] * dt)
     wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
     big = max(abs(wr), abs(wl))
     if big > p[P_WHEEL]:
         wr, wl = wr * p[P_WHEEL] / big, wl * p[P_WHEEL] / big
         v, om = r * (wr + wl) / 2.0, r * (wr - wl) / L
-    w[W_V], w[W_OMEGA], w[W_STARTED] = v, om, 1.0
+    w[W_V], w[W_OMEGA] = v, om
+    if int(p[P_NF]) == 0:
+        return v, om
     wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
     for i in range(int(p[P_NF])):
         j = P_F0 + FAULT_WIDTH * i
@@ -94,6 +101,7 @@ def limited_apply(p: np.ndarray, w: np.ndarray, t: float, V, dt: float):
             wr, wl = (wr + val, wl) if right else (wr, wl + val)
         elif code == 2:
             wr, wl = (0.0, wl) if right else (wr, 0.0)
+    wr, wl = _clip(wr, p[P_WHEEL]), _clip(wl, p[P_WHEEL])  # 5: a motor's own limit
     return r * (wr + wl) / 2.0, r * (wr - wl) / L
 
 
@@ -137,8 +145,11 @@ class LimitedActuator:
                 for f in self.faults]
         return np.array(head + [x for row in rows for x in row], dtype=np.float64)
 
-    def initial_state(self) -> np.ndarray:
-        return np.zeros(3)
+    def initial_state(self, velocity=(0.0, 0.0)) -> np.ndarray:
+        """The memory at ``t = 0``: the previous applied command is the robot's initial body
+        velocity ``(v, omega)`` (m/s, rad/s; at rest by default), against which the
+        acceleration limits act at the first step."""
+        return np.array([float(velocity[0]), float(velocity[1])], dtype=np.float64)
 
     def free_wheels(self) -> tuple[float, float]:
         """Start times of ``free`` faults (right, left); ``inf`` where none."""

@@ -18,10 +18,9 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
 from etsmc.config import load_scenario
 from etsmc.experiments.tables import csv_text, markdown_rows
+from etsmc.metrics import run_metrics
 from etsmc.result import write_text_atomic
 from etsmc.simulate import simulate
 
@@ -48,19 +47,18 @@ FAULTS = {
 
 
 def _run(sc) -> dict:
+    """The study's columns of one run, from the metric registry (:mod:`etsmc.metrics`); the
+    steady-state errors only for a run that finished."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = simulate(sc)
-    late = res.t >= sc.metrics.steady_start
-    finished = res.status in ("ok", "degraded") and np.any(late)
-    pos = np.hypot(res.E[:, 0], res.E[:, 1])
-    sat = np.any(np.abs(res.V_applied - res.V) > 1e-9, axis=1)
-    return {"status": res.status,
-            "position_error": float(np.max(pos[late])) if finished else math.nan,
-            "heading_error": float(np.max(np.abs(res.E[late, 2]))) if finished else math.nan,
-            "applied_differs": float(np.mean(sat)),
-            "peak_v_commanded": float(np.max(np.abs(res.V[:, 0]))),
-            "max_abs_d_hat": float(np.nanmax(np.abs(res.d_hat))), "message": res.message}
+    m = run_metrics(res, sc.metrics)
+    late = (lambda key: m[key] if res.finished and m[key] is not None else math.nan)
+    return {"status": res.status, "position_error": late("position_error"),
+            "heading_error": late("max_theta"), "saturated_fraction": m["saturated_fraction"],
+            "peak_v": m["peak_v"], "peak_v_applied": m["peak_v_applied"],
+            "energy": m["energy"], "energy_applied": m["energy_applied"],
+            "dhat_max_1": late("dhat_max_1"), "message": res.message}
 
 
 def _table(rows: list[dict]) -> str:
@@ -84,8 +82,12 @@ def saturation(out: Path, log: Callable[[str], None] = print) -> Path:
             "plant with the limits of each row (`[actuator] kind = \"limited\"`, wheel radius "
             "0.05 m, track width 0.3 m), the observer's input term fed the limited command "
             "(`observer_sees = \"limited\"`, the default), the applied one (the same without "
-            "faults) or the commanded one. Errors over t >= 30 s; applied_differs: the share of "
-            "steps whose applied command differs from the commanded one.\n\n" + _table(rows))
+            "faults) or the commanded one. Every column is a metric of `etsmc.metrics` (its "
+            "definition in the documentation's metric table): position_error, heading_error "
+            "(`max_theta`) and dhat_max_1 over t >= 30 s, for runs that finished; "
+            "saturated_fraction: the share of steps whose applied command differs from the "
+            "commanded one; peak and energy (4.9) of the commanded and the applied command.\n\n"
+            + _table(rows))
     path = directory / "saturation.md"
     write_text_atomic(path, text)
     return path

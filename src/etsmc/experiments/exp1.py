@@ -98,9 +98,8 @@ def reproduce(out: Path, log: Callable[[str], None] = print) -> dict:
     for case, table in (("case1", "table2"), ("case2", "table3")):
         grid = run_case(case, ablation_variants())
         ablation[case] = {label: {**tracking_metrics(res, sc.metrics),
-                                  **chattering(res.t, res.V, sc.metrics.steady_start),
-                                  **estimation_metrics(res.t, res.d, res.d_hat,
-                                                       sc.metrics.steady_start),
+                                  **chattering(res, sc.metrics),
+                                  **estimation_metrics(res, sc.metrics),
                                   "status": res.status}
                           for label, (sc, res) in grid.items()}
         runs_case = {"proposed": grid["proposed+adaptive"], "fsmc_do1": grid["fsmc+do1"],

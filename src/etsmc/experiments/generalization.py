@@ -25,7 +25,7 @@ import numpy as np
 
 from etsmc.config import Scenario, load_scenario
 from etsmc.experiments.tables import csv_text, markdown_rows
-from etsmc.metrics import control_energy
+from etsmc.metrics import run_metrics
 from etsmc.result import write_text_atomic
 from etsmc.simulate import simulate
 
@@ -82,17 +82,13 @@ def row(scheme: str, ref: str, plant: str) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = simulate(sc)
-    late = res.t >= sc.metrics.steady_start
-    pos = np.hypot(res.E[:, 0], res.E[:, 1])
-    finished = res.status in ("ok", "degraded") and np.any(late)
-    sat = np.any(np.abs(res.V_applied - res.V) > 1e-9, axis=1)
+    m = run_metrics(res, sc.metrics)
     return {"scheme": scheme, "reference": ref, "plant": plant, "status": res.status,
-            "position_error": float(np.max(pos[late])) if finished else math.nan,
-            "iae_position": float(np.sum(pos) * res.dt),
-            "energy": control_energy(res.V, res.dt),
-            "transmissions": int(np.sum(res.event)),
-            "saturated_fraction": float(np.mean(sat)),
-            "peak_v": float(np.max(np.abs(res.V[:, 0]))), "steps": len(res.t),
+            "position_error": (m["position_error"] if res.finished and m["position_error"]
+                               is not None else math.nan),
+            "iae": m["iae"], "energy": m["energy"], "energy_applied": m["energy_applied"],
+            "transmissions": m["transmissions"], "saturated_fraction": m["saturated_fraction"],
+            "peak_v": m["peak_v"], "steps": len(res.t),
             "seconds": time.perf_counter() - t0}
 
 
@@ -176,15 +172,18 @@ def generalization(out: Path, log: Callable[[str], None] = print) -> Path:
         log(f"  generalization: {plant} done ({time.perf_counter() - t0:.0f} s)")
     write_text_atomic(directory / "generalization.csv", csv_text(rows))
     _figure(rows, directory / "generalization.png")
-    keys = ("scheme", "reference", "plant", "status", "position_error", "iae_position", "energy",
-            "transmissions", "saturated_fraction", "peak_v")
+    keys = ("scheme", "reference", "plant", "status", "position_error", "iae", "energy",
+            "energy_applied", "transmissions", "saturated_fraction", "peak_v")
     table = markdown_rows(rows, list(keys))
     missing = [p for p in PLANTS if p not in plants_available()]
     text = ("# Generalisation: the article's schemes outside its world\n\n"
             "Command: `etsmc study generalization --out DIR`. " + __doc__.split("\n\n")[1]
-            .replace("\n", " ") + " Position error: max sqrt(E_x^2 + E_y^2) over t >= 30 s, "
-            "for runs that finished; saturated_fraction: the share of steps whose applied "
-            "command differs from the commanded one; peak_v: the largest commanded |v| (m/s)."
+            .replace("\n", " ") + " Every column is a metric of `etsmc.metrics` (definitions in the "
+            "documentation's metric table): position_error over t >= 30 s, for runs that "
+            "finished; iae: IAE of E_x plus IAE of E_y; energy (4.9) of the commanded and the "
+            "applied command; transmissions: events; saturated_fraction: the share of steps "
+            "whose applied command differs from the commanded one; peak_v: the largest "
+            "commanded |v| (m/s)."
             + (f" Not run here: {', '.join(missing)} (install the extra)." if missing else "")
             + f"\n\n{len(rows)} runs in {time.perf_counter() - t0:.0f} s.\n\n## Verdicts\n\n"
             + "\n".join(verdicts(rows)) + "\n\n![Steady-state error per setting]"

@@ -7,7 +7,7 @@ starts at ``initial_state(q0)`` and is owned by the engine; the kernel
 ``measure(p, w, k, q, noise) -> q_meas``
 
 returns the measured pose at step ``k`` from the true pose ``q`` and three standard-normal draws
-``noise`` (sampled before the loop from ``noise_table(n)``, seeded, so a run is reproducible).
+``noise`` (sampled before the loop from ``noise_table(n, seed)`` with the run's seed, :mod:`etsmc.randomness`).
 The trigger, the observer and the controller see ``q_meas``; the metrics see the true pose.
 """
 

@@ -30,7 +30,10 @@ class IdealSensor:
     def initial_state(self, q0: np.ndarray) -> np.ndarray:
         return np.zeros(0)
 
-    def noise_table(self, n: int) -> np.ndarray:
+    random: ClassVar[bool] = False
+    """No random draws (:mod:`etsmc.randomness`)."""
+
+    def noise_table(self, n: int, seed: int = 0) -> np.ndarray:
         """No noise: one row of zeros (the engine reads row 0 for every step)."""
         return np.zeros((1, 3))
 

@@ -12,6 +12,7 @@ from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
 from etsmc.params import STRICT, NonNegative
+from etsmc.randomness import generator
 
 # Packed parameters: p = [P_STEPS, P_STD + (0, 1, 2), P_QUANT + (0, 1, 2)]
 P_STEPS, P_STD, P_QUANT = 0, 1, 4
@@ -47,7 +48,8 @@ class NoisySensor:
     """Measurement period, s; 0 for every control step. Rounded to whole control steps; the last
     measurement is held in between."""
     seed: Annotated[int, Field(ge=0)] = 0
-    """Seed of the noise (``numpy.random.default_rng``)."""
+    """The sensor's own seed: with the run's ``simulation.seed`` it picks the noise's
+    realisation (:mod:`etsmc.randomness`)."""
     name: ClassVar[str] = "noisy"
 
     def pack(self, dt: float) -> np.ndarray:
@@ -57,8 +59,16 @@ class NoisySensor:
     def initial_state(self, q0: np.ndarray) -> np.ndarray:
         return np.array(q0, dtype=np.float64)
 
-    def noise_table(self, n: int) -> np.ndarray:
-        """Standard-normal draws, shape ``(n, 3)``."""
-        return np.random.default_rng(self.seed).standard_normal((n, 3))
+    @property
+    def random(self) -> bool:
+        """Whether the sensor draws random numbers (a noise of non-zero deviation)."""
+        return any(s > 0.0 for s in self.noise_std)
+
+    def noise_table(self, n: int, seed: int = 0) -> np.ndarray:
+        """Standard-normal draws of a run of seed ``seed``, shape ``(n, 3)`` (one row of zeros
+        when the noise is off): stream ``sensor`` of :mod:`etsmc.randomness`."""
+        if not self.random:
+            return np.zeros((1, 3))
+        return generator(seed, "sensor", self.seed).standard_normal((n, 3))
 
     measure = staticmethod(noisy_measure)

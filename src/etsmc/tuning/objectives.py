@@ -1,11 +1,12 @@
 """From a trial's outcomes to its objective values and constraint margins.
 
 A trial is scored on its robustness set: the outcome rows of :func:`etsmc.montecarlo.run_batch`
-(columns :data:`etsmc.montecarlo.OUTCOMES` + :data:`etsmc.montecarlo.EXTRA_OUTCOMES`). Each
-metric of :data:`etsmc.tuning.spec.METRICS` is read per run over the runs that finished (status
-ok), and reduced by its statistic. A constraint is a margin ``c``: ``c <= 0`` holds, ``c > 0`` is
-violated by ``c`` (NSGA-II's constrained domination ranks infeasible trials by their total
-violation, so the margins are scaled to be comparable: relative shortfalls).
+(columns :data:`etsmc.montecarlo.OUTCOMES`: the status, the success and every metric of
+:data:`etsmc.metrics.METRICS`, computed by the same reducer as a single run's). Each metric is
+read per run over the runs that finished (status ok or degraded), and reduced by its statistic.
+A constraint is a margin ``c``: ``c <= 0`` holds, ``c > 0`` is violated by ``c`` (NSGA-II's
+constrained domination ranks infeasible trials by their total violation, so the margins are
+scaled to be comparable: relative shortfalls).
 """
 
 from __future__ import annotations
@@ -15,11 +16,14 @@ import math
 
 import numpy as np
 
-from etsmc.montecarlo import EXTRA_OUTCOMES, FINISHED, OUTCOMES
+from etsmc.metrics import metric as registered
+from etsmc.montecarlo import FINISHED, OUTCOMES
 from etsmc.tuning.spec import METRICS, TuneSpec, statistic
 
-COLUMNS = (*OUTCOMES, *EXTRA_OUTCOMES)
+COLUMNS = OUTCOMES
 _COL = {name: i for i, name in enumerate(COLUMNS)}
+SUMMARY_METRICS = tuple(k for k in METRICS if registered(k).group != "observer")
+"""The metrics whose mean and max ``trials.csv`` holds for every trial."""
 
 
 def finished(out: np.ndarray) -> np.ndarray:
@@ -31,18 +35,9 @@ def finished(out: np.ndarray) -> np.ndarray:
 def per_run(out: np.ndarray, metric: str, horizon: float) -> np.ndarray:
     """The metric of every finished run (:func:`finished`); an error that never settles counts
     as settling at the ``horizon``."""
-    ok = finished(out)
-    rows = out[ok]
-    if metric == "iae":
-        return rows[:, _COL["iae_x"]] + rows[:, _COL["iae_y"]]
-    if metric == "transmissions":
-        return rows[:, _COL["events"]]
-    if metric == "settling_time":
-        v = np.fmax(rows[:, _COL["settling_time_x"]], rows[:, _COL["settling_time_y"]])
-        both = np.isnan(rows[:, _COL["settling_time_x"]]) | np.isnan(rows[:, _COL["settling_time_y"]])
-        return np.where(both, horizon, v)
-    v = rows[:, _COL[metric]]
-    if metric.startswith("settling_time"):
+    rows = out[finished(out)]
+    v = rows[:, _COL[registered(metric).key]]
+    if registered(metric).key.startswith("settling_time"):
         return np.where(np.isnan(v), horizon, v)
     return v
 
@@ -53,7 +48,7 @@ def summary(out: np.ndarray, horizon: float) -> dict[str, float]:
         "finished": float(np.mean(finished(out))),
         "success": float(np.mean(out[:, _COL["success"]] == 1)),
     }
-    for metric in METRICS:
+    for metric in SUMMARY_METRICS:
         v = per_run(out, metric, horizon)
         for stat in ("mean", "max"):
             res[f"{stat}_{metric}"] = statistic(v, stat)

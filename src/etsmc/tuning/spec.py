@@ -32,46 +32,41 @@ max = 1.6e-4
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from etsmc.metrics.registry import ALIASES
+from etsmc.metrics.registry import METRICS as REGISTRY
 from etsmc.params import keys_overlap
 
-METRICS: dict[str, str] = {
-    "position_error": "steady-state position error max sqrt(E_x^2 + E_y^2) over t >= "
-                      "metrics.steady_start, m",
-    "heading_error": "steady-state heading error max |E_theta| over t >= metrics.steady_start, "
-                     "rad",
-    "iae": "IAE of E_x plus IAE of E_y, m s",
-    "iae_x": "IAE of E_x, m s",
-    "iae_y": "IAE of E_y, m s",
-    "iae_theta": "IAE of E_theta, rad s",
-    "settling_time": "the later of the settling times of E_x and E_y, s (the horizon when an "
-                     "error never settles)",
-    "settling_time_x": "settling time of E_x, s",
-    "settling_time_y": "settling time of E_y, s",
-    "energy": "control energy (4.9)",
-    "transmissions": "events: samples sent to the controller over the run",
-    "peak_v": "largest commanded |v|, m/s",
-    "peak_omega": "largest commanded |omega|, rad/s",
-    "time_saturated": "time during which the actuator applied another command than the "
-                      "controller's (its limits), s",
-}
-"""The metrics a tuning study can optimise or limit, with their definitions."""
+METRICS: dict[str, str] = {m.key: f"{m.definition}" + (f", {m.unit}" if m.unit else "")
+                           for m in REGISTRY}
+"""The metrics a tuning study can optimise or limit (every metric of
+:data:`etsmc.metrics.METRICS`), with their definitions; a settling time that is undefined (the
+error never settles) counts as the horizon."""
 
 STATS = ("mean", "median", "max", "q95")
 """How a metric over the robustness set becomes one number."""
 
-Metric = Literal["position_error", "heading_error", "iae", "iae_x", "iae_y", "iae_theta",
-                 "settling_time", "settling_time_x", "settling_time_y", "energy",
-                 "transmissions", "peak_v", "peak_omega", "time_saturated"]
+Metric = Literal[tuple(METRICS) + tuple(ALIASES)]
 Stat = Literal["mean", "median", "max", "q95"]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class TuneError(ValueError):
     """A tuning request that cannot be carried out (one-line message)."""
+
+
+def _canonical(record):
+    """``record`` with its metric's current name (an older name of :data:`ALIASES` warns)."""
+    if record.metric in ALIASES:
+        new = ALIASES[record.metric]
+        warnings.warn(f"[tune] metric = {record.metric!r} is the older name of {new!r}; it goes "
+                      "in the next release", DeprecationWarning, stacklevel=2)
+        object.__setattr__(record, "metric", new)  # frozen: set once, at validation
+    return record
 
 
 class _Model(BaseModel):
@@ -106,6 +101,8 @@ class Objective(_Model):
     stat: Stat = "mean"
     direction: Literal["minimize", "maximize"] = "minimize"
 
+    _canonical = model_validator(mode="after")(lambda self: _canonical(self))
+
     @property
     def name(self) -> str:
         return f"{self.stat}_{self.metric}"
@@ -118,6 +115,8 @@ class Limit(_Model):
     stat: Stat = "max"
     max: Finite | None = None
     min: Finite | None = None
+
+    _canonical = model_validator(mode="after")(lambda self: _canonical(self))
 
     @model_validator(mode="after")
     def _bound(self):
