@@ -28,6 +28,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from etsmc import arguments
+from etsmc.arguments import ArgumentError
 from etsmc.dispatch import (
     actuator_apply,
     controller_compute,
@@ -164,17 +166,9 @@ class Parts:
 
 
 def _vector(x, n: int, name: str) -> tuple:
-    """``x`` as a tuple of ``n`` finite floats, or a one-line ``ValueError`` naming ``name``."""
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected {n} numbers, got {x!r}") from None
-    if a.shape != (n,):
-        raise ValueError(f"{name}: expected shape ({n},), got shape {a.shape}")
-    out = tuple(a.tolist())
-    if not all(math.isfinite(v) for v in out):
-        raise ValueError(f"{name}: non-finite value in {list(out)}")
-    return out
+    """``x`` as a tuple of ``n`` finite floats, or a one-line ``ValueError`` naming ``name``
+    (:func:`etsmc.arguments.vector`)."""
+    return arguments.vector(x, n, name)
 
 
 def _inputs(parts, t_prev: float, t, pose, ref):
@@ -187,14 +181,9 @@ def _inputs(parts, t_prev: float, t, pose, ref):
     return t, _vector(pose, 3, "pose"), parts.ref_row(t, ref)
 
 
-def _time(t) -> float:
-    try:
-        t = float(t)
-    except (TypeError, ValueError):
-        raise ValueError(f"t: expected a time in seconds, got {t!r}") from None
-    if not math.isfinite(t):
-        raise ValueError(f"t: non-finite time {t!r}")
-    return t
+def _time(t, name: str = "t") -> float:
+    """``t`` as a finite time in seconds, or a one-line ``ValueError`` naming ``name``."""
+    return arguments.number(t, name, unit="s")
 
 
 def _enc(a) -> list:
@@ -202,14 +191,27 @@ def _enc(a) -> list:
     return [v if math.isfinite(v) else repr(v) for v in np.asarray(a, dtype=float).ravel().tolist()]
 
 
+_ENCODED = ("nan", "inf", "-inf")
+"""The strings :func:`_enc` writes for non-finite values."""
+
+
 def _dec(v, n: int, name: str) -> np.ndarray:
-    try:
-        a = np.array([float(x) for x in v], dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"state: {name} is not a list of numbers") from None
-    if a.shape != (n,):
-        raise ValueError(f"state: {name} has {a.size} values, this tracker's has {n}")
-    return a
+    """Entry ``name`` of a :meth:`Tracker.state`: ``n`` numbers (non-finite ones as the strings
+    of :func:`_enc`: a tracker keeps running past a divergence, so its memory may hold them)."""
+    if isinstance(v, (list, tuple)):
+        if len(v) != n:
+            raise ArgumentError(f"state: {name} has {len(v)} values, this tracker's has {n}")
+        v = [float(x) if isinstance(x, str) and x in _ENCODED else x for x in v]
+    return np.array(arguments.array(v, "state", (n,), key=name))
+
+
+def _flags(v, n: int, name: str, where: str) -> np.ndarray:
+    """``n`` booleans of entry ``name`` of ``where`` (a state), as a ``bool`` array."""
+    if not isinstance(v, (list, tuple)):
+        arguments.fail(where, f"a list of {n} booleans", v, key=name)
+    if len(v) != n:
+        raise ArgumentError(f"{where}: {name} has {len(v)} values, this tracker's has {n}")
+    return np.array([arguments.flag(b, where, key=name) for b in v], dtype=np.bool_)
 
 
 _WARN = {
@@ -254,11 +256,7 @@ class Tracker:
         """The tracker of ``scenario`` (a :class:`etsmc.Scenario` or the name or path of one):
         its components, control period ``simulation.dt``, reference, channel and
         ``simulation.max_error`` (reported as a warning, the tracker does not stop)."""
-        if not hasattr(scenario, "simulation"):
-            from etsmc.config import load_scenario
-
-            scenario = load_scenario(scenario)
-        return cls(Parts.from_scenario(scenario))
+        return cls(Parts.from_scenario(arguments.scenario(scenario)))
 
     @classmethod
     def from_components(cls, dt: float, controller=None, observer=None, trigger=None, surface=None,
@@ -275,14 +273,13 @@ class Tracker:
         from etsmc.surface import SurfaceParams
         from etsmc.triggers import EveryStep
 
-        dt = _time(dt)
-        if dt <= 0.0:
-            raise ValueError(f"dt: expected a positive control period, got {dt!r}")
+        dt = arguments.number(dt, "dt", gt=0.0, unit="s")
+        max_error = arguments.number(max_error, "max_error", gt=0.0, allow_inf=True, unit="m")
         return cls(Parts._make(dt, None, surface or SurfaceParams(), controller or
                                ProposedController(), observer or AdaptiveObserver(),
                                trigger or EveryStep(), sensor or IdealSensor(),
                                actuator or IdealActuator(), reference=reference,
-                               max_error=float(max_error)))
+                               max_error=max_error))
 
     # -- the loop ----------------------------------------------------------------------------
 
@@ -380,41 +377,51 @@ class Tracker:
     def restore(self, state: dict) -> None:
         """Continue from ``state`` (of :meth:`state`, possibly through JSON).
 
-        Raises ``ValueError`` naming ``state`` for a state of another configuration (another
-        scenario, other gains or step) or a malformed one; the tracker is then unchanged.
+        The whole state is checked before anything changes: its format, the configuration it
+        was saved by (another scenario, other gains or step are refused), every entry's type and
+        size, the step count ``k`` (an integer in ``[0, 2**53]``), the previous time (``null``
+        before the first step, a finite time after it) and the flags (booleans). Raises
+        ``ValueError``, one line naming ``state`` and the entry; the tracker is then unchanged.
         """
         if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
-            raise ValueError(f"state: not a tracker state (expected format {STATE_FORMAT!r})")
+            raise ArgumentError(f"state: not a tracker state (expected format {STATE_FORMAT!r})")
         if state.get("config") != self.parts.fingerprint:
-            raise ValueError(f"state: saved by a tracker of another configuration "
-                             f"({state.get('config')!r}, this one is {self.parts.fingerprint!r})")
-        try:
-            k = int(state["k"])
-            mem = tuple(_dec(state["mem"], MEMORY, "mem").tolist())
-            d = self.parts.delay
-            pend = _dec(state["pend"], 2 * (d + 1), "pend").reshape(d + 1, 2)
-            flags = np.array([bool(b) for b in state["pend_flag"]], dtype=np.bool_)
-            t_prev = -math.inf if state["t_prev"] is None else float(state["t_prev"])
-            told = bool(state.get("past_horizon_told", False))
-        except (KeyError, TypeError) as exc:
-            raise ValueError(f"state: missing or malformed entry {exc}") from None
-        if flags.shape != (d + 1,):
-            raise ValueError(f"state: pend_flag has {flags.size} values, this tracker's has {d + 1}")
+            raise ArgumentError(f"state: saved by a tracker of another configuration "
+                                f"({state.get('config')!r}, this one is "
+                                f"{self.parts.fingerprint!r})")
+        missing = [key for key in _STATE_KEYS if key not in state]
+        if missing:
+            raise ArgumentError(f"state: missing entry {missing[0]!r}")
+        k = arguments.integer(state["k"], "state", key="k")
+        if k == 0:
+            if state["t_prev"] is not None:
+                arguments.fail("state", "None (null) before the first step (k = 0)",
+                               state["t_prev"], key="t_prev")
+            t_prev = -math.inf
+        else:
+            t_prev = arguments.number(state["t_prev"], "state", key="t_prev", unit="s")
+        mem = tuple(_dec(state["mem"], MEMORY, "mem").tolist())
+        d = self.parts.delay
+        pend = _dec(state["pend"], 2 * (d + 1), "pend").reshape(d + 1, 2)
+        flags = _flags(state["pend_flag"], d + 1, "pend_flag", "state")
+        told = arguments.flag(state.get("past_horizon_told", False), "state",
+                              key="past_horizon_told")
         states = None
         if k > 0:
-            if self._states is not None:
-                sizes = [a.size for a in self._states]
-            else:  # sizes do not depend on the first measurement
-                sizes = [a.size for a in self.parts.initial_states(_ZERO3, (0.0,) * 7)]
             missing = [n for n in _STATE_NAMES if n not in state]
             if missing:
-                raise ValueError(f"state: missing entry {missing[0]!r}")
-            states = tuple(_dec(state[n], m, n) for n, m in zip(_STATE_NAMES, sizes, strict=True))
+                raise ArgumentError(f"state: missing entry {missing[0]!r} (k = {k} > 0)")
+            states = tuple(_dec(state[n], m, n)
+                           for n, m in zip(_STATE_NAMES, self._sizes(), strict=True))
+        else:
+            present = [n for n in _STATE_NAMES if n in state]
+            if present:
+                raise ArgumentError(f"state: entry {present[0]!r} present before the first "
+                                    "step (k = 0)")
         self._k, self._t_prev, self._mem = k, t_prev, mem
         self._pend, self._pend_flag, self._past_horizon_told = pend, flags, told
         self._states = states
         self._z_next = None if states is None else np.empty_like(states[2])
-
 
     # -- the same state as one vector (for state-space tools such as python-control) ---------
 
@@ -424,9 +431,12 @@ class Tracker:
 
     def state_vector(self) -> np.ndarray:
         """The state as one ``float64`` vector: ``[k, t_prev, memory (10), pend (2 (d + 1)),
-        pend_flag (d + 1), sensor, controller, observer, trigger, actuator]``, zeros for the
-        component states before the first step. Its length does not change."""
-        parts = [np.array([self._k, self._t_prev]), np.array(self._mem), self._pend.ravel(),
+        pend_flag (d + 1), sensor, controller, observer, trigger, actuator]``, zeros for
+        ``t_prev`` and the component states before the first step (so that a fresh tracker's
+        vector is all zeros, finite, as state-space tools expect). Its length does not
+        change."""
+        parts = [np.array([self._k, self._t_prev if self._k else 0.0]), np.array(self._mem),
+                 self._pend.ravel(),
                  self._pend_flag.astype(np.float64)]
         if self._states is None:
             parts.append(np.zeros(sum(self._sizes())))
@@ -434,19 +444,42 @@ class Tracker:
             parts.extend(self._states)
         return np.concatenate(parts)
 
-    def restore_vector(self, vec) -> None:
-        """Continue from a :meth:`state_vector` of this tracker."""
+    def state_labels(self) -> list[str]:
+        """A name for each entry of :meth:`state_vector`: ``k``, ``t_prev``, the loop memory
+        (:data:`MEMORY_LABELS`), ``pend_v_0``, ``pend_omega_0``, ... (the delay line),
+        ``pend_flag_0``, ..., then ``sensor_0``, ... ``controller_0``, ... per component."""
+        d = self.parts.delay
+        return (["k", "t_prev", *MEMORY_LABELS]
+                + [f"pend_{c}_{i}" for i in range(d + 1) for c in ("v", "omega")]
+                + [f"pend_flag_{i}" for i in range(d + 1)]
+                + [f"{role}_{i}" for role, m in zip(_STATE_NAMES, self._sizes(), strict=True)
+                   for i in range(m)])
+
+    def restore_vector(self, vec, name: str = "vec") -> None:
+        """Continue from a :meth:`state_vector` of this tracker.
+
+        Checked first (one line naming ``name``, the caller's name for the vector; the tracker
+        is then unchanged): its shape, its
+        step count (element 0, an integer in ``[0, 2**53]``), its previous time (element 1,
+        finite after the first step) and its delay-line flags (0 or 1). The memory and the
+        component states may hold non-finite values (a tracker keeps running past a
+        divergence)."""
         d = self.parts.delay
         sizes = self._sizes()
-        v = np.asarray(vec, dtype=np.float64)
         n = 12 + 3 * (d + 1) + sum(sizes)
-        if v.shape != (n,):
-            raise ValueError(f"vec: expected shape ({n},), got shape {v.shape}")
-        self._k, self._t_prev = int(v[0]), float(v[1])
-        self._mem = tuple(v[2:12].tolist())
+        v = arguments.array(vec, name, (n,))
+        k = arguments.integer(v[0], name, key="k (element 0)")
+        t_prev = -math.inf if k == 0 else arguments.number(v[1], name, key="t_prev (element 1)",
+                                                           unit="s")
         j = 12 + 2 * (d + 1)
+        flags = v[j:j + d + 1]
+        if not np.all((flags == 0.0) | (flags == 1.0)):
+            arguments.fail(name, "0 or 1", flags.tolist(),
+                           key=f"pend_flag (elements {j} to {j + d})")
+        self._k, self._t_prev = k, t_prev
+        self._mem = tuple(v[2:12].tolist())
         self._pend = v[12:j].reshape(d + 1, 2).copy()
-        self._pend_flag = v[j:j + d + 1] != 0.0
+        self._pend_flag = flags != 0.0
         j += d + 1
         if self._k == 0:
             self._states = self._z_next = None
@@ -460,6 +493,12 @@ class Tracker:
 
 
 _STATE_NAMES = ("sensor", "controller", "observer", "trigger", "actuator")
+_STATE_KEYS = ("k", "t_prev", "mem", "pend", "pend_flag")
+MEMORY_LABELS = ("V_1", "V_2", "s_1", "s_2", "E_sent_x", "E_sent_y", "E_sent_theta", "d_sent_1",
+                 "d_sent_2", "t_last")
+"""Names of the loop memory of :func:`etsmc.engine.control_step` (:data:`etsmc.engine.MEMORY`
+values, in its order)."""
+"""The entries of every :meth:`Tracker.state` (the component states too once ``k > 0``)."""
 
 
 # -- the two-computer split -------------------------------------------------------------------

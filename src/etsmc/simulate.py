@@ -128,8 +128,10 @@ def lost_mask(scenario: Scenario, n: int) -> np.ndarray:
     return np.random.default_rng(ch.seed).random(n) < ch.loss
 
 
-def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) -> Result:
-    """Simulate ``scenario``; the result carries the full configuration.
+def simulate(scenario: Scenario | str, engine: str = "compiled", checks: bool = True) -> Result:
+    """Simulate ``scenario`` (a :class:`etsmc.Scenario`, or the name or path of one); the result
+    carries the full configuration. Bad arguments raise ``ValueError``, one line naming them
+    (:mod:`etsmc.arguments`).
 
     ``engine="compiled"`` (default; falls back to the reference engine when numba is absent or
     disabled) or ``"reference"`` (the same loop, run by Python). A MuJoCo plant
@@ -142,8 +144,12 @@ def simulate(scenario: Scenario, engine: str = "compiled", checks: bool = True) 
     whose tracking or observer broke down gets status ``"degraded"`` and a message. Both are
     recorded in ``Result.diagnostics``.
     """
+    from etsmc import arguments
     from etsmc import checks as _checks
 
+    scenario = arguments.scenario(scenario)
+    arguments.choice(engine, "engine", ("compiled", "reference"))
+    checks = arguments.flag(checks, "checks")
     report = _checks.guard(scenario) if checks else None
     loop = build_loop(scenario)
     config = scenario.model_dump(mode="json")
