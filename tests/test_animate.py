@@ -44,9 +44,41 @@ def test_short_gif_has_its_frames_and_flashes(tmp_path):
 def test_bad_input_is_one_clear_error(tmp_path):
     with pytest.raises(AnimateError, match=r"allowed: \.gif, \.mp4"):
         animate(_run(), tmp_path / "robot.avi")
-    with pytest.raises(AnimateError, match="speed 0 out of range"):
+    with pytest.raises(AnimateError, match=r"^speed: expected a finite number in \[0.001, 10000\], "
+                                           r"got 0.0$"):
         animate(_run(), tmp_path / "robot.gif", speed=0)
     res = _run()
     res.q[:] = np.nan
     with pytest.raises(AnimateError, match="nothing to animate"):
+        animate(res, tmp_path / "robot.gif")
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"fps": "15"}, r"^fps: expected a finite number in \[1, 120\], got '15' \(a string\)$"),
+    ({"dpi": float("nan")}, r"^dpi: expected a finite number in \[20, 600\], got nan$"),
+    ({"trail": True}, r"^trail: expected .* got True \(a boolean\)$"),
+    ({"title": 3}, r"^title: expected a string, got 3$"),
+    ({"out": 3}, r"^out: expected a path ending in .gif or .mp4, got 3$"),
+    ({"result": {"t": [0.0]}}, r"^result: expected an etsmc.result.Result, got "),
+])
+def test_every_argument_is_checked_in_one_line(tmp_path, change, message):
+    args = {"result": _run(51), "out": tmp_path / "robot.gif", **change}
+    with pytest.raises(AnimateError, match=message):
+        animate(**args)
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_result_with_inconsistent_arrays_is_refused_before_drawing(tmp_path):
+    res = _run(51)
+    res.E = res.E[:, :2]  # a hand-built result whose error lost a column
+    with pytest.raises(AnimateError, match=r"^result: E must be shape \(51, 3\), got shape "
+                                           r"\(51, 2\)$"):
+        animate(res, tmp_path / "robot.gif")
+    res = _run(51)
+    res.event = res.event.astype(float)
+    with pytest.raises(AnimateError, match=r"^result: event must be booleans"):
+        animate(res, tmp_path / "robot.gif")
+    res = _run(51)
+    res.dt = -0.01
+    with pytest.raises(AnimateError, match=r"^result: dt must be a finite number > 0"):
         animate(res, tmp_path / "robot.gif")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from etsmc.export import ExportError, export_results, tables_to_parquet
-from etsmc.result import Result
+from etsmc.result import RESULT_FORMAT, Result, ResultError, load_result
 
 pd = pytest.importorskip("pandas")
 
@@ -66,3 +66,43 @@ def test_export_errors(tmp_path):
         export_results(tmp_path, "xlsx")
     with pytest.raises(ExportError, match="not a directory"):
         export_results(tmp_path / "missing", "csv")
+
+
+def test_the_sidecar_carries_its_format_and_the_loader_checks_it(tmp_path):
+    res = _run()
+    res.save(tmp_path)
+    meta = json.loads((tmp_path / "result.json").read_text())
+    assert meta["format"] == RESULT_FORMAT and meta["steps"] == len(res.t)
+    back = Result.load(tmp_path)
+    assert np.array_equal(back.q, res.q) and back.dt == res.dt and back.status == "ok"
+    del meta["format"]  # written before the key existed: the same layout, read as format 1
+    (tmp_path / "result.json").write_text(json.dumps(meta))
+    assert np.array_equal(load_result(tmp_path).E, res.E)
+    (tmp_path / "result.json").write_text(json.dumps({**meta, "format": "etsmc.result/9"}))
+    with pytest.raises(ResultError, match=r"result\.json: key 'format' = 'etsmc\.result/9' is "
+                                          r"not the format this etsmc reads"):
+        Result.load(tmp_path)
+
+
+def test_a_run_without_the_optional_arrays_of_older_versions_loads(tmp_path):
+    res = _run()
+    res.save(tmp_path)
+    with np.load(tmp_path / "result.npz") as data:
+        arrays = {k: data[k] for k in data.files if k not in ("E_meas", "V_applied")}
+    np.savez(tmp_path / "result.npz", **arrays)
+    back = load_result(tmp_path)
+    assert np.array_equal(back.E_meas, res.E) and np.array_equal(back.V_applied, res.V)
+
+
+def test_one_defective_run_exports_nothing(tmp_path):
+    """The runs are all read and checked before the first file is written."""
+    good, bad = _run(), _run()
+    good.save(tmp_path / "results", "a")
+    bad.save(tmp_path / "results", "b")
+    with np.load(tmp_path / "results" / "b.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    np.savez(tmp_path / "results" / "b.npz", **{**arrays, "q": arrays["q"][:-1]})
+    with pytest.raises(ResultError, match=r"results/b\.npz: array 'q' must be shape \(50, 3\), "
+                                          r"got shape \(49, 3\)$"):
+        export_results(tmp_path, "csv")
+    assert not list(tmp_path.rglob("*.csv"))

@@ -6,7 +6,7 @@ import numpy as np
 
 from etsmc import __version__, plots
 from etsmc.index import MARKER, write_index
-from etsmc.result import write_json_atomic
+from etsmc.result import Result, write_json_atomic
 
 
 def test_index_lists_everything_with_command_and_version(tmp_path):
@@ -46,3 +46,19 @@ def test_index_never_overwrites_a_foreign_readme(tmp_path):
     assert [p.name for p in written] == ["index.html"]
     assert (tmp_path / "README.md").read_text() == "# my project\n"
     assert [p.name for p in write_index(tmp_path)] == ["index.html"]  # its own is rewritten
+
+
+def test_saved_runs_are_described_from_the_validated_run(tmp_path):
+    n = 11
+    t = np.arange(n) * 0.1
+    z2, z3 = np.zeros((n, 2)), np.zeros((n, 3))
+    Result(t=t, q=z3, q_ref=z3, E=z3, V=z2, s=z2, d=z2, d_hat=z2, r=z2,
+           event=np.ones(n, bool), lost=np.zeros(n, bool), dt=0.1).save(tmp_path / "runs", "ok")
+    (tmp_path / "runs" / "broken.npz").write_bytes(b"PK\x03\x04 cut short")
+    (tmp_path / "runs" / "broken.json").write_text((tmp_path / "runs" / "ok.json").read_text())
+    write_index(tmp_path)
+    md = (tmp_path / "README.md").read_text()
+    assert "**ok** ([npz](<runs/ok.npz>), [json](<runs/ok.json>)): saved run: ok, 11 instants of " \
+           "0.1 s (1 s)" in md
+    assert "**broken** ([npz](<runs/broken.npz>), [json](<runs/broken.json>)): saved run that " \
+           "cannot be read: broken.npz: not a readable NPZ archive (truncated or corrupted" in md

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.artist import Artist
 
-from etsmc import plots
+from etsmc import arguments, plots
 from etsmc.plots import plt
-from etsmc.result import Result
+from etsmc.result import Result, check_arrays
 
 SUFFIXES = (".gif", ".mp4")
 BODY = np.array([[1.0, 0.0], [0.3, 0.6], [-0.7, 0.6], [-0.7, -0.6], [0.3, -0.6]])
@@ -33,6 +33,8 @@ MAX_POINTS = 1200
 """Most points of a curve drawn per frame (min/max decimation, :func:`etsmc.plots.decimate`)."""
 TRAIL_POINTS = 300
 """Points of the trail drawn per frame."""
+LIMITS = {"speed": (1e-3, 1e4), "fps": (1.0, 120.0), "trail": (0.0, 1e6), "dpi": (20.0, 600.0)}
+"""Allowed range of each number of :func:`animate` (inclusive)."""
 
 
 class AnimateError(ValueError):
@@ -79,15 +81,32 @@ def animate(result: Result, out: str | Path, speed: float = 4.0, fps: float = 15
 
     ``speed`` is the speed-up over real time (1: real time), ``fps`` the frames per second of
     the file, ``trail`` the seconds of path drawn behind the robot.
+
+    Every argument is checked first (:class:`AnimateError`, one line naming it): ``result`` a
+    :class:`~etsmc.result.Result` whose arrays have the shapes of a run
+    (:func:`etsmc.result.check_arrays`), ``out`` a path ending in ``.gif`` or ``.mp4``, the
+    numbers finite and within :data:`LIMITS`, ``title`` a string.
     """
+    if not isinstance(result, Result):
+        raise AnimateError(f"result: expected an etsmc.result.Result, got {arguments.show(result)}"
+                           " (read a saved run with etsmc.result.load_result)")
+    if not isinstance(out, (str, os.PathLike)):
+        raise AnimateError(f"out: expected a path ending in .gif or .mp4, got "
+                           f"{arguments.show(out)}")
     out = Path(out)
     if out.suffix.lower() not in SUFFIXES:
         raise AnimateError(f"{out}: suffix {out.suffix or '(none)'!r} not supported; allowed: "
                            f"{', '.join(SUFFIXES)}")
-    for name, value, lo, hi in (("speed", speed, 1e-3, 1e4), ("fps", fps, 1.0, 120.0),
-                                ("trail", trail, 0.0, 1e6), ("dpi", dpi, 20.0, 600.0)):
-        if not (np.isfinite(value) and lo <= value <= hi):
-            raise AnimateError(f"{name} {value!r} out of range; allowed: {lo:g} to {hi:g}")
+    if not isinstance(title, str):
+        raise AnimateError(f"title: expected a string, got {arguments.show(title)}")
+    values = {"speed": speed, "fps": fps, "trail": trail, "dpi": dpi}
+    try:
+        speed, fps, trail, dpi = (arguments.number(values[name], name, ge=lo, le=hi)
+                                  for name, (lo, hi) in LIMITS.items())
+        dt = arguments.number(result.dt, "result", key="dt", gt=0.0, unit="s")
+        check_arrays(result.arrays(), dt, "result")
+    except ValueError as exc:
+        raise AnimateError(str(exc)) from None
     n = _finite_rows(result)
     if n < 2:
         raise AnimateError("the run has fewer than two samples with a finite pose: nothing to "

@@ -510,15 +510,17 @@ def animate(result_dir: Annotated[Path, typer.Argument(help="Folder of a run (et
 
 
 def _load_result(directory: Path, stem: str):
-    from etsmc.result import Result
+    """The run ``STEM`` of ``directory``, validated (:func:`etsmc.result.load_result`); exit 2
+    with its one line otherwise."""
+    from etsmc.result import ResultError, load_result
 
-    if not (directory / f"{stem}.npz").is_file() or not (directory / f"{stem}.json").is_file():
+    if not (directory / f"{stem}.npz").exists() and not (directory / f"{stem}.json").exists():
         fail(f"{directory}: no saved run {stem}.npz + {stem}.json (write one with 'etsmc run "
              "SCENARIO --out DIR')")
     try:
-        return Result.load(directory, stem)
-    except (OSError, ValueError, KeyError) as exc:
-        fail(f"{directory / stem}.npz: cannot read the run ({exc})")
+        return load_result(directory, stem)
+    except ResultError as exc:
+        fail(str(exc))
 
 
 @app.command()
@@ -531,10 +533,11 @@ def export(result_dir: Annotated[Path, typer.Argument(help="Output folder of ets
     """Write the runs of RESULT_DIR (and its results/ folder) as CSV or Parquet tables with
     units in the column names; with parquet, also a Parquet twin of every CSV table."""
     from etsmc.export import ExportError, export_results
+    from etsmc.result import ResultError
 
     try:
         written = export_results(result_dir, fmt, out)
-    except ExportError as exc:
+    except (ExportError, ResultError) as exc:
         fail(str(exc))
     except OSError as exc:
         fail(f"{out or result_dir}: cannot write ({exc.strerror or exc})")

@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from etsmc.result import Result, atomic_path
+from etsmc.result import atomic_path, load_result
 
 FORMATS = ("csv", "parquet")
 
@@ -77,7 +77,11 @@ def export_results(directory: str | Path, fmt: str = "csv",
                    out: str | Path | None = None) -> list[Path]:
     """Write every run of ``directory`` (see :func:`result_stems`) as ``fmt`` into ``out``
     (default: beside the run), and with ``parquet`` every CSV table of ``directory`` too.
-    Returns the files written; :class:`ExportError` for a folder with nothing to export."""
+    Returns the files written; :class:`ExportError` for a folder with nothing to export.
+
+    Every run is read and validated (:func:`etsmc.result.load_result`) before anything is
+    written: a folder with one defective run raises its :class:`etsmc.result.ResultError` and
+    writes nothing."""
     if fmt not in FORMATS:
         raise ExportError(f"format {fmt!r} not supported; allowed: {', '.join(FORMATS)}")
     directory = Path(directory)
@@ -92,9 +96,9 @@ def export_results(directory: str | Path, fmt: str = "csv",
     if not stems and not (fmt == "parquet" and tables):
         raise ExportError(f"{directory}: no result to export (no STEM.npz with STEM.json"
                           + (", no CSV table" if fmt == "parquet" else "") + ")")
+    runs = [load_result(stem.parent, stem.name) for stem in stems]
     written = []
-    for stem in stems:
-        res = Result.load(stem.parent, stem.name)
+    for stem, res in zip(stems, runs, strict=True):
         df = res.to_dataframe()
         target = _target(stem, directory, out).with_suffix(f".{fmt}")
         written.append(write_frame(df, target, fmt, {k: v for k, v in df.attrs.items()

@@ -3,8 +3,9 @@
 
 For each subfolder: every figure (with its title, read from the file's metadata, and a link to
 each of its formats), every table (Markdown heading, or CSV/Parquet rows and columns), the
-metrics and the diagnostics (the violated conditions, counted and listed), the saved runs, the
-animations; and, at the top, the command and the etsmc version that made the folder.
+metrics and the diagnostics (the violated conditions, counted and listed), the saved runs (read
+through :func:`etsmc.result.load_result`: status, instants and duration, or the one line that
+says why a run cannot be read), the animations; and, at the top, the command and the etsmc version that made the folder.
 
 An existing ``README.md`` or ``index.html`` that etsmc did not write (no :data:`MARKER` in its
 first line) is never overwritten.
@@ -15,11 +16,12 @@ from __future__ import annotations
 import datetime as _dt
 import html
 import json
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from etsmc.result import write_text_atomic
+from etsmc.result import ResultError, load_result, write_text_atomic
 
 MARKER = "<!-- etsmc output index -->"
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
@@ -121,6 +123,21 @@ def _json_entry(path: Path) -> Entry:
     return entry
 
 
+def _run_entry(npz: Path) -> Entry:
+    """A saved run (``STEM.npz`` + ``STEM.json``), described from the validated run."""
+    sidecar = npz.with_suffix(".json")
+    files = [npz, sidecar] if sidecar.exists() else [npz]
+    try:
+        res = load_result(npz.parent, npz.stem)
+    except ResultError as exc:  # listed, not fatal: the index describes whatever the folder holds
+        text = str(exc).removeprefix(f"{npz.parent}{os.sep}")
+        return Entry("run", npz.stem, files, f"saved run that cannot be read: {text}")
+    span = float(res.t[-1] - res.t[0])
+    return Entry("run", npz.stem, files,
+                 f"saved run: {res.status}, {len(res.t)} instants of {res.dt:g} s ({span:g} s); "
+                 "NPZ arrays + JSON sidecar (etsmc export turns it into CSV or Parquet)")
+
+
 def scan(directory: Path) -> dict[str, list[Entry]]:
     """``{subfolder: [Entry]}`` of everything in ``directory`` (``"."`` for the folder itself);
     a ``chunks/`` folder is one entry."""
@@ -150,9 +167,7 @@ def scan(directory: Path) -> dict[str, list[Entry]]:
                 continue
             if p.suffix == ".npz" or (p.suffix == ".json" and p.stem in npz):
                 if p.suffix == ".npz":
-                    entries.append(Entry("run", p.stem, [p, p.with_suffix(".json")],
-                                         "saved run (NPZ arrays + JSON sidecar; etsmc export "
-                                         "turns it into CSV or Parquet)"))
+                    entries.append(_run_entry(p))
             elif p.suffix in TABLE_SUFFIXES:
                 entries.append(Entry("table", p.name, [p], _table_text(p)))
             elif p.suffix == ".json":

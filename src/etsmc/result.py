@@ -6,6 +6,12 @@ axis of every array): the pose, the reference pose, the error ``E``, the command
 ``[t_k, t_k + dt)``, the controller's sliding variable ``s``, the disturbance ``d(t_k)``, its
 estimate ``d_hat``, the observer gains ``r`` and whether a new sample was sent (``event``).
 
+A result folder is input too: :func:`load_result` (and :meth:`Result.load`, which calls it)
+validates both files before anything reads them (:data:`RESULT_FORMAT`, :data:`SIDECAR_KEYS`,
+:data:`SHAPES`) and refuses a defect in one line naming the file and the array or key
+(:class:`ResultError`); ``etsmc export``, ``etsmc animate`` and the output index read runs only
+through it.
+
 Output files: every JSON file is standard JSON (:func:`dumps_json`: ``NaN`` and infinities become
 ``null``, NumPy values become plain numbers and lists), and every file is written atomically
 (:class:`atomic_path`) with the permissions a plain ``open`` would give it
@@ -18,6 +24,8 @@ import json
 import math
 import os
 import tempfile
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,12 +65,35 @@ COLUMNS: dict[str, tuple[tuple[str, str], ...]] = {
 """Table columns of each array of :data:`ARRAYS`: ``(name, unit)`` per column (``""``: no
 unit). An array not listed here becomes ``name_0, name_1, ...`` without unit."""
 
+SHAPES: dict[str, tuple[int, ...]] = {
+    "t": (), "q": (3,), "q_ref": (3,), "E": (3,), "E_meas": (3,), "V": (2,), "V_applied": (2,),
+    "s": (2,), "d": (2,), "d_hat": (2,), "r": (2,), "event": (), "lost": (),
+}
+"""Shape of each array of :data:`ARRAYS` after its first axis (time, ``n`` rows)."""
+BOOLEAN = ("event", "lost")
+"""The arrays of booleans; every other array holds real numbers."""
+OPTIONAL = ("E_meas", "V_applied")
+"""Arrays a saved run may lack (written before they were logged): ``E`` and ``V`` stand for
+them, as in :class:`Result`."""
+RESULT_FORMAT = "etsmc.result/1"
+"""The ``format`` key of a run's JSON sidecar. A sidecar without it was written before the key
+existed, in this same layout, and is read as this format; one with another value is refused."""
+SIDECAR_KEYS = ("dt", "status", "message", "steps", "config")
+"""Keys every JSON sidecar holds (besides ``format``, ``etsmc_version``, ``diagnostics``,
+``arrays``)."""
+
 STATUS_OK = "ok"
 STATUS_DIVERGED = "diverged"
 STATUS_SINGULAR = "singular"
 STATUS_DEGRADED = "degraded"
 """The run reached its end but its observer or its tracking visibly broke down (the result is
 complete, its numbers are not to be trusted as a success)."""
+STATUSES = (STATUS_OK, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_DEGRADED)
+
+
+class ResultError(ValueError):
+    """A result folder that cannot be read as a run: one line naming the file and the array or
+    key (``run1/result.npz: array 'q' must be numbers of shape (501, 3), got shape (501, 2)``)."""
 
 
 @dataclass
@@ -130,7 +161,8 @@ class Result:
         npz = directory / f"{stem}.npz"
         with atomic_path(npz) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **self.arrays())
-        meta = {"etsmc_version": __version__, "status": self.status, "message": self.message,
+        meta = {"format": RESULT_FORMAT, "etsmc_version": __version__, "status": self.status,
+                "message": self.message,
                 "dt": self.dt, "steps": len(self.t), "diagnostics": self.diagnostics,
                 "arrays": ARRAYS, "config": self.config}
         sidecar = directory / f"{stem}.json"
@@ -180,14 +212,157 @@ class Result:
 
     @classmethod
     def load(cls, directory: str | Path, stem: str = "result") -> Result:
-        """Read ``stem.npz`` and ``stem.json`` (``null`` for non-finite values, or the ``NaN``
-        tokens older versions wrote)."""
-        directory = Path(directory)
-        meta = json.loads((directory / f"{stem}.json").read_text())
-        with np.load(directory / f"{stem}.npz") as data:
-            arrays = {name: data[name] for name in ARRAYS if name in data}
-        return cls(**arrays, dt=meta["dt"], status=meta["status"], message=meta["message"],
-                   config=meta["config"], diagnostics=meta.get("diagnostics", {}))
+        """Read ``stem.npz`` and ``stem.json``, validated (:func:`load_result`)."""
+        return load_result(directory, stem)
+
+
+def check_arrays(arrays: dict, dt: float, name: str, key: str = "{}") -> dict[str, np.ndarray]:
+    """The arrays of one run checked against :data:`SHAPES` and :data:`BOOLEAN`: every array of
+    :data:`ARRAYS` present (but :data:`OPTIONAL` ones), ``n`` rows each (``n >= 1``, the length of
+    ``t``), real numbers (``float64``) or booleans, ``t`` finite and increasing by ``dt``. Other
+    values may be non-finite: a diverged run logs its last, non-finite instant, and ``r`` is NaN
+    for an observer without gains.
+
+    Raises :class:`ResultError` ``name: KEY must be ..., got ...`` (``key`` formats the array's
+    name: ``"array {!r}"`` for a file). Returns the arrays as ``float64`` / ``bool`` arrays.
+    """
+    from etsmc import arguments
+
+    missing = [a for a in ARRAYS if a not in arrays and a not in OPTIONAL]
+    if missing:
+        raise ResultError(f"{name}: {key.format(missing[0])} missing (a run holds "
+                          f"{', '.join(a for a in ARRAYS if a not in OPTIONAL)})")
+    out: dict[str, np.ndarray] = {}
+    try:
+        t = arguments.array(arrays["t"], name, (None,), key=key.format("t"), finite=True)
+        n = len(t)
+        if n == 0:
+            arguments.fail(name, "at least one instant", "none", key=key.format("t"),
+                           shown="0 rows")
+        gaps = np.diff(t)
+        if gaps.size and not np.all(np.abs(gaps - dt) <= 1e-6 * dt):
+            i = int(np.argmax(np.abs(gaps - dt) > 1e-6 * dt))
+            arguments.fail(name, f"increasing by dt = {dt:g} s", None, key=key.format("t"),
+                           shown=f"t[{i + 1}] - t[{i}] = {gaps[i]:g} s")
+        out["t"] = t
+        for a in ARRAYS:
+            if a == "t" or a not in arrays:
+                continue
+            out[a] = arguments.array(arrays[a], name, (n, *SHAPES[a]), key=key.format(a),
+                                     kind="bool" if a in BOOLEAN else "real")
+    except arguments.ArgumentError as exc:
+        raise ResultError(str(exc)) from None
+    return out
+
+
+def load_result(directory: str | Path, stem: str = "result") -> Result:
+    """The run saved as ``stem.npz`` + ``stem.json`` in ``directory``, validated before use.
+
+    The sidecar: a JSON object (``null`` for non-finite values, or the ``NaN`` tokens older
+    versions wrote) of format :data:`RESULT_FORMAT` with every key of :data:`SIDECAR_KEYS`: ``dt``
+    a finite number > 0 (s), ``status`` one of :data:`STATUSES`, ``message`` a string, ``steps``
+    the number of logged instants, ``config`` and ``diagnostics`` objects. The archive: a readable
+    NPZ file (no pickled objects) whose arrays pass :func:`check_arrays` with ``steps`` rows.
+
+    Raises :class:`ResultError`, one line naming the file and the array or key.
+    """
+    base = Path(directory) / stem
+    meta = _sidecar(base.with_name(f"{stem}.json"))
+    npz = base.with_name(f"{stem}.npz")
+    arrays = check_arrays(_npz(npz), meta["dt"], str(npz), "array {!r}")
+    if len(arrays["t"]) != meta["steps"]:
+        raise ResultError(f"{base.with_name(stem + '.json')}: key 'steps' = {meta['steps']} "
+                          f"disagrees with {npz} (array 't' has {len(arrays['t'])} rows)")
+    return Result(**arrays, dt=meta["dt"], status=meta["status"], message=meta["message"],
+                  config=meta["config"], diagnostics=meta["diagnostics"])
+
+
+def _read(path: Path, what: str) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise ResultError(f"{path}: no such file (a saved run is STEM.npz with STEM.json "
+                          "beside it: 'etsmc run SCENARIO --out DIR' writes one)") from None
+    except IsADirectoryError:
+        raise ResultError(f"{path}: a directory, not {what}") from None
+    except OSError as exc:
+        raise ResultError(f"{path}: cannot read ({exc.strerror or exc})") from None
+
+
+def _sidecar(path: Path) -> dict:
+    """The checked keys of a run's JSON sidecar (:func:`load_result`)."""
+    from etsmc import arguments
+
+    raw = _read(path, "a JSON file")
+    try:
+        meta = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ResultError(f"{path}: not UTF-8 text (byte {raw[exc.start]:#04x} at offset "
+                          f"{exc.start}): not a result sidecar") from None
+    except json.JSONDecodeError as exc:
+        raise ResultError(f"{path}: not valid JSON ({exc.msg}: line {exc.lineno}, column "
+                          f"{exc.colno}; truncated or corrupted?)") from None
+    if not isinstance(meta, dict):
+        kind = {list: "an array", str: "a string", type(None): "null", bool: "a boolean"}.get(
+            type(meta), "a number")
+        raise ResultError(f"{path}: expected a JSON object (a result sidecar), got {kind}")
+    fmt = meta.get("format", RESULT_FORMAT)
+    if fmt != RESULT_FORMAT:
+        raise ResultError(f"{path}: key 'format' = {arguments.show(fmt, plain=True)} is not the "
+                          f"format this etsmc reads ({RESULT_FORMAT!r}; the file says etsmc "
+                          f"{arguments.show(meta.get('etsmc_version'), plain=True)} wrote it)")
+    missing = [k for k in SIDECAR_KEYS if k not in meta]
+    if missing:
+        raise ResultError(f"{path}: key {missing[0]!r} missing (a result sidecar holds "
+                          f"{', '.join(SIDECAR_KEYS)})")
+    name = str(path)
+    try:
+        out = {"dt": arguments.number(meta["dt"], name, key="key 'dt'", gt=0.0, unit="s"),
+               "steps": arguments.integer(meta["steps"], name, key="key 'steps'", ge=1,
+                                          le=None),
+               "status": arguments.choice(meta["status"], name, STATUSES, key="key 'status'")}
+        for k, kind, default in (("message", str, None), ("config", dict, None),
+                                 ("diagnostics", dict, {})):
+            value = meta.get(k, default)
+            if not isinstance(value, kind):
+                arguments.fail(name, "a string" if kind is str else "an object", value,
+                               key=f"key {k!r}")
+            out[k] = value
+    except arguments.ArgumentError as exc:
+        raise ResultError(str(exc)) from None
+    return out
+
+
+def _npz(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of :data:`ARRAYS` in the NPZ archive ``path``, read without pickles."""
+    if not path.is_file():
+        _read(path, "an NPZ archive")  # the one-line error of a missing file or a folder
+    if path.stat().st_size == 0:
+        raise ResultError(f"{path}: empty file, not an NPZ archive")
+    bad = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, KeyError)
+    try:
+        data = np.load(path, allow_pickle=False)
+    except bad as exc:
+        raise ResultError(f"{path}: not a readable NPZ archive ({_reason(exc)})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ResultError(f"{path}: a single NumPy array, not an NPZ archive of a run's arrays")
+    arrays = {}
+    with data:
+        for name in ARRAYS:
+            if name not in data.files:
+                continue
+            try:
+                arrays[name] = data[name]
+            except bad as exc:
+                raise ResultError(f"{path}: array {name!r} unreadable ({_reason(exc)})") from None
+    return arrays
+
+
+def _reason(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    if "allow_pickle" in text:
+        return "it holds pickled Python objects, which etsmc never writes and does not load"
+    return f"truncated or corrupted: {text}"
 
 
 def jsonable(obj):
