@@ -8,12 +8,18 @@ the messages are also appended to FILE.
 from __future__ import annotations
 
 import errno
+import io
+import json
+import math
 import os
+import shutil
 import subprocess
 import sys
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -360,3 +366,383 @@ def test_a_few_through_a_real_process(name, tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert p.stderr.count("\n") == 1 and p.stderr.endswith("\n"), p.stderr
     assert all(fragment in p.stderr for fragment in case.expect), p.stderr
+
+
+# -- Result folders, the Python APIs and the adapters -------------------------------------------
+#
+# A second corpus, kept apart from the scenario files above: saved runs given to `etsmc export`
+# and `etsmc animate` (each defect one line naming the file and the array or key, exit 2), and
+# the Python APIs (Tracker, restore, simulate, the Gymnasium environment and policy, the
+# python-control systems), whose refusals are one line naming the argument.
+
+@dataclass
+class RunCase:
+    """A defect made in a copy of a valid saved run: what the line names and says."""
+
+    make: object
+    """``make(folder, arrays, meta)``: write the defective ``result.npz`` / ``result.json``."""
+    expect: list[str]
+    command: str = "export"
+    names: str = "result.npz"
+    """The file the line must name (relative to the run's folder)."""
+
+
+def _npz(**arrays):
+    def make(d, a, m):
+        np.savez(d / "result.npz", **{k: v for k, v in {**a, **arrays}.items() if v is not None})
+    return make
+
+
+def _json(change=None, raw=None, drop=None):
+    def make(d, a, m):
+        if raw is not None:
+            (d / "result.json").write_bytes(raw)
+            return
+        meta = {k: v for k, v in {**m, **(change or {})}.items() if k != drop}
+        (d / "result.json").write_text(json.dumps(meta))
+    return make
+
+
+def _npz_bytes(fn):
+    def make(d, a, m):
+        (d / "result.npz").write_bytes(fn((d / "result.npz").read_bytes(), a))
+    return make
+
+
+def _flip_member(raw: bytes, a) -> bytes:
+    """The archive with one byte of the compressed ``q.npy`` member flipped."""
+    with zipfile.ZipFile(io.BytesIO(raw)) as z:
+        info = z.getinfo("q.npy")
+    at = info.header_offset + 30 + len(info.filename) + len(info.extra) + 40
+    return raw[:at] + bytes([raw[at] ^ 0xFF]) + raw[at + 1:]
+
+
+def _npy(raw: bytes, a) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, a["q"])
+    return buf.getvalue()
+
+
+def _second_run_bad(d, a, m):
+    """A results/ folder with a valid run and one whose q is short: nothing is exported."""
+    (d / "results").mkdir()
+    for stem, q in (("a", a["q"]), ("b", a["q"][:-1])):
+        np.savez(d / "results" / f"{stem}.npz", **{**a, "q": q})
+        (d / "results" / f"{stem}.json").write_text(json.dumps(m))
+    (d / "result.npz").unlink()
+    (d / "result.json").unlink()
+
+
+def _npz_dir(d, a, m):
+    (d / "result.npz").unlink()
+    (d / "result.npz").mkdir()
+
+
+N = 501  # instants of the QUIET run (1 s at dt = 0.002)
+RUN_CASES: dict[str, RunCase] = {
+    "run_truncated_npz": RunCase(_npz_bytes(lambda raw, a: raw[:len(raw) // 2]),
+                                 ["not a readable NPZ archive", "truncated or corrupted"]),
+    "run_truncated_npz_animate": RunCase(_npz_bytes(lambda raw, a: raw[:len(raw) // 2]),
+                                         ["not a readable NPZ archive"], command="animate"),
+    "run_corrupted_member": RunCase(_npz_bytes(_flip_member),
+                                    ["array 'q' unreadable", "truncated or corrupted"]),
+    "run_empty_npz_file": RunCase(_npz_bytes(lambda raw, a: b""), ["empty file"]),
+    "run_empty_npz_file_animate": RunCase(_npz_bytes(lambda raw, a: b""), ["empty file"],
+                                          command="animate"),
+    "run_empty_npz_archive": RunCase(lambda d, a, m: np.savez(d / "result.npz"),
+                                     ["array 't' missing", "a run holds t, q, q_ref"]),
+    "run_npy_not_npz": RunCase(_npz_bytes(_npy), ["a single NumPy array, not an NPZ archive"]),
+    "run_npz_is_a_directory": RunCase(_npz_dir, ["a directory, not an NPZ archive"],
+                                      command="animate"),
+    "run_missing_array": RunCase(_npz(q=None), ["array 'q' missing"]),
+    "run_missing_array_animate": RunCase(_npz(event=None), ["array 'event' missing"],
+                                         command="animate"),
+    "run_short_array": RunCase(lambda d, a, m: _npz(q=a["q"][:-1])(d, a, m),
+                               [f"array 'q' must be shape ({N}, 3), got shape ({N - 1}, 3)"]),
+    "run_short_array_animate": RunCase(lambda d, a, m: _npz(V=a["V"][:-1])(d, a, m),
+                                       [f"array 'V' must be shape ({N}, 2)"], command="animate"),
+    "run_wrong_columns": RunCase(lambda d, a, m: _npz(E=a["E"][:, :2])(d, a, m),
+                                 [f"array 'E' must be shape ({N}, 3), got shape ({N}, 2)"]),
+    "run_one_dimensional_pose": RunCase(lambda d, a, m: _npz(q=a["q"][:, 0])(d, a, m),
+                                        [f"got shape ({N},)"], command="animate"),
+    "run_string_array": RunCase(_npz(q=np.full((N, 3), "x")),
+                                ["array 'q' must be numbers", "dtype <U1"]),
+    "run_float_event": RunCase(lambda d, a, m: _npz(event=a["event"].astype(float))(d, a, m),
+                               ["array 'event' must be booleans", "dtype float64"]),
+    "run_object_array": RunCase(_npz(q=np.array([{"a": 1}] * N, dtype=object)),
+                                ["array 'q' unreadable", "pickled Python objects"]),
+    "run_nonfinite_time": RunCase(lambda d, a, m: _npz(t=np.where(np.arange(N) == 3, np.nan,
+                                                                  a["t"]))(d, a, m),
+                                  ["array 't' has 1 non-finite value(s)", "at index 3"]),
+    "run_time_backwards": RunCase(lambda d, a, m: _npz(t=a["t"][::-1].copy())(d, a, m),
+                                  ["array 't' must be increasing by dt = 0.002 s"],
+                                  command="animate"),
+    "run_corrupted_json": RunCase(_json(raw=b'{"dt": 0.01, "sta'),
+                                  ["not valid JSON", "line 1"], names="result.json"),
+    "run_corrupted_json_animate": RunCase(_json(raw=b'{"dt": 0.01, "sta'), ["not valid JSON"],
+                                          command="animate", names="result.json"),
+    "run_list_json": RunCase(_json(raw=b"[1, 2, 3]"),
+                             ["expected a JSON object (a result sidecar), got an array"],
+                             names="result.json"),
+    "run_list_json_animate": RunCase(_json(raw=b"[1, 2, 3]"), ["got an array"],
+                                     command="animate", names="result.json"),
+    "run_null_json": RunCase(_json(raw=b"null"), ["got null"], names="result.json"),
+    "run_non_utf8_json": RunCase(_json(raw=b'{"dt": "\xe9"}'), ["not UTF-8 text", "0xe9"],
+                                 names="result.json"),
+    "run_json_missing": RunCase(lambda d, a, m: (d / "result.json").unlink(),
+                                ["no such file"], command="animate", names="result.json"),
+    "run_other_format": RunCase(_json({"format": "etsmc.result/2"}),
+                                ["key 'format' = 'etsmc.result/2'", "'etsmc.result/1'"],
+                                names="result.json"),
+    "run_missing_dt": RunCase(_json(drop="dt"),
+                              ["key 'dt' missing", "dt, status, message, steps, config"],
+                              names="result.json"),
+    "run_missing_status_animate": RunCase(_json(drop="status"), ["key 'status' missing"],
+                                          command="animate", names="result.json"),
+    "run_string_dt": RunCase(_json({"dt": "0.002"}),
+                             ["key 'dt' must be a finite number > 0 (s), got '0.002' (a string)"],
+                             names="result.json"),
+    "run_nan_token_dt": RunCase(lambda d, a, m: _json(raw=json.dumps({**m, "dt": math.nan})
+                                                      .encode())(d, a, m),
+                                ["key 'dt' must be a finite number > 0 (s), got nan"],
+                                names="result.json"),
+    "run_null_dt": RunCase(_json({"dt": None}), ["key 'dt' must be a finite number", "None"],
+                           names="result.json"),
+    "run_negative_dt": RunCase(_json({"dt": -0.01}), ["key 'dt'", "got -0.01"],
+                               names="result.json"),
+    "run_dt_disagrees": RunCase(_json({"dt": 0.5}), ["array 't' must be increasing by dt = 0.5 s",
+                                                     "t[1] - t[0] = 0.002 s"]),
+    "run_unknown_status": RunCase(_json({"status": "fine"}),
+                                  ["key 'status' must be one of 'ok', 'diverged'", "'fine'"],
+                                  names="result.json"),
+    "run_steps_disagree": RunCase(_json({"steps": N + 5}),
+                                  [f"key 'steps' = {N + 5} disagrees", f"has {N} rows"],
+                                  names="result.json"),
+    "run_bool_steps": RunCase(_json({"steps": True}), ["key 'steps' must be an integer",
+                                                       "True (a boolean)"], names="result.json"),
+    "run_config_not_object": RunCase(_json({"config": [1]}), ["key 'config' must be an object"],
+                                     names="result.json"),
+    "run_message_not_string": RunCase(_json({"message": 3}), ["key 'message' must be a string"],
+                                      names="result.json"),
+    "run_diagnostics_not_object": RunCase(_json({"diagnostics": "none"}),
+                                          ["key 'diagnostics' must be an object"],
+                                          names="result.json"),
+    "run_one_bad_of_two": RunCase(_second_run_bad, [f"array 'q' must be shape ({N}, 3)"],
+                                  names="results/b.npz"),
+}
+
+
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory):
+    """A valid saved run (the QUIET scenario through etsmc.simulate): its folder, arrays, sidecar."""
+    import etsmc
+
+    folder = tmp_path_factory.mktemp("run") / "good"
+    etsmc.simulate(etsmc.parse_scenario(QUIET), checks=False).save(folder)
+    with np.load(folder / "result.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    return folder, arrays, json.loads((folder / "result.json").read_text())
+
+
+@pytest.mark.parametrize("name", list(RUN_CASES))
+def test_bad_result_folder_exit_2_one_line(name, saved_run, tmp_path):
+    good, arrays, meta = saved_run
+    case = RUN_CASES[name]
+    folder = tmp_path / "run"
+    shutil.copytree(good, folder)
+    case.make(folder, arrays, meta)
+    argv = (["export", str(folder)] if case.command == "export" else
+            ["animate", str(folder), "--out", str(tmp_path / "robot.gif")])
+    result = CliRunner().invoke(app, argv, catch_exceptions=True)
+    err = result.stderr
+    print(f"\n{name}: {err.strip()}")
+    assert result.exception is None or isinstance(result.exception, SystemExit), \
+        f"uncaught {type(result.exception).__name__}: {result.exception}"
+    assert result.exit_code == 2, (result.exit_code, result.output)
+    assert err.endswith("\n") and err.count("\n") == 1, f"not one line: {err!r}"
+    assert str(folder / case.names) in err, f"{case.names} is not named: {err!r}"
+    for fragment in case.expect:
+        assert fragment in err, f"{fragment!r} missing from {err!r}"
+    assert not list(tmp_path.rglob("*.csv")) and not (tmp_path / "robot.gif").exists()
+
+
+def _tracker_after(steps: int = 2):
+    from etsmc.online import Tracker
+
+    tr = Tracker.from_scenario("exp1_case1")
+    for k in range(steps):
+        tr.step(k * 0.01, (-1.0, -1.0, 0.0))
+    return tr
+
+
+def _restored(**change):
+    tr = _tracker_after()
+    state = {**tr.state(), **change}
+    return lambda: tr.restore(json.loads(json.dumps(state)))
+
+
+def _vector_with(i, value):
+    tr = _tracker_after()
+    v = tr.state_vector()
+    v[i] = value
+    return lambda: tr.restore_vector(v)
+
+
+def _env(steps=0, start=True, **kw):
+    import etsmc
+    from etsmc.interop.gym import TrackingEnv
+
+    env = TrackingEnv(etsmc.load_scenario("exp1_case1").replace(**{"simulation.duration": 0.05}),
+                      **kw)
+    if start:
+        env.reset(seed=0)
+    for _ in range(steps):
+        env.step(np.zeros(2))
+    return env
+
+
+def _terminated_env():
+    env = _env(start=False)
+    env.reset(options={"initial_pose": (500.0, 0.0, 0.0)})  # |E| > max_error = 100 m at once
+    _, _, terminated, _, _ = env.step(np.zeros(2))
+    assert terminated
+    return env
+
+
+def _control(kind: str):
+    import etsmc
+    from etsmc.interop import control
+
+    sc = etsmc.load_scenario("exp1_case1").replace(**{"simulation.duration": 0.5})
+    return control.controller(sc) if kind == "controller" else control.plant(sc)
+
+
+def _reset_needed():
+    from gymnasium.error import ResetNeeded
+
+    return ResetNeeded
+
+
+@dataclass
+class ApiCase:
+    """A bad call of a Python API: what its one line starts with and says."""
+
+    call: object
+    expect: list[str]
+    raises: object = ValueError
+    """The exception type, or a function returning it (an optional package's)."""
+    needs: str = ""
+    """An optional package the case needs (skipped without it)."""
+
+
+API_CASES: dict[str, ApiCase] = {
+    "api_nan_dt": ApiCase(lambda: __import__("etsmc").Tracker.from_components(math.nan),
+                          ["dt: expected a finite number > 0 (s), got nan"]),
+    "api_nan_max_error": ApiCase(lambda: __import__("etsmc").Tracker.from_components(
+        0.01, max_error=math.nan), ["max_error: expected a number > 0 (m), got nan"]),
+    "api_step_string_time": ApiCase(lambda: _tracker_after().step("0.5", (0.0, 0.0, 0.0)),
+                                    ["t: expected a finite number (s), got '0.5' (a string)"]),
+    "api_step_nan_pose": ApiCase(lambda: _tracker_after().step(0.5, (0.0, math.nan, 0.0)),
+                                 ["pose: non-finite value nan at index 1"]),
+    "api_step_bool_pose": ApiCase(lambda: _tracker_after().step(0.5, np.ones(3, bool)),
+                                  ["pose: expected numbers of shape (3,), got dtype bool"]),
+    "api_restore_negative_count": ApiCase(_restored(k=-1),
+                                          ["state: k must be an integer in [0, 2**53], got -1"]),
+    "api_restore_huge_count": ApiCase(_restored(k=10**30), ["state: k must be an integer"]),
+    "api_restore_fractional_count": ApiCase(_restored(k=2.5), ["state: k must be an integer",
+                                                                "got 2.5"]),
+    "api_restore_nan_time": ApiCase(_restored(t_prev=math.nan),
+                                    ["state: t_prev must be a finite number (s), got nan"]),
+    "api_restore_time_before_first_step": ApiCase(
+        lambda: _tracker_after(0).restore({**_tracker_after(0).state(), "t_prev": 1.0}),
+        ["state: t_prev must be None (null) before the first step"]),
+    "api_restore_integer_flag": ApiCase(_restored(pend_flag=[1]),
+                                        ["state: pend_flag must be True or False, got 1"]),
+    "api_restore_string_memory": ApiCase(_restored(mem=["1"] * 10),
+                                         ["state: mem must be numbers of shape (10,)"]),
+    "api_restore_vector_nan_count": ApiCase(_vector_with(0, math.nan),
+                                            ["vec: k (element 0) must be an integer"]),
+    "api_restore_vector_nan_time": ApiCase(_vector_with(1, math.nan),
+                                           ["vec: t_prev (element 1) must be a finite number"]),
+    "api_simulate_engine": ApiCase(lambda: __import__("etsmc").simulate("exp1_case1", "fast"),
+                                   ["engine: expected one of 'compiled', 'reference'"]),
+    "api_simulate_checks": ApiCase(lambda: __import__("etsmc").simulate("exp1_case1",
+                                                                        checks="no"),
+                                   ["checks: expected True or False, got 'no'"]),
+    "api_simulate_scenario": ApiCase(lambda: __import__("etsmc").simulate(None),
+                                     ["scenario: expected a Scenario", "got None"]),
+    "api_env_nan_action": ApiCase(lambda: _env().step(np.array([math.nan, 0.0])),
+                                  ["action: non-finite value nan at index 0 (v)"],
+                                  needs="gymnasium"),
+    "api_env_long_action": ApiCase(lambda: _env().step(np.zeros(3)),
+                                   ["action: expected shape (2,), got shape (3,)"],
+                                   needs="gymnasium"),
+    "api_env_step_before_reset": ApiCase(lambda: _env(start=False).step(np.zeros(2)),
+                                         ["step: no episode has started", "call reset()"],
+                                         raises=_reset_needed, needs="gymnasium"),
+    "api_env_step_after_truncation": ApiCase(lambda: _env(steps=5).step(np.zeros(2)),
+                                             ["step: the episode was truncated after 5 steps",
+                                              "call reset()"], raises=_reset_needed,
+                                             needs="gymnasium"),
+    "api_env_step_after_termination": ApiCase(lambda: _terminated_env().step(np.zeros(2)),
+                                              ["step: the episode terminated at t = 0.01 s"],
+                                              raises=_reset_needed, needs="gymnasium"),
+    "api_env_render_mode": ApiCase(lambda: _env(start=False, render_mode="ansi"),
+                                   ["render_mode: expected one of None, 'human', 'rgb_array'"],
+                                   needs="gymnasium"),
+    "api_env_human_without_display": ApiCase(lambda: _env(start=False, render_mode="human"),
+                                             ["render_mode: 'human' needs a display",
+                                              "'rgb_array'"], needs="gymnasium"),
+    "api_env_nan_limit": ApiCase(lambda: _env(start=False, v_max=math.nan),
+                                 ["v_max: expected a finite number > 0, got nan"],
+                                 needs="gymnasium"),
+    "api_env_options": ApiCase(lambda: _env().reset(options={"initial_pose": (0.0, math.inf,
+                                                                                 0.0)}),
+                               ["options: initial_pose has a non-finite value inf at index 1 "
+                                "(y)"], needs="gymnasium"),
+    "api_policy_nan_observation": ApiCase(
+        lambda: __import__("etsmc.interop.gym").interop.gym.TrackerPolicy("exp1_case1")(
+            np.r_[np.zeros(3), math.nan, np.zeros(9)]),
+        ["obs: non-finite value nan at index 3 (t)"], needs="gymnasium"),
+    "api_plant_nan_input": ApiCase(lambda: _control("plant").dynamics(0.0, _control("plant").x0,
+                                                                      [math.nan, 0.0]),
+                                   ["u: non-finite value nan at index 0 (v)"], needs="control"),
+    "api_plant_short_input": ApiCase(lambda: _control("plant").dynamics(
+        0.0, _control("plant").x0, [1.0]), ["u: expected shape (2,), got shape (1,)"],
+        needs="control"),
+    "api_plant_time_past_horizon": ApiCase(lambda: _control("plant").dynamics(
+        5.0, _control("plant").x0, [1.0, 0.0]), ["t: 5 s is outside the scenario's horizon"],
+        needs="control"),
+    "api_plant_nan_state": ApiCase(lambda: _control("plant").output(
+        0.0, [0.0, math.nan, 0.0], [1.0, 0.0]), ["x: non-finite value nan at index 1 (y)"],
+        needs="control"),
+    "api_controller_short_input": ApiCase(lambda: _control("controller").output(
+        0.0, _control("controller").x0, [1.0, 2.0]), ["u: expected shape (3,), got shape (2,)"],
+        needs="control"),
+    "api_controller_nan_input": ApiCase(lambda: _control("controller").dynamics(
+        0.0, _control("controller").x0, [0.0, 0.0, math.nan]),
+        ["u: non-finite value nan at index 2 (theta)"], needs="control"),
+}
+
+
+@pytest.mark.parametrize("name", list(API_CASES))
+def test_bad_python_argument_one_line(name):
+    case = API_CASES[name]
+    if case.needs:
+        pytest.importorskip(case.needs)
+    raises = case.raises if isinstance(case.raises, type) else case.raises()
+    with pytest.raises(Exception) as info:
+        case.call()
+    message = str(info.value)
+    print(f"\n{name}: {type(info.value).__name__}: {message}")
+    assert isinstance(info.value, raises), f"{type(info.value).__name__}: {message}"
+    assert "\n" not in message, message
+    for fragment in case.expect:
+        assert fragment in message, f"{fragment!r} missing from {message!r}"
+    assert message.startswith(case.expect[0].split(":")[0] + ": "), message
+
+
+def test_the_result_and_api_corpus_is_large():
+    assert len(RUN_CASES) + len(API_CASES) >= 35
+    assert {c.command for c in RUN_CASES.values()} == {"export", "animate"}
+    assert {c.needs for c in API_CASES.values()} == {"", "gymnasium", "control"}
