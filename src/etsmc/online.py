@@ -177,7 +177,7 @@ def _inputs(parts, t_prev: float, t, pose, ref):
     argument)."""
     t = _time(t)
     if t <= t_prev:
-        raise ValueError(f"t: {t!r} s does not follow the previous step's {t_prev!r} s")
+        raise ArgumentError(f"t: {t!r} s does not follow the previous step's {t_prev!r} s")
     return t, _vector(pose, 3, "pose"), parts.ref_row(t, ref)
 
 
