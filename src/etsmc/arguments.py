@@ -91,17 +91,17 @@ def number(x: Any, name: str, *, key: str | None = None, gt: float | None = None
     """``x`` as a ``float``: a real number (not a boolean, not a string), never NaN, infinite
     only with ``allow_inf``, within the bounds given (``gt``: ``x > gt``, ``ge``: ``x >= ge``,
     ...)."""
+    # the messages are built only on a refusal: this runs once per Tracker.step
+    if type(x) is float or type(x) is int or _is_real_scalar(x):
+        v = float(x)
+        if not (v != v or (not allow_inf and (v == math.inf or v == -math.inf))
+                or (gt is not None and not v > gt) or (ge is not None and not v >= ge)
+                or (lt is not None and not v < lt) or (le is not None and not v <= le)):
+            return v
+        x = v
     rng = _bounds(gt, ge, lt, le)
-    what = ("a number" if allow_inf else "a finite number") + (f" {rng}" if rng else "") \
-        + (f" ({unit})" if unit else "")
-    if not _is_real_scalar(x):
-        fail(name, what, x, key)
-    v = float(x)
-    if v != v or (math.isinf(v) and not allow_inf) or (gt is not None and not v > gt) \
-            or (ge is not None and not v >= ge) or (lt is not None and not v < lt) \
-            or (le is not None and not v <= le):
-        fail(name, what, v, key)
-    return v
+    fail(name, ("a number" if allow_inf else "a finite number") + (f" {rng}" if rng else "")
+         + (f" ({unit})" if unit else ""), x, key)
 
 
 def integer(x: Any, name: str, *, key: str | None = None, ge: int | None = 0,
@@ -143,8 +143,13 @@ def vector(x: Any, n: int, name: str, *, key: str | None = None, finite: bool = 
     """``x`` as a tuple of ``n`` floats: real numbers of shape ``(n,)`` (a list, a tuple or an
     array), all finite unless ``finite=False``. ``labels`` name the entries in the message of a
     non-finite one (``action: non-finite value nan at index 0 (v)``)."""
-    a = array(x, name, (n,), key=key)
-    out = tuple(a.tolist())
+    if (type(x) is tuple or type(x) is list) and len(x) == n \
+            and all(type(v) is float or type(v) is int for v in x):
+        out = tuple(map(float, x))  # the common case (a pose, an action), without NumPy
+        if not finite or all(map(math.isfinite, out)):
+            return out
+    else:
+        out = tuple(array(x, name, (n,), key=key).tolist())
     if finite:
         for i, v in enumerate(out):
             if not math.isfinite(v):

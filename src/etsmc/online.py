@@ -183,6 +183,8 @@ def _inputs(parts, t_prev: float, t, pose, ref):
 
 def _time(t, name: str = "t") -> float:
     """``t`` as a finite time in seconds, or a one-line ``ValueError`` naming ``name``."""
+    if type(t) is float and t - t == 0.0:  # a finite float, as a robot's clock gives: no call
+        return t
     return arguments.number(t, name, unit="s")
 
 
