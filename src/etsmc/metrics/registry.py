@@ -155,9 +155,20 @@ def metric(key: str) -> Metric:
     return BY_KEY[ALIASES.get(key, key)]
 
 
+def markdown_table() -> str:
+    """Every metric as a Markdown table (name, unit, definition, place in ``metrics.json``): the
+    table of ``docs/metrics.md``, which a test keeps equal to this."""
+    cell = lambda s: s.replace("|", "\\|")
+    rows = ["| metric | unit | definition | in `metrics.json` |", "|---|---|---|---|"]
+    rows += [f"| `{m.key}` | {cell(m.unit) or '-'} | {cell(m.definition)} | "
+             f"`{'.'.join(m.json)}` |" for m in METRICS]
+    return "\n".join(rows) + "\n"
+
+
 def axis_name(key: str) -> str:
     """The axis label of a metric."""
     return metric(key).axis
 
 
-__all__ = ["ALIASES", "BY_KEY", "METRICS", "N_METRICS", "M", "Metric", "axis_name", "metric"]
+__all__ = ["ALIASES", "BY_KEY", "METRICS", "N_METRICS", "M", "Metric", "axis_name",
+           "markdown_table", "metric"]
