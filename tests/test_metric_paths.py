@@ -166,3 +166,13 @@ def test_tracker_loop_gives_the_single_run_metrics():
         else:
             assert have == pytest.approx(want, rel=1e-9, abs=1e-12), m.key
     assert single["time_saturated"] > 0.0  # the limits acted: the applied command was compared
+
+
+def test_the_docs_metric_table_is_the_registry():
+    """``docs/metrics.md`` prints every metric as the registry declares it."""
+    from pathlib import Path
+
+    from etsmc.metrics.registry import markdown_table
+
+    page = (Path(__file__).parents[1] / "docs" / "metrics.md").read_text(encoding="utf-8")
+    assert markdown_table() in page
