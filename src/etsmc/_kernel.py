@@ -75,6 +75,28 @@ def kernel(fn: F | None = None, *, inline: bool = True, refcount: bool = True):
     return wrap(fn) if fn is not None else wrap
 
 
+def template(fn: F | None = None, *, inline: bool = True, refcount: bool = True):
+    """Mark a function of the loop that calls the components' kernels through
+    :mod:`etsmc.dispatch` (the loop of :mod:`etsmc.engine`, the Monte Carlo batch).
+
+    The function itself stays plain Python: run by Python, it is the Python driver, reaching the
+    kernels through the Python dispatch. Its compiled form is generated per registry of components
+    (:mod:`etsmc.components.generate`): a module with its source, the dispatch of the registered
+    compiled kernels and ``@kernel(inline=..., refcount=...)`` in place of this decorator, compiled
+    by numba and cached on disk per registry. The loop is written once and runs both ways.
+    """
+    def wrap(f):
+        f.__etsmc_template__ = {"inline": inline, "refcount": refcount}
+        TEMPLATES.append(f)
+        return f
+
+    return wrap(fn) if fn is not None else wrap
+
+
+TEMPLATES: list[Callable] = []
+"""Every :func:`template`, in the order their modules define them."""
+
+
 def python_function(fn: Callable) -> Callable:
     """The plain Python function behind a kernel (itself when not compiled)."""
     return getattr(fn, "py_func", fn)

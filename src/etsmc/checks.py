@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from etsmc._kernel import python_function
+from etsmc.components.contract import Context
 from etsmc.config import Scenario, ScenarioError
 from etsmc.functions import alpha_coefficients
 from etsmc.plant import posture_error
@@ -366,9 +367,9 @@ def command_bound(sc: Scenario, b: Bounds, points: int = 7) -> tuple[float, floa
     grid (``points`` values of each of ``E_x, E_y, E_theta``, ``omega_r`` at ``+-omega_m``,
     ``v_r`` at ``+-v_m`` and ``d_hat`` at the corners of ``+-delta_1``): a grid estimate of the
     supremum, not a proof."""
-    ctrl, surf = sc.controller, sc.surface
+    ctrl = sc.controller
     compute = python_function(ctrl.compute)
-    p = np.ascontiguousarray(ctrl.pack(surf), dtype=np.float64)
+    p = np.ascontiguousarray(ctrl.pack(Context.of(sc)), dtype=np.float64)
     vs, ws = 0.0, 0.0
     for ex in np.linspace(-b.x_m, b.x_m, points):
         for ey in np.linspace(-b.y_m, b.y_m, points):
@@ -377,8 +378,8 @@ def command_bound(sc: Scenario, b: Bounds, points: int = 7) -> tuple[float, floa
                 for wr in {b.omega_m, -b.omega_m}:
                     for vr in {b.v_m, -b.v_m}:
                         ref = np.array([0.0, 0.0, 0.0, vr, wr, 0.0, b.omega_dot_m])
-                        x = np.ascontiguousarray(ctrl.initial_state(surf, np.array(E), ref),
-                                                 dtype=np.float64)
+                        x = np.ascontiguousarray(ctrl.initial_state(Context.of(
+                            sc, E0=np.array(E), ref0=ref)), dtype=np.float64)
                         for dh in ((b.d_bar[0], b.d_bar[1]), (-b.d_bar[0], -b.d_bar[1])):
                             V = compute(p, x.copy(), 0.0, sc.simulation.dt, E, ref, dh)[0]
                             if np.isfinite(V[0]) and np.isfinite(V[1]):

@@ -51,29 +51,12 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
-from etsmc.actuators import IdealActuator, LimitedActuator
-from etsmc.controllers import (
-    FCController,
-    FSMCController,
-    NathController,
-    ProposedController,
-    ProposedETController,
-)
+from etsmc import components
 from etsmc.metrics import MetricsParams
-from etsmc.observers import AdaptiveObserver, Do1Observer, Do2Observer, NullObserver
 from etsmc.params import Positive, keys_overlap
-from etsmc.plants import DynamicPlant, KinematicPlant
-from etsmc.plants.mujoco import MujocoPlantSpec
-from etsmc.references import (
-    DEFAULT_REFERENCE_KIND,
-    REFERENCE_KINDS,
-    SignalSpec,
-    UnicycleReference,
-)
-from etsmc.sensors import IdealSensor, NoisySensor
+from etsmc.references import DEFAULT_REFERENCE_KIND, REFERENCE_KINDS, SignalSpec
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
-from etsmc.triggers import ArticleTrigger, EveryStep, NathTrigger, Periodic
 from etsmc.tuning.spec import TuneSpec
 
 MAX_STEPS = 10_000_000
@@ -166,18 +149,31 @@ def _kinds(default: str, *classes) -> Any:
     return Annotated[Union[members], Discriminator(kind)]  # noqa: UP007 (a runtime tuple)
 
 
-DEFAULT_KINDS = {"reference": DEFAULT_REFERENCE_KIND, "observer": "adaptive",
-                 "controller": "proposed", "trigger": "every_step", "sensor": "ideal",
-                 "actuator": "ideal", "plant": "kinematic"}
-ObserverSpec = _kinds(DEFAULT_KINDS["observer"], AdaptiveObserver, Do1Observer, Do2Observer,
-                      NullObserver)
-ControllerSpec = _kinds(DEFAULT_KINDS["controller"], ProposedController, ProposedETController,
-                        FSMCController, FCController, NathController)
-TriggerSpec = _kinds(DEFAULT_KINDS["trigger"], EveryStep, Periodic, ArticleTrigger, NathTrigger)
-ReferenceSpec = _kinds(DEFAULT_KINDS["reference"], *REFERENCE_KINDS)
-SensorSpec = _kinds(DEFAULT_KINDS["sensor"], IdealSensor, NoisySensor)
-ActuatorSpec = _kinds(DEFAULT_KINDS["actuator"], IdealActuator, LimitedActuator)
-PlantSpec = _kinds(DEFAULT_KINDS["plant"], KinematicPlant, DynamicPlant, MujocoPlantSpec)
+DEFAULT_KINDS = {**components.DEFAULTS, "reference": DEFAULT_REFERENCE_KIND}
+"""The kind of each component section without ``kind``: the article's component."""
+
+
+def _registered(role: str) -> tuple[type, ...]:
+    """The record classes of a role's registered kinds (:mod:`etsmc.components`); the references
+    also from their own list, until every reference kind registers itself."""
+    found = dict(components.kinds(role))
+    if role == "reference":
+        found = {cls.kind: cls for cls in REFERENCE_KINDS} | found
+    return tuple(found.values())
+
+
+_UNIONS = {role: _kinds(DEFAULT_KINDS[role], *_registered(role)) for role in components.ROLES}
+"""Each component section's type: a union of the role's registered kinds, told apart by
+``kind`` (so a plug-in's kind is a valid scenario section)."""
+ObserverSpec, ControllerSpec, TriggerSpec = (_UNIONS[r] for r in ("observer", "controller",
+                                                                   "trigger"))
+ReferenceSpec, SensorSpec, ActuatorSpec, PlantSpec = (_UNIONS[r] for r in (
+    "reference", "sensor", "actuator", "plant"))
+
+
+def _default(role: str):
+    """The default record of a component section (the article's component)."""
+    return {cls.kind: cls for cls in _registered(role)}[DEFAULT_KINDS[role]]()
 
 
 class ChannelSpec(_Model):
@@ -332,18 +328,18 @@ class Scenario(_Model):
     description: str = ""
     simulation: SimulationSpec = SimulationSpec()
     robot: RobotSpec = RobotSpec()
-    reference: ReferenceSpec = UnicycleReference()
+    reference: ReferenceSpec = _default("reference")
     disturbance: DisturbanceSpec = DisturbanceSpec()
     surface: SurfaceParams = SurfaceParams()
-    observer: ObserverSpec = AdaptiveObserver()
-    controller: ControllerSpec = ProposedController()
-    trigger: TriggerSpec = EveryStep()
+    observer: ObserverSpec = _default("observer")
+    controller: ControllerSpec = _default("controller")
+    trigger: TriggerSpec = _default("trigger")
     channel: ChannelSpec = ChannelSpec()
-    sensor: SensorSpec = IdealSensor()
+    sensor: SensorSpec = _default("sensor")
     """What the robot measures (beyond the article: noise, quantisation, rate)."""
-    actuator: ActuatorSpec = IdealActuator()
+    actuator: ActuatorSpec = _default("actuator")
     """What the robot applies (beyond the article: limits, faults)."""
-    plant: PlantSpec = KinematicPlant()
+    plant: PlantSpec = _default("plant")
     """What the robot is: the article's kinematics (2.1), a dynamic model or MuJoCo physics."""
     metrics: MetricsParams = MetricsParams()
     montecarlo: MonteCarloSpec = MonteCarloSpec()
@@ -396,10 +392,11 @@ class Scenario(_Model):
                 raise ValueError(f"actuator.{key} = {_num(a)} m and plant.{key} = {_num(b)} m "
                                  "describe one robot and must agree")
         free = [f for f in getattr(self.actuator, "faults", ()) if f.kind == "free"]
-        if free and self.plant.kind == "kinematic":
-            raise ValueError("actuator.faults: a 'free' (free-spinning) wheel transmits no "
-                             "torque, which a kinematic plant cannot express; use [plant] kind "
-                             "= 'dynamic' (or 'mujoco')")
+        if free and not getattr(self.plant, "torques", False):
+            able = [k for k, c in components.kinds("plant").items() if getattr(c, "torques", False)]
+            raise ValueError(f"actuator.faults: a 'free' (free-spinning) wheel transmits no "
+                             f"torque, which plant kind {self.plant.kind!r} cannot express; use "
+                             f"[plant] kind = {' or '.join(repr(k) for k in able)}")
         return self
 
     @property
@@ -585,17 +582,7 @@ def _decode(raw: bytes, source: str) -> str:
 
 def _section_kinds() -> dict[str, dict[str, type]]:
     """Every component section's kinds: ``{section: {kind: record class}}``."""
-    from etsmc.actuators import ACTUATORS
-    from etsmc.controllers import CONTROLLERS
-    from etsmc.observers import OBSERVERS
-    from etsmc.plants import COMPILED_PLANTS
-    from etsmc.sensors import SENSORS
-    from etsmc.triggers import TRIGGERS
-
-    return {"observer": OBSERVERS, "controller": CONTROLLERS, "trigger": TRIGGERS,
-            "sensor": SENSORS, "actuator": ACTUATORS,
-            "plant": {**COMPILED_PLANTS, "mujoco": MujocoPlantSpec},
-            "reference": {cls.kind: cls for cls in REFERENCE_KINDS}}
+    return {role: {cls.kind: cls for cls in _registered(role)} for role in components.ROLES}
 
 
 def format_validation_error(exc: ValidationError) -> str:

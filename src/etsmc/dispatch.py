@@ -1,154 +1,115 @@
-"""Kernel codes: how the compiled engine reaches a component's kernels.
+"""Kernel codes: how the loop reaches the kernels of every registered component.
 
-Each role of the component contracts (controller ``compute`` / ``surface``, observer ``estimate`` /
-``commit``, trigger ``check``) has a tuple of the kernels that exist for it; a kernel's *code* is
-its index there. The dispatch kernels below take a code and call that kernel. Because every
-branch is an ordinary call of a kernel, numba inlines all of them into the engine loop, which is
-compiled once for every combination and cached on disk, and the loop ran as fast as the loop
-compiled for a single combination that it replaced (the branches are on loop constants).
+Each dispatch function of :data:`SIGNATURES` (``controller_compute``, ``observer_estimate``, ...)
+takes a kernel's *code* and that kernel's arguments. A code is the kernel's index in its role's
+table (:func:`table`): the kernels of the registered kinds (:mod:`etsmc.components`), each once,
+in the registry's order. Two drivers run the loop of :mod:`etsmc.engine` through them:
 
-The ``if`` chains follow the order of the tuples; ``tests/test_conformance.py`` checks every
-code against its kernel. A new component adds its kernels to the tuples and one branch per role.
+- the **compiled** driver, where the dispatch functions are generated as ``if`` chains over the
+  tables' compiled kernels (:mod:`etsmc.components.generate`), so that numba inlines every
+  component kernel into the loop, compiled once per registry and cached on disk;
+- the **Python** driver, the very same loop run by Python through the functions of this module,
+  which call the kernels' plain Python functions from the tables: components written in plain
+  Python run there (slowly), and so does the reference engine.
 """
 
 from __future__ import annotations
 
-from etsmc._kernel import kernel
-from etsmc.actuators.ideal import ideal_apply
-from etsmc.actuators.limited import limited_apply
-from etsmc.controllers.fc import fc_compute, fc_surface
-from etsmc.controllers.fsmc import fsmc_compute, fsmc_surface
-from etsmc.controllers.nath import nath_compute, nath_surface
-from etsmc.controllers.proposed import proposed_compute, proposed_surface
-from etsmc.observers.adaptive import adaptive_commit, adaptive_estimate
-from etsmc.observers.channels import channel_commit
-from etsmc.observers.do1 import do1_estimate
-from etsmc.observers.do2 import do2_estimate
-from etsmc.observers.null import null_commit, null_estimate
-from etsmc.plants.dynamic import dynamic_step
-from etsmc.plants.kinematic import kinematic_step
-from etsmc.sensors.ideal import ideal_measure
-from etsmc.sensors.noisy import noisy_measure
-from etsmc.triggers.article import article_check
-from etsmc.triggers.every_step import every_step_check
-from etsmc.triggers.nath import nath_check
-from etsmc.triggers.periodic import periodic_check
+import functools
 
-COMPUTE = (proposed_compute, fsmc_compute, fc_compute, nath_compute)
-SURFACE = (proposed_surface, fsmc_surface, fc_surface, nath_surface)
-ESTIMATE = (adaptive_estimate, do1_estimate, do2_estimate, null_estimate)
-COMMIT = (adaptive_commit, channel_commit, null_commit)
-CHECK = (every_step_check, periodic_check, article_check, nath_check)
-MEASURE = (ideal_measure, noisy_measure)
-APPLY = (ideal_apply, limited_apply)
-STEP = (kinematic_step, dynamic_step)
-ROLES = {"controller.compute": COMPUTE, "controller.surface": SURFACE,
-         "observer.estimate": ESTIMATE, "observer.commit": COMMIT, "trigger.check": CHECK,
-         "sensor.measure": MEASURE, "actuator.apply": APPLY, "plant.step": STEP}
-N_CODES = len(ROLES)
+from etsmc._kernel import python_function
+from etsmc.components.contract import layout
+
+SIGNATURES: dict[str, tuple[str, str, str, bool]] = {
+    "controller_compute": ("controller", "compute", "p, x, t, dt, E, ref, d_hat", True),
+    "controller_surface": ("controller", "surface", "p, x, E, ref", True),
+    "observer_estimate": ("observer", "estimate", "p, z, t, E, ref, dt, out", True),
+    "observer_commit": ("observer", "commit", "p, z_next, V, dt", True),
+    "trigger_check": ("trigger", "check", "p, w, t, E, d_hat, E_sent, d_sent, ref", True),
+    "sensor_measure": ("sensor", "measure", "p, w, k, q, noise", True),
+    "actuator_apply": ("actuator", "apply", "p, w, t, V, dt", True),
+    "plant_step": ("plant", "step", "p, x, V, dt, a, b, dist, k, scratch", False),
+}
+"""Each dispatch function: ``(role, kernel attribute, the kernel's arguments, whether it returns
+a value)`` (the kernels' contract, :mod:`etsmc.components.contract`)."""
+CODE_ORDER = tuple(SIGNATURES)
+"""The order of the codes in :func:`codes` and ``Loop.kernel_codes()``."""
+KC = layout("Codes", *SIGNATURES)
+"""The offset of each dispatch function's code in the codes array (``kc[KC.trigger_check]``)."""
 
 
-def codes(controller, observer, trigger, sensor=None, actuator=None, plant=None):
-    """``(compute, surface, estimate, commit, check, measure, apply, step)`` codes of one
-    combination's kernels (the ideal sensor and actuator and the kinematic plant by default; a
-    plant without a compiled ``step``, MuJoCo's, gets code -1)."""
-    found = []
-    stages = [("sensor.measure", sensor.measure if sensor is not None else ideal_measure),
-              ("actuator.apply", actuator.apply if actuator is not None else ideal_apply)]
-    for role, fn in (("controller.compute", controller.compute),
-                     ("controller.surface", controller.surface),
-                     ("observer.estimate", observer.estimate),
-                     ("observer.commit", observer.commit), ("trigger.check", trigger.check),
-                     *stages):
-        table = ROLES[role]
-        hits = [i for i, k in enumerate(table) if k is fn]
-        if not hits:
-            raise ValueError(f"{role} kernel {getattr(fn, '__name__', fn)!r} is not registered in "
-                             "etsmc.dispatch; add it there or use engine='reference'")
-        found.append(hits[0])
-    step = kinematic_step if plant is None else getattr(plant, "step", None)
-    found.append(STEP.index(step) if step in STEP else -1)
+def table(role: str, attr: str) -> tuple:
+    """The kernels ``attr`` of the registered kinds of ``role``, each once, in the registry's
+    order (a plant stepped from Python has no ``step`` kernel)."""
+    from etsmc.components import kinds
+
+    found: list = []
+    for cls in kinds(role).values():
+        fn = getattr(cls, attr, None)
+        if fn is not None and not getattr(cls, "stepped", False) \
+                and not any(fn is k for k in found):
+            found.append(fn)
     return tuple(found)
 
 
-@kernel
-def controller_compute(code, p, x, t, dt, E, ref, d_hat):
-    """The controller ``compute`` kernel of code ``code`` (see :data:`COMPUTE`)."""
-    if code == 0:
-        return proposed_compute(p, x, t, dt, E, ref, d_hat)
-    if code == 1:
-        return fsmc_compute(p, x, t, dt, E, ref, d_hat)
-    if code == 2:
-        return fc_compute(p, x, t, dt, E, ref, d_hat)
-    return nath_compute(p, x, t, dt, E, ref, d_hat)
+def tables() -> dict[str, tuple]:
+    """The table of every dispatch function (:data:`SIGNATURES`)."""
+    return {name: table(role, attr) for name, (role, attr, _, _) in SIGNATURES.items()}
 
 
-@kernel
-def controller_surface(code, p, x, E, ref):
-    """The controller ``surface`` kernel of code ``code`` (see :data:`SURFACE`)."""
-    if code == 0:
-        return proposed_surface(p, x, E, ref)
-    if code == 1:
-        return fsmc_surface(p, x, E, ref)
-    if code == 2:
-        return fc_surface(p, x, E, ref)
-    return nath_surface(p, x, E, ref)
+def codes(controller, observer, trigger, sensor, actuator, plant=None) -> tuple[int, ...]:
+    """The codes (:data:`CODE_ORDER`) of one combination's kernels; ``-1`` for a stage that
+    passes its input through (``passthrough``: the ideal sensor and actuator, whose kernel the
+    loop skips) and for the step of a plant stepped from Python (MuJoCo's)."""
+    comps = {"controller": controller, "observer": observer, "trigger": trigger,
+             "sensor": sensor, "actuator": actuator, "plant": plant}
+    found = []
+    for role, attr, _, _ in SIGNATURES.values():
+        fn = getattr(comps[role], attr, None)
+        if getattr(comps[role], "passthrough", False) or (
+                role == "plant" and (fn is None or getattr(comps[role], "stepped", False))):
+            found.append(-1)  # a stage that passes its input through; a plant stepped from Python
+            continue
+        hits = [i for i, k in enumerate(table(role, attr)) if k is fn]
+        if not hits:
+            raise ValueError(f"{role} {getattr(comps[role], 'kind', comps[role])!r}: its {attr} "
+                             "kernel is not that of a registered kind (register the class: "
+                             "etsmc.components.register)")
+        found.append(hits[0])
+    return tuple(found)
 
 
-@kernel
-def observer_estimate(code, p, z, t, E, ref, dt, out):
-    """The observer ``estimate`` kernel of code ``code`` (see :data:`ESTIMATE`)."""
-    if code == 0:
-        return adaptive_estimate(p, z, t, E, ref, dt, out)
-    if code == 1:
-        return do1_estimate(p, z, t, E, ref, dt, out)
-    if code == 2:
-        return do2_estimate(p, z, t, E, ref, dt, out)
-    return null_estimate(p, z, t, E, ref, dt, out)
+def compiled(*components) -> bool:
+    """Whether every component's kernels can run in the compiled loop (``compiled`` is not
+    false; a plant stepped from Python is driven by :func:`etsmc.engine.run_stepped`)."""
+    return all(getattr(c, "compiled", True) for c in components if c is not None)
 
 
-@kernel
-def observer_commit(code, p, z_next, V, dt):
-    """The observer ``commit`` kernel of code ``code`` (see :data:`COMMIT`)."""
-    if code == 0:
-        return adaptive_commit(p, z_next, V, dt)
-    if code == 1:
-        return channel_commit(p, z_next, V, dt)
-    return null_commit(p, z_next, V, dt)
+@functools.cache
+def _python_table(name: str) -> tuple:
+    """The plain Python functions of a dispatch function's table (the Python driver's)."""
+    role, attr, _, _ = SIGNATURES[name]
+    return tuple(python_function(k) for k in table(role, attr))
 
 
-@kernel
-def trigger_check(code, p, w, t, E, d_hat, E_sent, d_sent, ref):
-    """The trigger ``check`` kernel of code ``code`` (see :data:`CHECK`)."""
-    if code == 0:
-        return every_step_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
-    if code == 1:
-        return periodic_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
-    if code == 2:
-        return article_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
-    return nath_check(p, w, t, E, d_hat, E_sent, d_sent, ref)
+def _python_dispatch(name: str):
+    def dispatch(code, *args):
+        return _python_table(name)[code](*args)
+
+    role, attr, args, _ = SIGNATURES[name]
+    dispatch.__name__ = dispatch.__qualname__ = name
+    dispatch.__doc__ = (f"The {role}'s ``{attr}({args})`` of code ``code``, in Python (the Python "
+                        "driver; the compiled driver's is generated).")
+    return dispatch
 
 
-@kernel
-def sensor_measure(code, p, w, k, q, noise):
-    """The sensor ``measure`` kernel of code ``code`` (see :data:`MEASURE`)."""
-    if code == 0:
-        return ideal_measure(p, w, k, q, noise)
-    return noisy_measure(p, w, k, q, noise)
+globals().update({name: _python_dispatch(name) for name in SIGNATURES})
 
 
-@kernel
-def actuator_apply(code, p, w, t, V, dt):
-    """The actuator ``apply`` kernel of code ``code`` (see :data:`APPLY`)."""
-    if code == 0:
-        return ideal_apply(p, w, t, V, dt)
-    return limited_apply(p, w, t, V, dt)
+def reset() -> None:
+    """Forget the tables (after a kind is registered while running, as a test does)."""
+    _python_table.cache_clear()
 
 
-@kernel
-def plant_step(code, p, x, V, dt, a, b, dist, k, scratch):
-    """The plant ``step`` kernel of code ``code`` (see :data:`STEP`)."""
-    if code == 0:
-        kinematic_step(p, x, V, dt, a, b, dist, k, scratch)
-    else:
-        dynamic_step(p, x, V, dt, a, b, dist, k, scratch)
+__all__ = ["CODE_ORDER", "KC", "SIGNATURES", "codes", "compiled", "reset", "table", "tables",
+           *SIGNATURES]

@@ -48,12 +48,17 @@ controller, whose state and command stay as they were.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from etsmc._kernel import kernel, python_function
+from etsmc._kernel import kernel, template
+from etsmc.components.contract import ACTUATOR, ACTUATOR_MEMORY, layout
 from etsmc.dispatch import (
+    KC,
     actuator_apply,
     codes,
     controller_compute,
@@ -109,68 +114,120 @@ class Loop:
     seed: int = 0
     """The run's seed (:mod:`etsmc.randomness`): ``noise`` and ``lost`` were drawn with it."""
 
+    def components(self) -> tuple:
+        """The loop's component records: controller, observer, trigger, sensor, actuator,
+        plant."""
+        return (self.controller, self.observer, self.trigger, self.sensor, self.actuator,
+                self.plant)
+
     def kernel_codes(self) -> np.ndarray:
-        return np.array(codes(self.controller, self.observer, self.trigger, self.sensor,
-                              self.actuator, self.plant), dtype=np.int64)
+        """The codes of its components' kernels (:func:`etsmc.dispatch.codes`)."""
+        return np.array(codes(*self.components()), dtype=np.int64)
 
     def plant_state(self) -> np.ndarray:
         return np.array(self.q0 if self.plant_x0 is None else self.plant_x0, dtype=np.float64)
 
 
-MEMORY = 10
-"""Length of the loop memory tuple of :func:`control_step`:
-``(V_1, V_2, s_1, s_2, E_sent (3), d_sent (2), t_last)``."""
+MEM = layout("Memory", "v", "omega", "s_1", "s_2", "E_x_sent", "E_y_sent", "E_theta_sent",
+             "d_1_sent", "d_2_sent", "t_last")
+"""The loop's memory tuple of :func:`control_step`: the held command, the last sliding variable,
+the values last sent, the time of the last command."""
+MEMORY = len(MEM)
+P = layout("Params", "sensor", "controller", "observer", "trigger", "actuator")
+"""The loop's grouped parameter arrays."""
+S = layout("States", "sensor", "controller", "observer", "observer_next", "trigger", "actuator")
+"""The loop's grouped component states (the observer's two buffers: its state and its prepared
+next step)."""
+LOGS = (("q", 3), ("E", 3), ("E_meas", 3), ("V", 2), ("V_applied", 2), ("s", 2), ("d", 2),
+        ("d_hat", 2), ("r", 2))
+"""The logged arrays of a run and their widths (the arrays of :class:`etsmc.result.Result`)."""
+G = layout("Logs", *(name for name, _ in LOGS))
+"""The loop's grouped logs (:data:`LOGS`)."""
+F = layout("Flags", "event", "lost")
+"""The loop's grouped flags."""
 
 
 @kernel
 def observer_input(pa, wa, V, Va):
-    """The command the observer's input term takes, as the actuator's ``observer_sees`` says
-    (``pa[0]``, :mod:`etsmc.actuators`): the applied one ``Va`` (1), the commanded one ``V`` (0)
-    or the limited one before faults (2), which the actuator keeps in ``wa[0:2]``."""
-    if pa[0] == 1.0:
+    """The command the observer's input term takes, as the actuator's ``observer_sees`` code at
+    the head of its parameters says (:data:`etsmc.components.contract.ACTUATOR`): the applied
+    one ``Va`` (1), the commanded one ``V`` (0) or the limited one before faults (2), which the
+    actuator keeps at the head of its memory (:data:`~etsmc.components.contract.ACTUATOR_MEMORY`)."""
+    if pa[ACTUATOR.observer_sees] == 1.0:
         return Va
-    if pa[0] == 2.0:
-        return (wa[0], wa[1])
+    if pa[ACTUATOR.observer_sees] == 2.0:
+        return (wa[ACTUATOR_MEMORY.v_limited], wa[ACTUATOR_MEMORY.omega_limited])
     return V
 
 
-@kernel
+@template
+def sensor_step(k, t, dt, q, r_k, noise_k, E_sent, d_sent, kc, params, states):
+    """Steps 1-3, on the sensor side, at instant ``k``: the sensor's pose from the true pose
+    ``q`` (a passthrough sensor's code is -1: the true pose), the error (2.2), the observer's
+    estimate (its step prepared in ``z_next``) and the trigger against the last values sent
+    (always an event at ``k = 0``). Returns ``(E_true, E, d_hat, r, event)``."""
+    ps, po, pt = params[P.sensor], params[P.observer], params[P.trigger]
+    ws, z, z_next, w = states[S.sensor], states[S.observer], states[S.observer_next], \
+        states[S.trigger]
+    E_true = posture_error(q, r_k)
+    E = E_true
+    if kc[KC.sensor_measure] >= 0:
+        E = posture_error(sensor_measure(kc[KC.sensor_measure], ps, ws, k, q, noise_k), r_k)
+    d_hat, r = observer_estimate(kc[KC.observer_estimate], po, z, t, E, r_k, dt, z_next)
+    event = True
+    if k > 0:
+        event, w = trigger_check(kc[KC.trigger_check], pt, w, t, E, d_hat, E_sent, d_sent, r_k)
+    return E_true, E, d_hat, r, event
+
+
+@template
+def controller_step(t, t_last, E, r_k, d_hat, kc, params, states):
+    """Step 4, on the actuator side, for a sample received at ``t`` (sent at that instant): the
+    controller's command from the sent values, over the interval ``t - t_last`` since its last
+    command. Returns ``(V, s, singular)``: a non-finite command from finite inputs is singular."""
+    Vc, s, _ = controller_compute(kc[KC.controller_compute], params[P.controller],
+                                  states[S.controller], t, t - t_last, E, r_k, d_hat)
+    return Vc, s, not (np.isfinite(Vc[0]) and np.isfinite(Vc[1]))
+
+
+@template
+def actuator_step(t, V, dt, kc, params, states):
+    """Step 5: the actuator turns the held command ``V`` into the applied one (a passthrough
+    actuator's code is -1: ``V`` itself). Returns ``(V_applied, V_observer)``: the command for
+    the plant and the one the observer's ``commit`` takes (:func:`observer_input`)."""
+    pa, wa = params[P.actuator], states[S.actuator]
+    Va = V
+    if kc[KC.actuator_apply] >= 0:
+        Va = actuator_apply(kc[KC.actuator_apply], pa, wa, t, V, dt)
+    return Va, observer_input(pa, wa, V, Va)
+
+
+@template
 def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states, delay,
                  max_error, pend, pend_flag, row, logs, flags, log_surface):
     """Steps 1-7 of the module docstring at instant ``k`` (time ``t``, true pose ``q``, reference
     row ``r_k``, disturbance ``d_k``, sensor draws ``noise_k``, whether a packet sent now is lost),
-    logged at row ``row`` of the logs.
+    logged at row ``row`` of the logs: :func:`sensor_step`, the channel (loss, delay line),
+    :func:`controller_step` on a received sample, :func:`actuator_step`, the log and the status.
 
-    ``mem`` is the loop's memory (:data:`MEMORY`), passed in and returned. ``params`` is
-    ``(sensor, controller, observer, trigger, actuator)`` parameter arrays; ``states`` is
-    ``(sensor w, controller x, observer z, observer z_next, trigger w, actuator w)``, updated in
-    place (the observer's prepared step goes to ``z_next``); delayed commands wait in the ring
-    buffers ``pend`` ``(delay + 1, 2)`` / ``pend_flag`` ``(delay + 1,)``. ``logs`` is ``(q, E,
-    E_meas, V, V_applied, s, d, d_hat, r)`` and ``flags`` ``(event, lost)`` (:data:`LOGS`).
-    Grouped in tuples because numba inlines no call of more than about 30 arguments.
+    ``mem`` is the loop's memory (:data:`MEMORY`, offsets :data:`MEM`), passed in and returned.
+    ``params`` is the parameter arrays (offsets :data:`P`); ``states`` the component states
+    (offsets :data:`S`), updated in place (the observer's prepared step goes to its second
+    buffer); delayed commands wait in the ring buffers ``pend`` ``(delay + 1, 2)`` /
+    ``pend_flag`` ``(delay + 1,)``. ``logs`` and ``flags`` are the log arrays of :data:`LOGS` and
+    ``(event, lost)``. Grouped in tuples because numba inlines no call of more than about 30
+    arguments.
 
     Returns ``(mem, V_applied, V_observer, code)``: the command for the plant, the one the
     observer's ``commit`` takes, and a ``CODE_*`` status.
     """
-    ps, pc, po, pt, pa = params[0], params[1], params[2], params[3], params[4]
-    ws, x, z, z_next, w, wa = states[0], states[1], states[2], states[3], states[4], states[5]
-    q_log, E_log, Em_log, V_log, Va_log = logs[0], logs[1], logs[2], logs[3], logs[4]
-    s_log, d_log, dh_log, r_log = logs[5], logs[6], logs[7], logs[8]
-    ev_log, lost_log = flags[0], flags[1]
-    cc, cs, oe, tc, sc, ac = kc[0], kc[1], kc[2], kc[4], kc[5], kc[6]
-    V = (mem[0], mem[1])
-    s = (mem[2], mem[3])
-    E_sent = (mem[4], mem[5], mem[6])
-    d_sent = (mem[7], mem[8])
-    t_last = mem[9]
-    E_true = posture_error(q, r_k)
-    E = E_true
-    if sc != 0:
-        E = posture_error(sensor_measure(sc, ps, ws, k, q, noise_k), r_k)
-    d_hat, r = observer_estimate(oe, po, z, t, E, r_k, dt, z_next)
-    event = True
-    if k > 0:
-        event, w = trigger_check(tc, pt, w, t, E, d_hat, E_sent, d_sent, r_k)
+    V = (mem[MEM.v], mem[MEM.omega])
+    s = (mem[MEM.s_1], mem[MEM.s_2])
+    E_sent = (mem[MEM.E_x_sent], mem[MEM.E_y_sent], mem[MEM.E_theta_sent])
+    d_sent = (mem[MEM.d_1_sent], mem[MEM.d_2_sent])
+    t_last = mem[MEM.t_last]
+    E_true, E, d_hat, r, event = sensor_step(k, t, dt, q, r_k, noise_k, E_sent, d_sent, kc,
+                                             params, states)
     if delay > 0:
         slot = k % (delay + 1)
         if pend_flag[slot]:
@@ -182,12 +239,11 @@ def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states
         E_sent = E
         d_sent = d_hat
         if lost_k:
-            lost_log[row] = True
+            flags[F.lost][row] = True
         else:
-            Vc, s, x = controller_compute(cc, pc, x, t, t - t_last, E, r_k, d_hat)
+            Vc, s, singular = controller_step(t, t_last, E, r_k, d_hat, kc, params, states)
             fresh_s = True
             t_last = t
-            singular = not (np.isfinite(Vc[0]) and np.isfinite(Vc[1]))
             if delay == 0:
                 V = Vc
             else:
@@ -195,28 +251,29 @@ def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states
                 pend[slot, 0] = Vc[0]
                 pend[slot, 1] = Vc[1]
                 pend_flag[slot] = True
-    Va = V
-    if ac != 0:
-        Va = actuator_apply(ac, pa, wa, t, V, dt)
+    Va, Vo = actuator_step(t, V, dt, kc, params, states)
+    q_log, E_log, Em_log = logs[G.q], logs[G.E], logs[G.E_meas]
     for i in range(3):
         q_log[row, i] = q[i]
         E_log[row, i] = E_true[i]
         Em_log[row, i] = E[i]
     if log_surface:
         if not fresh_s:  # between events: the sliding variable at the current measurement
-            s = controller_surface(cs, pc, x, E, r_k)
-        s_log[row, 0] = s[0]
-        s_log[row, 1] = s[1]
+            s = controller_surface(kc[KC.controller_surface], params[P.controller],
+                                   states[S.controller], E, r_k)
+        logs[G.s][row, 0] = s[0]
+        logs[G.s][row, 1] = s[1]
+    V_log, Va_log, d_log, dh_log, r_log = (logs[G.V], logs[G.V_applied], logs[G.d],
+                                           logs[G.d_hat], logs[G.r])
     for i in range(2):
         V_log[row, i] = V[i]
         Va_log[row, i] = Va[i]
         d_log[row, i] = d_k[i]
         dh_log[row, i] = d_hat[i]
         r_log[row, i] = r[i]
-    ev_log[row] = event
+    flags[F.event][row] = event
     mem = (V[0], V[1], s[0], s[1], E_sent[0], E_sent[1], E_sent[2], d_sent[0], d_sent[1],
            t_last)
-    Vo = observer_input(pa, wa, V, Va)
     finite_in = (np.isfinite(E[0]) and np.isfinite(E[1]) and np.isfinite(E[2])
                  and np.isfinite(d_hat[0]) and np.isfinite(d_hat[1]))
     if singular and finite_in:
@@ -227,19 +284,21 @@ def control_step(k, t, dt, q, r_k, d_k, noise_k, lost_k, mem, kc, params, states
     if max(abs(E_true[0]), abs(E_true[1])) > max_error:
         return mem, Va, Vo, CODE_BOUND
     return mem, Va, Vo, CODE_OK
-@kernel(inline=False, refcount=False)
+
+
+@template(inline=False, refcount=False)
 def run_loop(n, dt, ref, dist, noise, lost, ta, tb, kc, xp, pp, params, ws, x, z, z_next, w,
              wa, max_error, delay, pend, pend_flag, k_scratch, logs, flags, log_surface):
-    """The compiled driver: :func:`control_step` at each of ``n`` instants, then the plant
-    kernel of code ``kc[7]`` on its state ``xp`` (the pose first) and the observer's ``commit``;
-    fills the ``*_log`` arrays (``s_log`` only when ``log_surface``: Monte Carlo runs do not need
-    it).
+    """The loop: :func:`control_step` at each of ``n`` instants, then the plant kernel on its
+    state ``xp`` (the pose first) and the observer's ``commit``; fills the logs (``s`` only when
+    ``log_surface``: Monte Carlo runs do not need it).
 
     ``dist[ch, k, i]`` is channel ``ch`` of the disturbance at the stage time ``t_k + c_i dt`` of
     the tableau ``(ta, tb, c)`` (:func:`etsmc.signals.sample_stages`; ``dist[:, k, 0]`` is
     ``d(t_k)``, ``c_0 = 0`` for every explicit method); ``noise`` holds the sensor's draws (one row
-    of zeros for an ideal sensor); ``kc`` the kernel codes of :func:`etsmc.dispatch.codes`;
-    ``params``, ``logs`` and ``flags`` as in :func:`control_step`, the states one by one.
+    of zeros for a sensor that draws none); ``kc`` the kernel codes of
+    :func:`etsmc.dispatch.codes`; ``params``, ``logs`` and ``flags`` as in :func:`control_step`,
+    the states one by one.
 
     The loop allocates nothing: every state is updated in place and the work arrays come from the
     caller (:func:`work_arrays`): ``z_next`` like ``z``, ``pend`` ``(delay + 1, 2)`` and
@@ -249,7 +308,6 @@ def run_loop(n, dt, ref, dist, noise, lost, ta, tb, kc, xp, pp, params, ws, x, z
 
     Returns ``(code, last)``: a ``CODE_*`` status and the number of instants logged.
     """
-    oc, plc, po = kc[3], kc[7], params[2]
     mem = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     several = noise.shape[0] > 1
     for k in range(n):
@@ -265,8 +323,8 @@ def run_loop(n, dt, ref, dist, noise, lost, ta, tb, kc, xp, pp, params, ws, x, z
             return code, k + 1
         if k == n - 1:
             break
-        plant_step(plc, pp, xp, Va, dt, ta, tb, dist, k, k_scratch)
-        observer_commit(oc, po, z_next, Vo, dt)
+        plant_step(kc[KC.plant_step], pp, xp, Va, dt, ta, tb, dist, k, k_scratch)
+        observer_commit(kc[KC.observer_commit], params[P.observer], z_next, Vo, dt)
         z, z_next = z_next, z  # two buffers, swapped: no state is allocated per step
     return CODE_OK, n
 
@@ -288,8 +346,6 @@ def disturbance_table(loop: Loop) -> np.ndarray:
                          np.empty((2, loop.n_steps + 1, len(tab.c))))
 
 
-LOGS = (("q", 3), ("E", 3), ("E_meas", 3), ("V", 2), ("V_applied", 2), ("s", 2), ("d", 2),
-        ("d_hat", 2), ("r", 2))
 
 
 def _prepare(loop: Loop):
@@ -328,33 +384,90 @@ def _result(loop: Loop, code: int, last: int, logs: dict, flags: dict, config) -
                   status=status, message=message, config=config or {})
 
 
-def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
-    """Run the loop with the ``"compiled"`` engine (default: :func:`run_loop` compiled once by
-    numba for every combination, cached on disk; the reference engine when numba is absent or
-    disabled) or the ``"reference"`` engine (the same loop run by Python, calling the kernels
-    through :mod:`etsmc.dispatch`; with ``ETSMC_JIT=0`` nothing at all is compiled)."""
+class PythonDriverWarning(UserWarning):
+    """A loop runs in the Python driver because a component is written in plain Python (slow,
+    the same numbers as compiled components would give)."""
+
+
+@dataclass(frozen=True)
+class Drivers:
+    """The loop's functions for one way of running it (:func:`drivers`)."""
+
+    compiled: bool
+    run_loop: object
+    control_step: object
+    sensor_step: object
+    controller_step: object
+    actuator_step: object
+    observer_commit: object
+    batch_metrics: object
+    plant_step: object
+    sensor_measure: object
+
+
+def drivers(*components, engine: str = "compiled") -> Drivers:
+    """The loop for ``components``: compiled (generated for the registry, cached on disk:
+    :mod:`etsmc.components.generate`) when ``engine = "compiled"``, numba is there and every
+    component is compiled; otherwise the Python driver, this module's templates run by Python
+    through :mod:`etsmc.dispatch` (with a :class:`PythonDriverWarning`, once per component
+    kind, when a plain-Python component is the reason)."""
+    from etsmc import dispatch
+    from etsmc._kernel import JIT
+
     if engine not in ("compiled", "reference"):
         raise ValueError(f"engine must be 'compiled' or 'reference', got {engine!r}")
+    fast = engine == "compiled" and JIT and dispatch.compiled(*components)
+    if fast:
+        from etsmc.components.generate import compiled
+
+        ns = vars(compiled())
+    else:
+        from etsmc import montecarlo
+
+        for c in components:
+            if engine == "compiled" and JIT and not getattr(c, "compiled", True):
+                _python_warning(c)
+        ns = {**globals(), "batch_metrics": montecarlo.batch_metrics, "plant_step": plant_step,
+              "sensor_measure": sensor_measure}
+    return Drivers(fast, *(ns[f.name] for f in dataclasses.fields(Drivers)[1:]))
+
+
+@functools.cache
+def _python_warning(component) -> None:
+    warnings.warn(f"{component.role} {component.kind!r} is written in plain Python: the loop runs "
+                  "in Python (slow; the same numbers as compiled kernels would give)",
+                  PythonDriverWarning, stacklevel=4)
+
+
+def run(loop: Loop, config: dict | None = None, engine: str = "compiled") -> Result:
+    """Run the loop with the ``"compiled"`` engine (default: :func:`run_loop` compiled by numba
+    for the registry of components, cached on disk; the Python driver when numba is absent or
+    disabled, or a component is written in plain Python) or the ``"reference"`` engine (the same
+    loop run by Python, calling the kernels' Python functions through :mod:`etsmc.dispatch`;
+    with ``ETSMC_JIT=0`` nothing at all is compiled)."""
+    drv = drivers(*loop.components(), engine=engine)
     n, logs, flags, lost, work, st = _prepare(loop)
     kinds = loop.kernel_codes()
-    if kinds[7] < 0:
-        raise ValueError(f"plant {getattr(loop.plant, 'name', loop.plant)!r} has no compiled "
-                         "step: use etsmc.engine.run_stepped")
-    fn = run_loop if engine == "compiled" else python_function(run_loop)
-    code, last = fn(n, loop.dt, loop.ref, disturbance_table(loop), loop.noise, lost,
-                    loop.tableau.a, loop.tableau.b, kinds, loop.plant_state(), loop.plant_p,
-                    _params(loop), st["ws"], st["x"], st["z"], work[0], st["w"], st["wa"],
-                    float(loop.max_error), int(loop.delay), work[1], work[2], work[3],
-                    tuple(logs[name] for name, _ in LOGS), (flags["event"], flags["lost"]), True)
+    if kinds[KC.plant_step] < 0:
+        raise ValueError(f"plant {getattr(loop.plant, 'name', loop.plant)!r} is stepped from "
+                         "Python: use etsmc.engine.run_stepped")
+    code, last = drv.run_loop(
+        n, loop.dt, loop.ref, disturbance_table(loop), loop.noise, lost, loop.tableau.a,
+        loop.tableau.b, kinds, loop.plant_state(), loop.plant_p, _params(loop), st["ws"],
+        st["x"], st["z"], work[0], st["w"], st["wa"], float(loop.max_error), int(loop.delay),
+        work[1], work[2], work[3], tuple(logs[name] for name, _ in LOGS),
+        (flags["event"], flags["lost"]), True)
     return _result(loop, code, last, logs, flags, config)
 
 
-def run_stepped(loop: Loop, plant, config: dict | None = None, velocity=None) -> Result:
-    """The Python-stepped driver, for a plant that cannot be compiled (MuJoCo's): the same
-    :func:`control_step` (compiled) at each instant, then ``plant.step(V_applied, d, dt)`` and the
-    observer's ``commit``. ``plant`` has ``reset(q0, velocity)``, ``pose()`` and
+def run_stepped(loop: Loop, plant, config: dict | None = None, velocity=None,
+                engine: str = "compiled") -> Result:
+    """The driver for a plant stepped from Python (MuJoCo's): the same :func:`control_step`
+    (compiled, as :func:`drivers` says) at each instant, then ``plant.step(V_applied, d, dt)`` and
+    the observer's ``commit``. ``plant`` has ``reset(q0, velocity)``, ``pose()`` and
     ``step(V, d, dt)``; the disturbance is held over each control period; ``velocity`` is the
     robot's body velocity at ``t = 0`` (at rest when ``None``)."""
+    drv = drivers(*(c for c in loop.components() if c is not loop.plant), engine=engine)
     n, logs, flags, lost, work, st = _prepare(loop)
     kc = loop.kernel_codes()
     dist = disturbance_table(loop)
@@ -374,7 +487,7 @@ def run_stepped(loop: Loop, plant, config: dict | None = None, velocity=None) ->
         d_k = (float(dist[0, k, 0]), float(dist[1, k, 0]))
         j = k if noise.shape[0] > 1 else 0
         q = tuple(float(v) for v in plant.pose())
-        mem, Va, Vo, code = control_step(
+        mem, Va, Vo, code = drv.control_step(
             k, k * loop.dt, loop.dt, q, r_k, d_k, tuple(float(v) for v in noise[j]),
             bool(lost[k]), mem, kc, params, (st["ws"], st["x"], z, z_next, st["w"], st["wa"]),
             int(loop.delay), float(loop.max_error), work[1], work[2], k, log_t, flag_t, True)
@@ -384,6 +497,6 @@ def run_stepped(loop: Loop, plant, config: dict | None = None, velocity=None) ->
         if k == n - 1:
             break
         plant.step(Va, d_k, loop.dt)
-        observer_commit(kc[3], loop.observer_p, z_next, Vo, loop.dt)
+        drv.observer_commit(kc[KC.observer_commit], loop.observer_p, z_next, Vo, loop.dt)
         z, z_next = z_next, z
     return _result(loop, code, last, logs, flags, config)

@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from etsmc._kernel import kernel
+from etsmc._kernel import template
 from etsmc.config import RANDOM_KEYS, Scenario, format_validation_error
-from etsmc.engine import run_loop, work_arrays
+from etsmc.engine import drivers, run_loop, work_arrays
 from etsmc.metrics import METRICS, M
 from etsmc.metrics import axis_name as metric_axis
 from etsmc.metrics.kernels import run_metrics_k
@@ -198,10 +198,6 @@ def check_variations(scenario: Scenario, source: str = "scenario") -> None:
     """
     from pydantic import ValidationError
 
-    if scenario.plant.kind == "mujoco":
-        raise MonteCarloError(f"{source}: plant.kind = 'mujoco' is stepped from Python, not "
-                              "compiled: a Monte Carlo study needs plant.kind 'kinematic' or "
-                              "'dynamic'")
 
     if not scenario.montecarlo.vary:
         raise MonteCarloError(f"{source}: [montecarlo] has no 'vary' entries: nothing to sample")
@@ -230,7 +226,7 @@ class MonteCarloInterrupted(MonteCarloError):
 
 # --------------------------------------------------------------------------- compiled batch
 
-@kernel(inline=False)
+@template(inline=False)
 def batch_metrics(n, dt, ref, xp0s, d_offs, d_amps, d_freqs, d_phases, ta, tb, tc, kernel_codes,
                   pps, pss, ws0s, noises, pcs, x0s, pos, z0s, pts, w0s, pas, wa0s, max_error,
                   delay, losts, mp, out):
@@ -378,17 +374,37 @@ def run_batch(scenario_json: str, start: int, stop: int, seed: int
     out = np.full((len(loops), len(OUTCOMES)), np.nan)
     kinds = loop0.kernel_codes()
     tab = loop0.tableau
-    batch_metrics(n, loop0.dt, loop0.ref, np.stack([lp.plant_state() for lp in loops]),
-                  dist("offset"), dist("amp"), dist("freq"), dist("phase"), tab.a, tab.b, tab.c,
-                  kinds, stack("plant_p"), stack("sensor_p"), stack("sensor_w0"), stack("noise"),
-                  stack("controller_p"), stack("controller_x0"), stack("observer_p"),
-                  stack("observer_z0"), stack("trigger_p"), stack("trigger_w0"),
-                  stack("actuator_p"), stack("actuator_w0"), float(loop0.max_error),
-                  int(loop0.delay), stack("lost"), sc.metrics.pack(), out)
+    if getattr(loop0.plant, "stepped", False):  # a plant stepped from Python: run by run
+        _stepped_batch(runs, loops, out)
+    else:
+        drivers(*loop0.components()).batch_metrics(
+            n, loop0.dt, loop0.ref, np.stack([lp.plant_state() for lp in loops]),
+            dist("offset"), dist("amp"), dist("freq"), dist("phase"), tab.a, tab.b, tab.c, kinds,
+            stack("plant_p"), stack("sensor_p"), stack("sensor_w0"), stack("noise"),
+            stack("controller_p"), stack("controller_x0"), stack("observer_p"),
+            stack("observer_z0"), stack("trigger_p"), stack("trigger_w0"), stack("actuator_p"),
+            stack("actuator_w0"), float(loop0.max_error), int(loop0.delay), stack("lost"),
+            sc.metrics.pack(), out)
     _judge(nominal, runs, loops, out)
     out[:, COL_SUCCESS] = ((out[:, COL_STATUS] == 0) & (out[:, COL_METRICS + M.position_error]
                                                         < sc.montecarlo.max_position_error))
     return inputs, out
+
+
+def _stepped_batch(runs: list[Scenario], loops, out: np.ndarray) -> None:
+    """The runs of a plant stepped from Python (MuJoCo's), one by one through
+    :func:`etsmc.engine.run_stepped`, their metrics by the same reducer as the compiled batch's
+    (slow: a run at a time; the numbers a single run gives)."""
+    from etsmc.engine import CODE_OK, CODE_SINGULAR, run_stepped
+    from etsmc.metrics import metric_row
+
+    for i, (run_sc, lp) in enumerate(zip(runs, loops, strict=True)):
+        res = run_stepped(lp, run_sc.plant.build(run_sc), velocity=run_sc.robot.initial_velocity)
+        code = {"ok": CODE_OK, "singular": CODE_SINGULAR}.get(res.status)
+        if code is None:  # diverged: non-finite or beyond max_error, as the message says
+            code = 1 if "non-finite" in res.message else 2
+        out[i, COL_STATUS] = code
+        out[i, COL_METRICS:] = metric_row(res, run_sc.metrics)
 
 
 def _stack(arrays: list[np.ndarray]) -> np.ndarray:

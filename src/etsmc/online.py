@@ -32,14 +32,8 @@ import numpy as np
 from etsmc import arguments
 from etsmc._kernel import python_function
 from etsmc.arguments import ArgumentError
-from etsmc.dispatch import (
-    actuator_apply,
-    controller_compute,
-    observer_commit,
-    observer_estimate,
-    sensor_measure,
-    trigger_check,
-)
+from etsmc.components.contract import Context
+from etsmc.dispatch import KC
 from etsmc.engine import (
     CODE_BOUND,
     CODE_NONFINITE,
@@ -47,8 +41,7 @@ from etsmc.engine import (
     CODE_SINGULAR,
     LOGS,
     MEMORY,
-    control_step,
-    observer_input,
+    drivers,
 )
 from etsmc.plant import posture_error
 
@@ -113,6 +106,10 @@ class Parts:
     """The robot's body velocity at the first step (``robot.initial_velocity``): the
     actuator's acceleration limits act against it."""
 
+    def components(self) -> tuple:
+        """The tracker's component records (the robot is the plant)."""
+        return (self.controller, self.observer, self.trigger, self.sensor, self.actuator)
+
     def with_seed(self, seed: int) -> Parts:
         """The same parts with the random draws of a run of seed ``seed``: the scenario's sensor
         noise and channel losses over its horizon (:func:`etsmc.simulate.build_loop`)."""
@@ -143,11 +140,14 @@ class Parts:
         from etsmc.dispatch import codes
         from etsmc.simulate import n_steps
 
-        kc = np.array(codes(controller, observer, trigger, sensor, actuator), dtype=np.int64) \
+        kc = np.array(codes(controller, observer, trigger, sensor, actuator, None), dtype=np.int64) \
             if kc is None else np.asarray(kc, dtype=np.int64)
         f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
-        params = (f64(sensor.pack(dt)), f64(controller.pack(surface)), f64(observer.pack(surface)),
-                  f64(trigger.pack(dt, surface)), f64(actuator.pack(dt)))
+        sc = kw.get("scenario")
+        ctx = Context(dt=float(dt), n_steps=n_steps(sc) if sc is not None else 0, surface=surface,
+                      scenario=sc)
+        params = tuple(f64(c.pack(ctx)) for c in (sensor, controller, observer, trigger,
+                                                   actuator))
         h = hashlib.sha256(repr((float(dt), kc.tolist(), kw.get("delay", 0),
                                  kw.get("max_error", math.inf))).encode())
         for a in (*params, kw.get("ref")):
@@ -167,14 +167,15 @@ class Parts:
         controller start from the error the sensor measures there (its noise and quantisation
         at the first step), as :func:`etsmc.simulate.simulate`'s do."""
         f64 = lambda a: np.array(a, dtype=np.float64)
-        ws = f64(self.sensor.initial_state(np.array(q)))
+        ctx = Context(dt=self.dt, n_steps=len(self.lost), surface=self.surface,
+                      q0=np.array(q, dtype=np.float64), ref0=np.array(r, dtype=np.float64),
+                      velocity0=self.velocity0, seed=self.seed, scenario=self.scenario)
+        ws = f64(self.sensor.initial_state(ctx))
         noise0 = tuple(self.noise[0].tolist())
         qm = python_function(self.sensor.measure)(self.params[0], ws.copy(), 0, tuple(q), noise0)
-        E0 = np.array(posture_error(tuple(qm), r))
-        r0 = np.array(r)
-        return (ws, f64(self.controller.initial_state(self.surface, E0, r0)),
-                f64(self.observer.initial_state(self.surface, E0, r0)),
-                f64(self.trigger.initial_state()), f64(self.actuator.initial_state(self.velocity0)))
+        ctx = dataclasses.replace(ctx, E0=np.array(posture_error(tuple(qm), r)))
+        return (ws, *(f64(c.initial_state(ctx)) for c in (self.controller, self.observer,
+                                                           self.trigger, self.actuator)))
 
     def ref_row(self, t: float, ref) -> tuple:
         """The reference row at ``t``: ``ref`` when given (7 values,
@@ -279,8 +280,9 @@ class Tracker:
 
     def __init__(self, parts: Parts):
         self.parts = parts
+        self._drv = drivers(*parts.components())
         self._kc = parts.kc
-        self._oc = int(parts.kc[3])
+        self._oc = int(parts.kc[KC.observer_commit])
         self._po = parts.params[2]
         self._logs = tuple(np.full((1, m), np.nan) for _, m in LOGS)
         self._flags = (np.zeros(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_))
@@ -383,11 +385,11 @@ class Tracker:
         ws, x, z, w, wa = self._states
         z_next = self._z_next
         self._flags[1][0] = False
-        mem, Va, Vo, code = control_step(
+        mem, Va, Vo, code = self._drv.control_step(
             k, t, p.dt, q, r_k, _ZERO2, noise_k, lost_k, self._mem, self._kc, p.params,
             (ws, x, z, z_next, w, wa), p.delay, p.max_error, self._pend, self._pend_flag, 0,
             self._logs, self._flags, True)
-        observer_commit(self._oc, self._po, z_next, Vo, p.dt)
+        self._drv.observer_commit(self._oc, self._po, z_next, Vo, p.dt)
         self._states = (ws, x, z_next, w, wa)  # the two observer buffers, swapped
         self._z_next = z
         self._mem = mem
@@ -592,8 +594,13 @@ def _split_parts(scenario) -> Parts:
     return parts
 
 
+_NONE = np.zeros(0)
+"""The state of a component the other side of the split runs (never read)."""
+
+
 class SensorSide:
-    """The sensor side of the split: sensor, error (2.2), observer, trigger.
+    """The sensor side of the split: sensor, error (2.2), observer, trigger; the loop's own
+    :func:`etsmc.engine.sensor_step`.
 
     Per instant: :meth:`measure` (a :class:`Packet` on an event, else ``None``), then
     :meth:`commit` with the command the actuator side applied (the observer's input term).
@@ -601,31 +608,24 @@ class SensorSide:
 
     def __init__(self, scenario):
         self.parts = _split_parts(scenario)
-        p = self.parts
+        self._drv = drivers(*self.parts.components())
         self._k, self._t_prev = 0, -math.inf
-        self._z = self._z_next = None
+        self._states = None
         self._E_sent, self._d_sent = _ZERO3, _ZERO2
-        self._sc, self._oe, self._tc, self._oc = (int(p.kc[5]), int(p.kc[2]), int(p.kc[4]),
-                                                  int(p.kc[3]))
 
     def measure(self, t: float, pose, ref=None) -> Packet | None:
         """Measure at ``t``; the packet to send, or ``None`` between events."""
         p = self.parts
         t, q, r_k = _inputs(p, self._t_prev, t, pose, ref)
-        if self._z is None:
-            ws, _, self._z, self._w, _ = p.initial_states(q, r_k)
-            self._ws, self._z_next = ws, np.empty_like(self._z)
+        if self._states is None:
+            ws, _, z, w, _ = p.initial_states(q, r_k)
+            self._states = (ws, _NONE, z, np.empty_like(z), w, _NONE)
         k = self._k
         several = p.noise.shape[0] > 1
         noise = tuple(p.noise[k].tolist()) if several and k < p.noise.shape[0] else _ZERO3
-        qm = sensor_measure(self._sc, p.params[0], self._ws, k, q, noise) if self._sc else q
-        E = posture_error(qm, r_k)
-        d_hat, _ = observer_estimate(self._oe, p.params[2], self._z, t, E, r_k, p.dt,
-                                     self._z_next)
-        event = True
-        if k > 0:
-            event, _ = trigger_check(self._tc, p.params[3], self._w, t, E, d_hat, self._E_sent,
-                                     self._d_sent, r_k)
+        _, E, d_hat, _, event = self._drv.sensor_step(k, t, p.dt, q, r_k, noise, self._E_sent,
+                                                      self._d_sent, p.kc, p.params,
+                                                      self._states)
         self._k, self._t_prev = k + 1, t
         if not event:
             return None
@@ -635,37 +635,42 @@ class SensorSide:
     def commit(self, V_observer) -> None:
         """Complete the observer's step with the command its input term sees (the actuator
         side's ``V_observer``) and swap its buffers."""
-        observer_commit(self._oc, self.parts.params[2], self._z_next,
-                        (float(V_observer[0]), float(V_observer[1])), self.parts.dt)
-        self._z, self._z_next = self._z_next, self._z
+        p = self.parts
+        ws, _, z, z_next, w, _ = self._states
+        self._drv.observer_commit(int(p.kc[KC.observer_commit]), p.params[2], z_next,
+                                  (float(V_observer[0]), float(V_observer[1])), p.dt)
+        self._states = (ws, _NONE, z_next, z, w, _NONE)
 
 
 class ActuatorSide:
-    """The actuator side of the split: controller, zero-order hold, actuator.
+    """The actuator side of the split: controller, zero-order hold, actuator; the loop's own
+    :func:`etsmc.engine.controller_step` and :func:`etsmc.engine.actuator_step`.
 
     Per instant: :meth:`receive` for each packet that arrives, then :meth:`actuate`.
     """
 
     def __init__(self, scenario):
         self.parts = _split_parts(scenario)
-        p = self.parts
-        self._x = self._wa = None
+        self._drv = drivers(*self.parts.components())
+        self._states = None
         self.V, self.s = _ZERO2, (math.nan, math.nan)
         self._t_last = 0.0
-        self._cc, self._ac = int(p.kc[0]), int(p.kc[6])
 
     def receive(self, packet: Packet) -> tuple[float, float]:
         """Compute a new command from ``packet`` (a :class:`Packet` or its bytes) and hold it."""
         if isinstance(packet, bytes | bytearray):
             packet = Packet.from_bytes(bytes(packet))
         p = self.parts
-        if self._x is None:
+        if self._states is None:
             E, r = np.array(packet.E), np.array(packet.ref)
-            self._x = np.array(p.controller.initial_state(p.surface, E, r), dtype=np.float64)
-            self._wa = np.array(p.actuator.initial_state(p.velocity0), dtype=np.float64)
-        V, self.s, self._x = controller_compute(self._cc, p.params[1], self._x, packet.t,
-                                                packet.t - self._t_last, tuple(packet.E),
-                                                tuple(packet.ref), tuple(packet.d_hat))
+            ctx = Context(dt=p.dt, n_steps=len(p.lost), surface=p.surface, E0=E, ref0=r,
+                          velocity0=p.velocity0, seed=p.seed, scenario=p.scenario)
+            x = np.array(p.controller.initial_state(ctx), dtype=np.float64)
+            wa = np.array(p.actuator.initial_state(ctx), dtype=np.float64)
+            self._states = (_NONE, x, _NONE, _NONE, _NONE, wa)
+        V, self.s, _ = self._drv.controller_step(packet.t, self._t_last, tuple(packet.E),
+                                                 tuple(packet.ref), tuple(packet.d_hat), p.kc,
+                                                 p.params, self._states)
         self._t_last = packet.t
         self.V = V
         return V
@@ -674,8 +679,6 @@ class ActuatorSide:
         """``(V_applied, V_observer)`` at ``t``: the held command through the actuator, and the
         command the observer's input term takes (send it back to :meth:`SensorSide.commit`)."""
         p = self.parts
-        if self._wa is None:
+        if self._states is None:
             raise ValueError("t: no packet received yet; the first instant is always an event")
-        Va = actuator_apply(self._ac, p.params[4], self._wa, _time(t), self.V, p.dt) \
-            if self._ac else self.V
-        return Va, observer_input(p.params[4], self._wa, self.V, Va)
+        return self._drv.actuator_step(_time(t), self.V, p.dt, p.kc, p.params, self._states)

@@ -14,10 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from etsmc.components.contract import layout
 from etsmc.signals import Signal
 
 REF_COLUMNS = ("x_r", "y_r", "theta_r", "v_r", "omega_r", "v_r_dot", "omega_r_dot")
 """Columns of the sampled reference array; shape ``(N, 7)``."""
+REF = layout("Ref", *REF_COLUMNS)
+"""Offsets of a reference row by name (``ref[REF.omega_r]``), for kernels."""
 
 
 @dataclass(frozen=True)

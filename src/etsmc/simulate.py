@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from etsmc._kernel import python_function
+from etsmc.components.contract import Context
 from etsmc.config import Scenario
 from etsmc.engine import Loop, run, run_stepped
 from etsmc.integrators import INTEGRATORS
@@ -30,7 +31,8 @@ def n_steps(scenario: Scenario) -> int:
 
 
 class _Parts:
-    """What one scenario's packs are computed from; its initial pose and posture error, once."""
+    """What one scenario's packs are computed from: the :class:`~etsmc.components.contract.Context`
+    every component's ``pack`` and ``initial_state`` read, built once per run."""
 
     def __init__(self, scenario: Scenario, n: int, ref: np.ndarray, seed: int) -> None:
         self.sc, self.n, self.ref, self.dt = scenario, n, ref, scenario.simulation.dt
@@ -45,62 +47,72 @@ class _Parts:
         return _f64(self.sc.sensor.noise_table(self.n + 1, self.seed))
 
     @functools.cached_property
-    def E0(self) -> np.ndarray:
-        """The error the robot measures at ``t = 0`` (its sensor's first measurement, noise
-        and quantisation included): what the observer and the controller start from."""
-        sensor = self.sc.sensor
-        q = tuple(float(v) for v in self.q0)
-        qm = python_function(sensor.measure)(_f64(sensor.pack(self.dt)),
-                                             _f64(sensor.initial_state(self.q0)), 0, q,
-                                             tuple(float(v) for v in self.noise[0]))
-        return np.array(posture_error(tuple(qm), self.ref[0]))
+    def ctx(self) -> Context:
+        """The context of the run's packing; its ``E0`` is the error the robot measures at
+        ``t = 0`` (the sensor's first measurement, noise and quantisation included): what the
+        observer and the controller start from."""
+        sc = self.sc
+        base = Context(dt=self.dt, n_steps=self.n, surface=sc.surface, q0=self.q0,
+                       ref0=self.ref[0], velocity0=tuple(sc.robot.initial_velocity),
+                       seed=self.seed, scenario=sc)
+        qm = python_function(sc.sensor.measure)(_f64(sc.sensor.pack(base)),
+                                                _f64(sc.sensor.initial_state(base)), 0,
+                                                tuple(float(v) for v in self.q0),
+                                                tuple(float(v) for v in self.noise[0]))
+        return dataclasses.replace(base, E0=np.array(posture_error(tuple(qm), self.ref[0])))
 
 
 def _f64(a) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def _plant_p(p: _Parts) -> np.ndarray:
-    plant, act = p.sc.plant, p.sc.actuator
-    if plant.kind == "mujoco":  # MuJoCo's plant is built by its driver (simulate_stepped)
-        return np.zeros(0)
-    free = act.free_wheels() if hasattr(act, "free_wheels") else None
-    return _f64(plant.pack(free) if free is not None and plant.kind == "dynamic" else plant.pack())
-
-
 def _plant_x0(p: _Parts) -> np.ndarray | None:
-    if p.sc.plant.kind == "mujoco":
+    """The plant's initial state; ``None`` for a plant stepped from Python (its driver builds
+    it)."""
+    if getattr(p.sc.plant, "stepped", False):
         return None
-    return _f64(p.sc.plant.initial_state(p.q0, p.sc.robot.initial_velocity))
+    return _f64(p.sc.plant.initial_state(p.ctx))
+
+
+_ROLE_FIELDS = {"controller": ("controller", "controller_p", "controller_x0"),
+                "observer": ("observer", "observer_p", "observer_z0"),
+                "trigger": ("trigger", "trigger_p", "trigger_w0"),
+                "sensor": ("sensor", "sensor_p", "sensor_w0"),
+                "actuator": ("actuator", "actuator_p", "actuator_w0"),
+                "plant": ("plant", "plant_p", "plant_x0")}
+"""The fields of :class:`etsmc.engine.Loop` of each component role: the record, its packed
+parameters, its initial memory."""
+_CONTEXT = ("simulation", "robot", "surface", "sensor", "seed")
+"""What :attr:`_Parts.ctx` is computed from (``"seed"``: the run's seed)."""
+
+
+def _component(role: str, state: str):
+    """How :func:`build_loop` packs a role's parameters (``state`` false) or its initial memory
+    (true), by the one contract of :mod:`etsmc.components.contract`."""
+    if state:
+        return lambda p: _f64(getattr(p.sc, role).initial_state(p.ctx))
+    return lambda p: _f64(getattr(p.sc, role).pack(p.ctx))
 
 
 _PACKS = {  # field of Loop: (the sections it is computed from, how)
     "q0": (("robot",), lambda p: p.q0),
     "disturbance": (("disturbance",), lambda p: p.sc.disturbance.signal()),
-    "controller": (("controller",), lambda p: p.sc.controller),
-    "controller_p": (("controller", "surface"),
-                     lambda p: _f64(p.sc.controller.pack(p.sc.surface))),
-    "controller_x0": (("controller", "surface", "robot", "sensor", "seed"), lambda p: _f64(
-        p.sc.controller.initial_state(p.sc.surface, p.E0, p.ref[0]))),
-    "observer": (("observer",), lambda p: p.sc.observer),
-    "observer_p": (("observer", "surface"), lambda p: _f64(p.sc.observer.pack(p.sc.surface))),
-    "observer_z0": (("observer", "surface", "robot", "sensor", "seed"), lambda p: _f64(
-        p.sc.observer.initial_state(p.sc.surface, p.E0, p.ref[0]))),
-    "trigger": (("trigger",), lambda p: p.sc.trigger),
-    "trigger_p": (("trigger", "surface"), lambda p: _f64(p.sc.trigger.pack(p.dt, p.sc.surface))),
-    "trigger_w0": (("trigger",), lambda p: _f64(p.sc.trigger.initial_state())),
+    **{fields[0]: ((role,), lambda p, r=role: getattr(p.sc, r)) for role, fields in
+       _ROLE_FIELDS.items()},
+    "controller_p": (("controller", "surface"), _component("controller", False)),
+    "controller_x0": (("controller", *_CONTEXT), _component("controller", True)),
+    "observer_p": (("observer", "surface"), _component("observer", False)),
+    "observer_z0": (("observer", *_CONTEXT), _component("observer", True)),
+    "trigger_p": (("trigger", "surface"), _component("trigger", False)),
+    "trigger_w0": (("trigger",), _component("trigger", True)),
     "delay": (("channel",), lambda p: p.sc.channel.delay_steps),
     "lost": (("channel", "seed"), lambda p: lost_mask(p.sc, p.n + 1, p.seed)),
-    "sensor": (("sensor",), lambda p: p.sc.sensor),
-    "sensor_p": (("sensor",), lambda p: _f64(p.sc.sensor.pack(p.dt))),
-    "sensor_w0": (("sensor", "robot"), lambda p: _f64(p.sc.sensor.initial_state(p.q0))),
+    "sensor_p": (("sensor",), _component("sensor", False)),
+    "sensor_w0": (("sensor", "robot"), _component("sensor", True)),
     "noise": (("sensor", "seed"), lambda p: p.noise),
-    "actuator": (("actuator",), lambda p: p.sc.actuator),
-    "actuator_p": (("actuator",), lambda p: _f64(p.sc.actuator.pack(p.dt))),
-    "actuator_w0": (("actuator", "robot"), lambda p: _f64(
-        p.sc.actuator.initial_state(p.sc.robot.initial_velocity))),
-    "plant": (("plant",), lambda p: p.sc.plant),
-    "plant_p": (("plant", "actuator"), _plant_p),
+    "actuator_p": (("actuator",), _component("actuator", False)),
+    "actuator_w0": (("actuator", "robot"), _component("actuator", True)),
+    "plant_p": (("plant", "actuator"), _component("plant", False)),
     "plant_x0": (("plant", "robot"), _plant_x0),
 }
 """How :func:`build_loop` fills each field of :class:`etsmc.engine.Loop` but the grid's, and
@@ -130,7 +142,8 @@ def build_loop(scenario: Scenario, reference: np.ndarray | None = None,
     parts = _Parts(scenario, n, reference, seed)
     other, prev = like if like is not None else (None, None)
     if prev is not None and (scenario.simulation is other.simulation
-                             and scenario.reference is other.reference):
+                             and scenario.reference is other.reference
+                             and _shipped_only(scenario)):
         differ = {s for s in _PACKED if getattr(scenario, s) is not getattr(other, s)}
         if seed != prev.seed:
             differ.add("seed")
@@ -140,6 +153,14 @@ def build_loop(scenario: Scenario, reference: np.ndarray | None = None,
     return Loop(dt=sim.dt, n_steps=n, ref=reference, tableau=INTEGRATORS[sim.integrator],
                 max_error=sim.max_error, seed=seed,
                 **{name: make(parts) for name, (_, make) in _PACKS.items()})
+
+
+def _shipped_only(scenario: Scenario) -> bool:
+    """Whether every component of ``scenario`` is a shipped one, whose packing reads only the
+    sections :data:`_PACKS` names (a plug-in's may read any part of the context: it is always
+    packed anew)."""
+    return all(type(getattr(scenario, role)).__module__.startswith("etsmc.")
+               for role in _ROLE_FIELDS)
 
 
 def lost_mask(scenario: Scenario, n: int, seed: int | None = None) -> np.ndarray:
@@ -158,8 +179,8 @@ def simulate(scenario: Scenario | str, engine: str = "compiled", checks: bool = 
     (:mod:`etsmc.arguments`).
 
     ``engine="compiled"`` (default; falls back to the reference engine when numba is absent or
-    disabled) or ``"reference"`` (the same loop, run by Python). A MuJoCo plant
-    (``[plant] kind = "mujoco"``) is always stepped from Python (:func:`etsmc.engine.run_stepped`).
+    disabled) or ``"reference"`` (the same loop, run by Python). A plant stepped from Python
+    (``stepped``: MuJoCo's) always is (:func:`etsmc.engine.run_stepped`).
 
     With ``checks`` (the default) the theory checks guard the run (:func:`etsmc.checks.guard`):
     each violated condition is a :class:`etsmc.checks.CheckWarning`, and under
@@ -177,12 +198,9 @@ def simulate(scenario: Scenario | str, engine: str = "compiled", checks: bool = 
     report = _checks.guard(scenario) if checks else None
     loop = build_loop(scenario)
     config = scenario.model_dump(mode="json")
-    if scenario.plant.kind == "mujoco":
-        from etsmc.plants.mujoco import MujocoPlant
-
-        plant = MujocoPlant.from_spec(scenario.plant, scenario.simulation.dt)
-        check_geometry(scenario, plant)
-        result = run_stepped(loop, plant, config=config, velocity=scenario.robot.initial_velocity)
+    if getattr(scenario.plant, "stepped", False):  # a plant stepped from Python (MuJoCo's)
+        result = run_stepped(loop, scenario.plant.build(scenario), config=config,
+                             velocity=scenario.robot.initial_velocity)
     else:
         result = run(loop, config=config, engine=engine)
     if report is not None:

@@ -3,11 +3,12 @@
 ``s = [E_x - lambda omega_r Psi(E_y), E_theta]`` and
 ``s' = J(E) H(E) + B(E) V + P(E) + B(E) d`` with ``B = [[-1, b], [0, -1]]`` (``det B = 1``).
 
-Surface parameters are packed as ``[lambda, xi, alpha_1, ..., alpha_5]`` (shape ``(7,)``, see
-:meth:`SurfaceParams.pack`): ``sp[0]`` is ``lambda`` and ``sp[1:7]`` the coefficients of
-:mod:`etsmc.functions`. The kernels read only ``sp[:7]``, so a component passes its whole packed
-parameter array when the surface comes first in it (no slice: in compiled code every array view
-costs two atomic reference-count updates). Vectors are tuples of floats.
+Surface parameters are packed as ``[lambda, xi, alpha_1, ..., alpha_5]`` (layout :data:`SURFACE`,
+see :meth:`SurfaceParams.pack`). The kernels read only those offsets, so a component passes its
+whole packed parameter array when the surface comes first in it (its layout includes
+:data:`SURFACE` first; no slice: in compiled code every array view costs two atomic
+reference-count updates). Vectors are tuples of floats; a reference row is read by the names of
+:data:`etsmc.reference.REF`.
 """
 
 from __future__ import annotations
@@ -20,10 +21,15 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components.contract import layout
 from etsmc.functions import pi_, psi, psi_coefficients
 from etsmc.params import STRICT
+from etsmc.reference import REF
 
 Vec2 = tuple[float, float]
+SURFACE = layout("Surface", "lam", "xi", "alpha1", "alpha2", "alpha3", "alpha4", "alpha5")
+"""Offsets of the packed surface: ``lambda`` of (3.1), then ``(xi, alpha_1, ..., alpha_5)`` of
+``Psi`` (2.6)-(2.11)."""
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -48,7 +54,8 @@ class SurfaceParams:
 @kernel
 def coefficients(sp: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """The coefficients ``(xi, alpha_1, ..., alpha_5)`` of ``Psi`` in a packed surface array."""
-    return sp[1], sp[2], sp[3], sp[4], sp[5], sp[6]
+    return (sp[SURFACE.xi], sp[SURFACE.alpha1], sp[SURFACE.alpha2], sp[SURFACE.alpha3],
+            sp[SURFACE.alpha4], sp[SURFACE.alpha5])
 
 
 @kernel
@@ -66,7 +73,7 @@ def _b(E, wr: float, lam: float, pi_y: float) -> float:
 @kernel
 def _g1(E, ref: np.ndarray, lam: float, psi_y: float, pi_y: float) -> float:
     """First row of ``J H + P``, Eqs. (3.3)-(3.4) with ``a = -lambda omega_r Pi(E_y)``."""
-    vr, wr, dwr = ref[3], ref[4], ref[6]
+    vr, wr, dwr = ref[REF.v_r], ref[REF.omega_r], ref[REF.omega_r_dot]
     a = -lam * wr * pi_y
     return vr * math.cos(E[2]) + a * vr * math.sin(E[2]) - lam * dwr * psi_y
 
@@ -74,13 +81,13 @@ def _g1(E, ref: np.ndarray, lam: float, psi_y: float, pi_y: float) -> float:
 @kernel
 def sliding_variable(E, wr: float, sp: np.ndarray) -> Vec2:
     """Sliding variable ``s``, Eq. (3.1)."""
-    return _s1(E, wr, sp[0], psi(E[1], coefficients(sp))), E[2]
+    return _s1(E, wr, sp[SURFACE.lam], psi(E[1], coefficients(sp))), E[2]
 
 
 @kernel
 def coefficient_b(E, wr: float, sp: np.ndarray) -> float:
     """``b = E_y + lambda omega_r E_x Pi(E_y)``, Eq. (3.4); the (1,2) entry of ``B(E)``."""
-    return _b(E, wr, sp[0], pi_(E[1], coefficients(sp)))
+    return _b(E, wr, sp[SURFACE.lam], pi_(E[1], coefficients(sp)))
 
 
 @kernel
@@ -90,7 +97,7 @@ def drift(E, ref: np.ndarray, sp: np.ndarray) -> Vec2:
     ``ref`` is one row of the sampled reference (:data:`etsmc.reference.REF_COLUMNS`).
     """
     c = coefficients(sp)
-    return _g1(E, ref, sp[0], psi(E[1], c), pi_(E[1], c)), ref[4]
+    return _g1(E, ref, sp[SURFACE.lam], psi(E[1], c), pi_(E[1], c)), ref[REF.omega_r]
 
 
 @kernel
@@ -100,9 +107,9 @@ def surface_terms(E, ref: np.ndarray, sp: np.ndarray):
     c = coefficients(sp)
     psi_y = psi(E[1], c)
     pi_y = pi_(E[1], c)
-    wr = ref[4]
-    return (_s1(E, wr, sp[0], psi_y), E[2], _b(E, wr, sp[0], pi_y),
-            _g1(E, ref, sp[0], psi_y, pi_y), wr)
+    wr, lam = ref[REF.omega_r], sp[SURFACE.lam]
+    return (_s1(E, wr, lam, psi_y), E[2], _b(E, wr, lam, pi_y), _g1(E, ref, lam, psi_y, pi_y),
+            wr)
 
 
 @kernel

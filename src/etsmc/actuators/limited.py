@@ -34,17 +34,22 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import ACTUATOR, ACTUATOR_MEMORY, Context, layout
 from etsmc.params import STRICT, Positive
 
 FAULT_CODES = {"effectiveness": 0, "bias": 1, "stuck": 2, "free": 3}
 WHEELS = {"right": 0, "left": 1}
-# Packed parameters (names of the offsets):
-P_OBS, P_VMAX, P_WMAX, P_WHEEL, P_R, P_L, P_ACC, P_ALPHA, P_NF, P_F0 = range(10)
-FAULT_WIDTH = 4  # (code, wheel, start, value) per fault, from P_F0 on
-W_V, W_OMEGA = 0, 1  # memory: the limited command before faults (the initial velocity at first)
+L = layout("LimitedActuator", ACTUATOR, "v_max", "omega_max", "wheel_max", "r", "track",
+           "accel_max", "alpha_max", "n_faults")
+"""Packed parameters (the head); the faults follow, :data:`FAULT` each."""
+FAULT = layout("Fault", "code", "wheel", "start", "value")
+"""One fault's packed row, from ``len(L)`` on."""
+W = layout("LimitedActuatorState", ACTUATOR_MEMORY)
+"""The memory: the limited command before faults (the initial velocity at first)."""
 OBSERVER_SEES = {"commanded": 0.0, "applied": 1.0, "limited": 2.0}
-"""Codes of ``observer_sees`` in ``p[P_OBS]``; with 2 the engine reads the limited command from
-the memory ``w[W_V], w[W_OMEGA]``."""
+"""Codes of ``observer_sees`` in ``p[L.observer_sees]``; with 2 the engine reads the limited
+command from the memory's head (:data:`etsmc.components.contract.ACTUATOR_MEMORY`)."""
 
 Limit = Annotated[float, Field(gt=0.0)]
 
@@ -75,36 +80,37 @@ def _clip(x: float, lim: float) -> float:
 def limited_apply(p: np.ndarray, w: np.ndarray, t: float, V, dt: float):
     """The applied command of the module docstring; ``w`` holds the previous applied command
     before faults (updated in place)."""
-    r, L = p[P_R], p[P_L]
-    v = _clip(V[0], p[P_VMAX])
-    om = _clip(V[1], p[P_WMAX])
-    v = w[W_V] + _clip(v - w[W_V], p[P_ACC] * dt)
-    om = w[W_OMEGA] + _clip(om - w[W_OMEGA], p[P_ALPHA] * dt)
-    wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
+    r, track = p[L.r], p[L.track]
+    v = _clip(V[0], p[L.v_max])
+    om = _clip(V[1], p[L.omega_max])
+    v = w[W.v_limited] + _clip(v - w[W.v_limited], p[L.accel_max] * dt)
+    om = w[W.omega_limited] + _clip(om - w[W.omega_limited], p[L.alpha_max] * dt)
+    wr, wl = (v + om * track / 2.0) / r, (v - om * track / 2.0) / r
     big = max(abs(wr), abs(wl))
-    if big > p[P_WHEEL]:
-        wr, wl = wr * p[P_WHEEL] / big, wl * p[P_WHEEL] / big
-        v, om = r * (wr + wl) / 2.0, r * (wr - wl) / L
-    w[W_V], w[W_OMEGA] = v, om
-    if int(p[P_NF]) == 0:
+    if big > p[L.wheel_max]:
+        wr, wl = wr * p[L.wheel_max] / big, wl * p[L.wheel_max] / big
+        v, om = r * (wr + wl) / 2.0, r * (wr - wl) / track
+    w[W.v_limited], w[W.omega_limited] = v, om
+    if int(p[L.n_faults]) == 0:
         return v, om
-    wr, wl = (v + om * L / 2.0) / r, (v - om * L / 2.0) / r
-    for i in range(int(p[P_NF])):
-        j = P_F0 + FAULT_WIDTH * i
-        if t < p[j + 2] - 1e-12:
+    wr, wl = (v + om * track / 2.0) / r, (v - om * track / 2.0) / r
+    for i in range(int(p[L.n_faults])):
+        j = len(L) + len(FAULT) * i
+        if t < p[j + FAULT.start] - 1e-12:
             continue
-        code, val = int(p[j]), p[j + 3]
-        right = p[j + 1] == 0.0
+        code, val = int(p[j + FAULT.code]), p[j + FAULT.value]
+        right = p[j + FAULT.wheel] == 0.0
         if code == 0:
             wr, wl = (wr * val, wl) if right else (wr, wl * val)
         elif code == 1:
             wr, wl = (wr + val, wl) if right else (wr, wl + val)
         elif code == 2:
             wr, wl = (0.0, wl) if right else (wr, 0.0)
-    wr, wl = _clip(wr, p[P_WHEEL]), _clip(wl, p[P_WHEEL])  # 5: a motor's own limit
-    return r * (wr + wl) / 2.0, r * (wr - wl) / L
+    wr, wl = _clip(wr, p[L.wheel_max]), _clip(wl, p[L.wheel_max])  # 5: a motor's own limit
+    return r * (wr + wl) / 2.0, r * (wr - wl) / track
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class LimitedActuator:
     """Velocity, wheel-speed and acceleration limits and scheduled faults (module docstring).
@@ -134,8 +140,11 @@ class LimitedActuator:
     measures its wheel speeds); ``commanded``, the controller's (it knows nothing). The
     saturation and fault studies (``docs/stages.md``) show what the choice does."""
     name: ClassVar[str] = "limited"
+    role: ClassVar[str] = "actuator"
+    layout: ClassVar = L
 
-    def pack(self, dt: float) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`, then a :data:`FAULT` row per fault."""
         lim = lambda x: math.inf if x is None else x
         head = [OBSERVER_SEES[self.observer_sees], lim(self.v_max),
                 lim(self.omega_max), lim(self.wheel_speed_max), self.wheel_radius,
@@ -145,11 +154,11 @@ class LimitedActuator:
                 for f in self.faults]
         return np.array(head + [x for row in rows for x in row], dtype=np.float64)
 
-    def initial_state(self, velocity=(0.0, 0.0)) -> np.ndarray:
-        """The memory at ``t = 0``: the previous applied command is the robot's initial body
-        velocity ``(v, omega)`` (m/s, rad/s; at rest by default), against which the
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`W` at ``t = 0``: the previous applied command is the robot's initial
+        body velocity ``ctx.velocity0`` (m/s, rad/s; at rest by default), against which the
         acceleration limits act at the first step."""
-        return np.array([float(velocity[0]), float(velocity[1])], dtype=np.float64)
+        return np.array([float(ctx.velocity0[0]), float(ctx.velocity0[1])], dtype=np.float64)
 
     def free_wheels(self) -> tuple[float, float]:
         """Start times of ``free`` faults (right, left); ``inf`` where none."""

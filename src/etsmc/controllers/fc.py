@@ -28,14 +28,20 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import sig
 from etsmc.params import STRICT, Positive
+from etsmc.reference import REF
+
+L = layout("FC", "k", "gamma")
+"""Packed gains of (4.5): ``k`` and ``gamma``."""
 
 
 @kernel
 def fc_world_error(E, ref: np.ndarray):
     """World-frame error ``e = R(theta)^T E`` with ``theta = theta_r - E_theta``."""
-    th = ref[2] - E[2]
+    th = ref[REF.theta_r] - E[2]
     c, s = math.cos(th), math.sin(th)
     return c * E[0] - s * E[1], s * E[0] + c * E[1], E[2]
 
@@ -43,12 +49,12 @@ def fc_world_error(E, ref: np.ndarray):
 @kernel
 def fc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.ndarray, d_hat):
     """Command of the FC, Eqs. (4.5)-(4.6), in the explicit form of the module docstring."""
-    k, gam = p[0], p[1]
+    k, gam = p[L.k], p[L.gamma]
     e = fc_world_error(E, ref)
-    th = ref[2] - E[2]
-    v = ref[3] * math.cos(E[2]) + k * (math.cos(th) * sig(e[0], gam)
-                                       + math.sin(th) * sig(e[1], gam)) - d_hat[0]
-    return (v, ref[4] + k * sig(e[2], gam) - d_hat[1]), (E[0], E[2]), x
+    th = ref[REF.theta_r] - E[2]
+    v = ref[REF.v_r] * math.cos(E[2]) + k * (math.cos(th) * sig(e[0], gam)
+                                             + math.sin(th) * sig(e[1], gam)) - d_hat[0]
+    return (v, ref[REF.omega_r] + k * sig(e[2], gam) - d_hat[1]), (E[0], E[2]), x
 
 
 @kernel
@@ -57,6 +63,7 @@ def fc_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     return E[0], E[2]
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class FCController:
     """Gains of (4.5): ``k = 1``, ``gamma = 0.5`` (Section 4.1)."""
@@ -68,12 +75,15 @@ class FCController:
     """Exponent ``gamma`` of (4.5), ``0 < gamma < 1``."""
 
     name: ClassVar[str] = "fc"
+    role: ClassVar[str] = "controller"
+    layout: ClassVar = L
 
-    def pack(self, surface) -> np.ndarray:
-        """``[k, gamma]`` (2,)."""
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
         return np.array([self.k, self.gamma])
 
-    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     surface = staticmethod(fc_surface)

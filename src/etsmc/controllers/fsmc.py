@@ -29,10 +29,18 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import SWITCHING_CODES, sign, switch
 from etsmc.params import STRICT, Positive
+from etsmc.reference import REF
 
 SwitchingName = Literal["sign", "boundary_layer", "tanh"]
+L = layout("FSMC", "k1", "k2", "rho", "switching", "width", "exact", "det_min")
+"""Packed gains of (4.1)-(4.4): ``k_1, k_2, rho``, the switching function's code and width,
+``exact`` (1: the algebraic loop solved exactly) and the singularity guard."""
+X = layout("FSMCState", "int_1", "int_2", "sign_1", "sign_2", "omega")
+"""Its memory: ``int sign(xi_1)`` (2), the last ``sign(xi_1)`` (2), the last ``omega``."""
 
 
 @kernel
@@ -44,18 +52,19 @@ def fsmc_xi(E, rho: float):
 @kernel
 def fsmc_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     """Sliding variable ``S = xi_1 + k_1 int sign(xi_1)``, Eq. (4.1)."""
-    xi1, xi2 = fsmc_xi(E, p[2])
-    return xi1 + p[0] * x[0], xi2 + p[0] * x[1]
+    xi1, xi2 = fsmc_xi(E, p[L.rho])
+    return xi1 + p[L.k1] * x[X.int_1], xi2 + p[L.k1] * x[X.int_2]
 
 
 @kernel
 def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.ndarray, d_hat):
     """Command of the FSMC, Eqs. (4.1)-(4.4), with the algebraic loop resolved (module doc)."""
-    k1, k2, rho, code, width, exact, det_min = p[0], p[1], p[2], int(p[3]), p[4], p[5], p[6]
+    k1, k2, rho, code = p[L.k1], p[L.k2], p[L.rho], int(p[L.switching])
+    width, exact, det_min = p[L.width], p[L.exact], p[L.det_min]
     Ex, Ey, Et = E[0], E[1], E[2]
-    vr, wr = ref[3], ref[4]
-    i1 = x[0] + dt * x[2]  # int sign(xi_1): the value held over the last interval
-    i2 = x[1] + dt * x[3]
+    vr, wr = ref[REF.v_r], ref[REF.omega_r]
+    i1 = x[X.int_1] + dt * x[X.sign_1]  # int sign(xi_1): the value held over the last interval
+    i2 = x[X.int_2] + dt * x[X.sign_2]
     xi1, xi2 = fsmc_xi(E, rho)
     S1, S2 = xi1 + k1 * i1, xi2 + k1 * i2
     den = abs(Ex) + rho
@@ -71,7 +80,7 @@ def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.n
         r2 -= h21 * f0x + h22 * f0y + wr
         a11, a12, a21, a22 = -1.0, Ey, -h21, h21 * Ey - h22 * Ex - 1.0
     else:
-        w_prev = x[4]
+        w_prev = x[X.omega]
         fx, fy = w_prev * Ey + f0x, -w_prev * Ex + f0y
         r1 -= fx
         r2 -= h21 * fx + h22 * fy + wr
@@ -82,10 +91,11 @@ def fsmc_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.n
     else:
         v = (a22 * r1 - a12 * r2) / det - d_hat[0]
         w = (-a21 * r1 + a11 * r2) / det - d_hat[1]
-    x[0], x[1], x[2], x[3], x[4] = i1, i2, sg1, sg2, w  # the state, updated in place
+    x[X.int_1], x[X.int_2], x[X.sign_1], x[X.sign_2], x[X.omega] = i1, i2, sg1, sg2, w
     return (v, w), (S1, S2), x
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class FSMCController:
     """Gains of (4.1)-(4.4): ``k_1 = k_2 = 1`` (Section 4.1); ``rho`` not in the article."""
@@ -108,16 +118,18 @@ class FSMCController:
     """Guard: ``|det(HG)|`` below this is treated as singular."""
 
     name: ClassVar[str] = "fsmc"
+    role: ClassVar[str] = "controller"
+    layout: ClassVar = L
 
-    def pack(self, surface) -> np.ndarray:
-        """``[k1, k2, rho, switching code, width, exact, det_min]`` (7,)."""
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
         return np.array([self.k1, self.k2, self.rho, float(SWITCHING_CODES[self.switching]),
                          self.switching_width, 1.0 if self.algebraic_loop == "exact" else 0.0,
                          self.det_min])
 
-    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        """``[int sign(xi_1) (2), last sign(xi_1) (2), last omega]``, all zero but ``omega_r``."""
-        return np.array([0.0, 0.0, 0.0, 0.0, ref0[4]])
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`X`: all zero but the last ``omega``, ``omega_r(0)``."""
+        return np.array([0.0, 0.0, 0.0, 0.0, ctx.ref0[REF.omega_r]])
 
     surface = staticmethod(fsmc_surface)
     compute = staticmethod(fsmc_compute)

@@ -31,15 +31,22 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.controllers.proposed import SwitchingName
 from etsmc.functions import SWITCHING_CODES, switch
 from etsmc.params import STRICT, Positive
+from etsmc.reference import REF
+
+L = layout("Nath", "lam", "c1", "c2", "d_m", "switching", "width", "det_min")
+"""Packed gains of the reconstruction: ``lambda, c_1, c_2, d_m``, the switching function's code
+and width, the singularity guard."""
 
 
 @kernel
 def nath_sigma(p: np.ndarray, E, ref: np.ndarray):
     """Reconstructed surface ``sigma = (x_e, lambda theta_e + v_r atan(y_e))``."""
-    return E[0], p[0] * E[2] + ref[3] * math.atan(E[1])
+    return E[0], p[L.lam] * E[2] + ref[REF.v_r] * math.atan(E[1])
 
 
 @kernel
@@ -51,9 +58,10 @@ def nath_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
 @kernel
 def nath_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.ndarray, d_hat):
     """Reconstructed command ``V = G^-1 (-F - C sigma - d_m sign(sigma))`` (module docstring)."""
-    lam, c1, c2, dm, code, width, det_min = p[0], p[1], p[2], p[3], int(p[4]), p[5], p[6]
+    lam, c1, c2, dm = p[L.lam], p[L.c1], p[L.c2], p[L.d_m]
+    code, width, det_min = int(p[L.switching]), p[L.width], p[L.det_min]
     xe, ye, te = E[0], E[1], E[2]
-    vr, wr, dvr = ref[3], ref[4], ref[5]
+    vr, wr, dvr = ref[REF.v_r], ref[REF.omega_r], ref[REF.v_r_dot]
     s1, s2 = nath_sigma(p, E, ref)
     q = 1.0 + ye * ye
     f1 = vr * math.cos(te)
@@ -68,6 +76,7 @@ def nath_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: np.n
     return (v - d_hat[0], w - d_hat[1]), (s1, s2), x
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class NathController:
     """Reconstructed Nath et al. ETSMC gains; defaults from Experiment 2's parameter list."""
@@ -88,14 +97,17 @@ class NathController:
     """Guard on ``|Delta|``."""
 
     name: ClassVar[str] = "nath"
+    role: ClassVar[str] = "controller"
+    layout: ClassVar = L
 
-    def pack(self, surface) -> np.ndarray:
-        """``[lambda, c1, c2, d_m, switching code, width, det_min]``."""
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
         return np.array([self.lam, self.c1, self.c2, self.d_m,
                          float(SWITCHING_CODES[self.switching]), self.switching_width,
                          self.det_min])
 
-    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     surface = staticmethod(nath_surface)

@@ -16,11 +16,18 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import SWITCHING_CODES, switch
 from etsmc.params import STRICT, Pair, Positive
-from etsmc.surface import SurfaceParams, apply_b_inverse, sliding_variable, surface_terms
+from etsmc.reference import REF
+from etsmc.surface import SURFACE, apply_b_inverse, sliding_variable, surface_terms
 
-NP = 7  # length of the packed surface array at the head of p
+L = layout("Proposed", SURFACE, "beta_1", "beta_2", "k", "k_s", "lambda_s", "switching", "width",
+           "ex_gain")
+"""Packed gains of (3.29) / (3.42): the surface first (:data:`etsmc.surface.SURFACE`), then
+``beta_1, beta_2, k, k_s, lambda_s``, the switching function's code and width, and ``ex_gain``
+(1 for (3.42)'s ``beta_1 = |E_x| + beta_3``, 0 for (3.29))."""
 
 SwitchingName = Literal["sign", "boundary_layer", "tanh"]
 
@@ -32,16 +39,15 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
 
     Under event triggering the engine calls it at the events only, with the sent ``E``, ``d_hat``
     and ``t = t_k``: it is then the event-triggered law (3.42) (with ``beta_1 = |E_x| + beta_3``
-    when ``p[NP + 7] = 1``, see :class:`etsmc.controllers.proposed_et.ProposedETController`).
+    when ``ex_gain = 1``, see :class:`etsmc.controllers.proposed_et.ProposedETController`).
     """
-    sp = p  # the surface parameters head p (etsmc.surface reads sp[:NP] only)
-    k, ks, lam_s = p[NP + 2], p[NP + 3], p[NP + 4]
-    code, width = int(p[NP + 5]), p[NP + 6]
-    s1, s2, b, g1, g2 = surface_terms(E, ref, sp)
+    k, ks, lam_s = p[L.k], p[L.k_s], p[L.lambda_s]
+    code, width = int(p[L.switching]), p[L.width]
+    s1, s2, b, g1, g2 = surface_terms(E, ref, p)  # the surface heads p
     smooth = ks * ks / (ks * math.sqrt(s1 * s1 + s2 * s2) + math.exp(-lam_s * t))
-    beta1 = p[NP] + p[NP + 7] * abs(E[0])  # (3.42): beta_1 = |E_x| + beta_3; (3.29): p[NP + 7] = 0
+    beta1 = p[L.beta_1] + p[L.ex_gain] * abs(E[0])  # (3.42): beta_1 = |E_x| + beta_3
     u1 = g1 + beta1 * switch(s1, code, width) + k * s1 + smooth * s1
-    u2 = g2 + p[NP + 1] * switch(s2, code, width) + k * s2 + smooth * s2
+    u2 = g2 + p[L.beta_2] * switch(s2, code, width) + k * s2 + smooth * s2
     v1, v2 = apply_b_inverse((u1, u2), b)
     return (-v1 - d_hat[0], -v2 - d_hat[1]), (s1, s2), x
 
@@ -49,18 +55,18 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
 @kernel
 def proposed_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     """Sliding variable of the proposed controller, Eq. (3.1)."""
-    return sliding_variable(E, ref[4], p)
+    return sliding_variable(E, ref[REF.omega_r], p)
 
 
-def pack_proposed(surface: SurfaceParams, beta, k, k_s, lambda_s, switching, width,
+def pack_proposed(ctx: Context, beta, k, k_s, lambda_s, switching, width,
                   ex_gain) -> np.ndarray:
-    """Packed gains of :func:`proposed_compute`:
-    ``[surface(7), beta_1, beta_2, k, k_s, lambda_s, switching code, width, ex_gain]``."""
-    return np.concatenate([surface.pack(), beta, [k, k_s, lambda_s,
-                                                  float(SWITCHING_CODES[switching]), width,
-                                                  ex_gain]])
+    """Packed gains of :func:`proposed_compute` (layout :data:`L`)."""
+    return np.concatenate([ctx.surface.pack(), beta, [k, k_s, lambda_s,
+                                                      float(SWITCHING_CODES[switching]), width,
+                                                      ex_gain]])
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class ProposedController:
     """Gains of (3.29); defaults from Table 1 ("Controller").
@@ -85,13 +91,16 @@ class ProposedController:
     """Boundary-layer width of the continuous switching functions (units of ``s``)."""
 
     name: ClassVar[str] = "proposed"
+    role: ClassVar[str] = "controller"
+    layout: ClassVar = L
 
-    def pack(self, surface: SurfaceParams) -> np.ndarray:
-        """``[surface(7), beta(2), k, k_s, lambda_s, switching code, width, 0]`` (15,)."""
-        return pack_proposed(surface, self.beta, self.k, self.k_s, self.lambda_s, self.switching,
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`, ``ex_gain = 0``."""
+        return pack_proposed(ctx, self.beta, self.k, self.k_s, self.lambda_s, self.switching,
                              self.switching_width, 0.0)
 
-    def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     surface = staticmethod(proposed_surface)

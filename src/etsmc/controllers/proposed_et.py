@@ -19,16 +19,19 @@ import numpy as np
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 
+from etsmc.components import register
+from etsmc.components.contract import Context
 from etsmc.controllers.proposed import (
+    L,
     SwitchingName,
     pack_proposed,
     proposed_compute,
     proposed_surface,
 )
 from etsmc.params import STRICT, Positive
-from etsmc.surface import SurfaceParams
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class ProposedETController:
     """Gains of (3.42); defaults from Experiment 2 and Table 1."""
@@ -50,13 +53,16 @@ class ProposedETController:
     """Boundary-layer width."""
 
     name: ClassVar[str] = "proposed_et"
+    role: ClassVar[str] = "controller"
+    layout: ClassVar = L
 
-    def pack(self, surface: SurfaceParams) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
         """Same layout as :class:`~etsmc.controllers.proposed.ProposedController`, ``ex_gain = 1``."""
-        return pack_proposed(surface, (self.beta3, self.beta2), self.k, self.k_s, self.lambda_s,
+        return pack_proposed(ctx, (self.beta3, self.beta2), self.k, self.k_s, self.lambda_s,
                              self.switching, self.switching_width, 1.0)
 
-    def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     surface = staticmethod(proposed_surface)

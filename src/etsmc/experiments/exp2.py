@@ -15,6 +15,7 @@ import numpy as np
 
 from etsmc import plots
 from etsmc.checks import check, zeno_bound
+from etsmc.components.contract import Context
 from etsmc.config import Scenario, load_scenario
 from etsmc.experiments import article_values
 from etsmc.experiments.tables import csv_text, fmt, markdown_rows
@@ -93,10 +94,10 @@ def initial_rate_ceiling(sc: Scenario) -> dict:
     dt = sc.simulation.dt
     ref0 = reference_of(sc).sample(np.array([0.0]))[0]
     E0 = posture_error(tuple(sc.robot.initial_pose), ref0)
-    z0 = obs.initial_state(surf, np.array(E0), ref0)
-    d_hat0, _ = obs.estimate(obs.pack(surf), z0, 0.0, E0, ref0, dt, np.empty_like(z0))
-    V0, _, _ = ctrl.compute(ctrl.pack(surf), ctrl.initial_state(surf, np.array(E0), ref0), 0.0,
-                            dt, E0, ref0, d_hat0)
+    ctx = Context.of(sc, E0=np.array(E0), ref0=ref0)
+    z0 = obs.initial_state(ctx)
+    d_hat0, _ = obs.estimate(obs.pack(ctx), z0, 0.0, E0, ref0, dt, np.empty_like(z0))
+    V0, _, _ = ctrl.compute(ctrl.pack(ctx), ctrl.initial_state(ctx), 0.0, dt, E0, ref0, d_hat0)
     d0 = sc.disturbance.signal().value(0.0)
     rates = error_dynamics(E0, (float(V0[0]), float(V0[1])), (float(d0[0]), float(d0[1])),
                            float(ref0[3]), float(ref0[4]))

@@ -47,18 +47,15 @@ except ImportError as exc:  # pragma: no cover - exercised without the extra
                       "pip install 'etsmc[control]'") from exc
 
 from etsmc import arguments
-from etsmc.dispatch import plant_step
-from etsmc.engine import disturbance_table
+from etsmc.dispatch import KC
+from etsmc.engine import disturbance_table, drivers
 from etsmc.online import Tracker
-from etsmc.plant import kinematics
 from etsmc.simulate import build_loop, n_steps
 
 POSE = ["x", "y", "theta"]
 COMMAND = ["v", "omega"]
 DISTURBANCE = ["d_1", "d_2"]
 CONTROLLER_OUTPUTS = [*COMMAND, "sent", "s1", "s2", "d_hat1", "d_hat2"]
-PLANT_STATES = {"kinematic": POSE, "dynamic": [*POSE, "v_body", "omega_body"]}
-"""State names of each compiled plant (the layout of its ``initial_state``)."""
 
 
 def _unpacked(sys, parts: tuple, old: str):
@@ -151,12 +148,13 @@ def plant(scenario, continuous: bool = False, name: str = "etsmc_plant",
     sc = arguments.scenario(scenario)
     continuous = arguments.flag(continuous, "continuous")
     disturbance_input = arguments.flag(disturbance_input, "disturbance_input")
-    if sc.plant.kind == "mujoco":
-        raise ValueError("scenario: plant.kind = 'mujoco' is stepped by MuJoCo; use "
-                         "etsmc.online.Tracker with etsmc.plants.mujoco.MujocoPlant instead")
+    if getattr(sc.plant, "stepped", False):
+        raise ValueError(f"scenario: plant.kind = {sc.plant.kind!r} is stepped from Python; use "
+                         "etsmc.online.Tracker with its plant instead")
     lp = build_loop(sc)
     x0 = lp.plant_state()
-    states = PLANT_STATES.get(sc.plant.kind, POSE + [f"p{i}" for i in range(3, len(x0))])
+    states = list(getattr(sc.plant, "state_names", ())) or POSE + [
+        f"p{i}" for i in range(3, len(x0))]
     inputs = COMMAND + (DISTURBANCE if disturbance_input else [])
 
     def checked(x, u):
@@ -171,9 +169,10 @@ def plant(scenario, continuous: bool = False, name: str = "etsmc_plant",
         return checked(x, u)[0][:3]
 
     if continuous:
-        if sc.plant.kind != "kinematic":
-            raise ValueError("continuous: only the kinematic plant (2.1) has a continuous-time "
-                             f"form here, the scenario's is {sc.plant.kind!r}")
+        if getattr(sc.plant, "continuous_rate", None) is None:
+            raise ValueError("continuous: only a plant with a continuous-time form (the "
+                             f"kinematic plant (2.1)) has one here, the scenario's is "
+                             f"{sc.plant.kind!r}")
         signal = lp.disturbance
 
         def rate(t, x, u, params):
@@ -181,10 +180,12 @@ def plant(scenario, continuous: bool = False, name: str = "etsmc_plant",
             d = signal.values(np.array([arguments.number(t, "t", unit="s")]))[0]
             if disturbance_input:
                 d = d + np.asarray(u[2:4])
-            return np.array(kinematics((x[0], x[1], x[2]), (u[0], u[1]), (d[0], d[1])))
+            return np.array(sc.plant.continuous_rate((x[0], x[1], x[2]), (u[0], u[1]),
+                                                      (d[0], d[1])))
 
         return _system(rate, pose, x0, inputs=inputs, outputs=POSE, states=states, name=name)
-    dist, code = disturbance_table(lp), int(lp.kernel_codes()[7])
+    dist, code = disturbance_table(lp), int(lp.kernel_codes()[KC.plant_step])
+    plant_step = drivers(*lp.components()).plant_step
     scratch = np.empty((len(lp.tableau.b), 5))
 
     def update(t, x, u, params):

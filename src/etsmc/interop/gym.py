@@ -63,8 +63,9 @@ except ImportError as exc:  # pragma: no cover - exercised without the extra
     raise ImportError("etsmc.interop.gym needs Gymnasium: pip install 'etsmc[gym]'") from exc
 
 from etsmc import arguments
-from etsmc.dispatch import plant_step, sensor_measure
-from etsmc.engine import disturbance_table
+from etsmc.components.contract import Context
+from etsmc.dispatch import KC
+from etsmc.engine import disturbance_table, drivers
 from etsmc.online import Tracker
 from etsmc.plant import posture_error
 from etsmc.reference import REF_COLUMNS
@@ -113,7 +114,8 @@ class TrackingEnv(gym.Env):
         self.scenario = sc
         self._lp = lp = build_loop(sc)
         self._dist = disturbance_table(lp)
-        self._code = int(lp.kernel_codes()[7])
+        self._drv = drivers(*lp.components())
+        self._code = int(lp.kernel_codes()[KC.plant_step])
         self._scratch = np.empty((len(lp.tableau.b), 5))
         act = sc.actuator
         v_max = getattr(act, "v_max", None) or v_max
@@ -124,7 +126,7 @@ class TrackingEnv(gym.Env):
         self.effort_weight, self.transmission_cost = float(effort_weight), float(transmission_cost)
         self.start_spread = float(start_spread)
         self._x = lp.plant_state()
-        self._sensor_code = int(lp.kernel_codes()[5])
+        self._sensor_code = int(lp.kernel_codes()[KC.sensor_measure])
         self._noise, self._ws = lp.noise, lp.sensor_w0.copy()
         self._k = 0
         self._last = np.zeros(2)
@@ -144,9 +146,9 @@ class TrackingEnv(gym.Env):
         lp, k = self._lp, self._k
         r = lp.ref[k]
         q = (float(self._x[0]), float(self._x[1]), float(self._x[2]))
-        if self._sensor_code:
+        if self._sensor_code >= 0:
             j = k if self._noise.shape[0] > 1 else 0
-            q = sensor_measure(self._sensor_code, lp.sensor_p, self._ws, k, q,
+            q = self._drv.sensor_measure(self._sensor_code, lp.sensor_p, self._ws, k, q,
                                tuple(self._noise[j].tolist()))
         E = posture_error(q, r)
         return np.concatenate([E, [k * lp.dt], r, self._last]).astype(np.float64)
@@ -163,12 +165,12 @@ class TrackingEnv(gym.Env):
             q0 = np.array(sc.robot.initial_pose, dtype=np.float64)
             if self.start_spread > 0.0:
                 q0 = q0 + self.np_random.uniform(-self.start_spread, self.start_spread, 3)
-        self._x = np.array(sc.plant.initial_state(q0, sc.robot.initial_velocity),
-                           dtype=np.float64)
+        ctx = Context.of(sc, q0=q0)
+        self._x = np.array(sc.plant.initial_state(ctx), dtype=np.float64)
         # the episode's run seed, from the generator reset(seed=) seeded: the sensor's noise
         self._noise = np.ascontiguousarray(sc.sensor.noise_table(
             self._lp.n_steps + 1, int(self.np_random.integers(0, 2**53))), dtype=np.float64)
-        self._ws = np.array(sc.sensor.initial_state(q0), dtype=np.float64)
+        self._ws = np.array(sc.sensor.initial_state(ctx), dtype=np.float64)
         self._k = 0
         self._last = np.zeros(2)
         self._ended = None
@@ -187,7 +189,7 @@ class TrackingEnv(gym.Env):
         sent = self._k == 0 or not np.array_equal(a, self._last)
         reward = -((abs(E0[0]) + abs(E0[1])) + self.effort_weight * math.hypot(a[0], a[1])) \
             * lp.dt - self.transmission_cost * float(sent)
-        plant_step(self._code, lp.plant_p, self._x, (float(a[0]), float(a[1])), lp.dt,
+        self._drv.plant_step(self._code, lp.plant_p, self._x, (float(a[0]), float(a[1])), lp.dt,
                    lp.tableau.a, lp.tableau.b, self._dist, self._k, self._scratch)
         self._k += 1
         self._last = a

@@ -1,4 +1,5 @@
-"""Disturbance observers, one module each; :data:`OBSERVERS` maps a scenario ``kind`` to its class."""
+"""Disturbance observers, one module each: each registers its kind (:mod:`etsmc.components`);
+:data:`OBSERVERS` lists every registered kind."""
 
 from __future__ import annotations
 
@@ -7,4 +8,14 @@ from etsmc.observers.do1 import Do1Observer
 from etsmc.observers.do2 import Do2Observer
 from etsmc.observers.null import NullObserver
 
-OBSERVERS = {cls.name: cls for cls in (AdaptiveObserver, Do1Observer, Do2Observer, NullObserver)}
+__all__ = ["OBSERVERS", "AdaptiveObserver", "Do1Observer", "Do2Observer", "NullObserver"]
+
+
+def __getattr__(name: str):
+    """``OBSERVERS``: the registered observer kinds (:func:`etsmc.components.kinds`), shipped and
+    installed alike."""
+    if name == "OBSERVERS":
+        from etsmc.components import kinds
+
+        return kinds("observer")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

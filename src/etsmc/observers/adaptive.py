@@ -29,10 +29,13 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import psi, sat, wrap_angle
 from etsmc.params import STRICT, NonNegative, Pair, Positive
+from etsmc.reference import REF
 from etsmc.surface import (
-    SurfaceParams,
+    SURFACE,
     apply_b,
     apply_b_inverse,
     coefficients,
@@ -41,25 +44,32 @@ from etsmc.surface import (
 )
 
 UnitPair = tuple[Annotated[float, Field(gt=0.0, lt=1.0)], Annotated[float, Field(gt=0.0, lt=1.0)]]
-NP = 7  # length of the packed surface array at the head of p
+L = layout("Adaptive", SURFACE, "kappa1_1", "kappa1_2", "kappa2_1", "kappa2_2", "mu1_1", "mu1_2",
+           "r0_1", "r0_2", "mu2_1", "mu2_2", "mu3_1", "mu3_2", "epsilon_1", "epsilon_2", "sat_k",
+           "sat_iota")
+"""Packed parameters: the surface first (:data:`etsmc.surface.SURFACE`), then the gains of (3.6),
+(3.22), (3.23) per channel and ``sat``'s ``k`` and ``iota``."""
+Z = layout("AdaptiveState", "s_hat_1", "s_hat_2", "I_1", "I_2", "u_eq_1", "u_eq_2", "rho_1",
+           "rho_2", "b")
+"""The memory (module docstring)."""
 
 
 @kernel
 def _observer_terms(p: np.ndarray, z: np.ndarray, E, ref: np.ndarray):
     """Shared terms of (3.6): ``(phi_1, phi_2, r, Delta_hat, b, g)``, pairs but ``b``; ``g`` is
     ``J H + P`` of (3.3)."""
-    sp = p  # the surface parameters head p (etsmc.surface reads sp[:NP] only)
-    c = coefficients(p)
-    sat_k, sat_iota = p[NP + 14], p[NP + 15]
-    s1, s2, b, g1, g2 = surface_terms(E, ref, sp)
-    e1 = s1 - z[0]
-    e2 = wrap_angle(s2 - z[1])
-    sg1, sg2 = e1 + z[2], e2 + z[3]  # (3.6): sigma = e + int kappa_1 phi_1
-    r1, r2 = p[NP + 6] + z[6], p[NP + 7] + z[7]  # (3.23): r = r_0 + rho
+    c = coefficients(p)  # the surface heads p
+    sat_k, sat_iota = p[L.sat_k], p[L.sat_iota]
+    s1, s2, b, g1, g2 = surface_terms(E, ref, p)
+    e1 = s1 - z[Z.s_hat_1]
+    e2 = wrap_angle(s2 - z[Z.s_hat_2])
+    sg1, sg2 = e1 + z[Z.I_1], e2 + z[Z.I_2]  # (3.6): sigma = e + int kappa_1 phi_1
+    r1, r2 = p[L.r0_1] + z[Z.rho_1], p[L.r0_2] + z[Z.rho_2]  # (3.23): r = r_0 + rho
     f11, f12 = psi(e1, c), psi(e2, c)  # phi_1 = Psi(e)
     f21, f22 = sat(sg1, sat_k, sat_iota), sat(sg2, sat_k, sat_iota)  # phi_2 = phi_3 = sat(sigma)
-    dh1 = p[NP] * f11 + p[NP + 2] * f21 + r1 * f21  # (3.6): kappa_1 phi_1 + kappa_2 phi_2 + r phi_3
-    dh2 = p[NP + 1] * f12 + p[NP + 3] * f22 + r2 * f22
+    # (3.6): kappa_1 phi_1 + kappa_2 phi_2 + r phi_3
+    dh1 = p[L.kappa1_1] * f11 + p[L.kappa2_1] * f21 + r1 * f21
+    dh2 = p[L.kappa1_2] * f12 + p[L.kappa2_2] * f22 + r2 * f22
     return (f11, f12), (f21, f22), (r1, r2), (dh1, dh2), b, (g1, g2)
 
 
@@ -68,13 +78,13 @@ def _rates_without_input(p: np.ndarray, z: np.ndarray, terms, c: np.ndarray):
     """Rates of ``(s_hat, I, u_eq, rho)`` of (3.6), (3.22), (3.23), less the ``B(E) V`` term."""
     phi1, phi2, r, delta_hat, _, g = terms
     s_hat = (g[0] + delta_hat[0], g[1] + delta_hat[1])  # (3.6), first line, without B(E) V
-    integ = (p[NP] * phi1[0], p[NP + 1] * phi1[1])  # d/dt int kappa_1 phi_1
+    integ = (p[L.kappa1_1] * phi1[0], p[L.kappa1_2] * phi1[1])  # d/dt int kappa_1 phi_1
     # (3.22): u_eq' = mu_1 Psi(-kappa_2 phi_2 - r phi_3 - u_eq)
-    ueq = (p[NP + 4] * psi(-p[NP + 2] * phi2[0] - r[0] * phi2[0] - z[4], c),
-           p[NP + 5] * psi(-p[NP + 3] * phi2[1] - r[1] * phi2[1] - z[5], c))
+    ueq = (p[L.mu1_1] * psi(-p[L.kappa2_1] * phi2[0] - r[0] * phi2[0] - z[Z.u_eq_1], c),
+           p[L.mu1_2] * psi(-p[L.kappa2_2] * phi2[1] - r[1] * phi2[1] - z[Z.u_eq_2], c))
     # (3.23): rho' = -mu_2 Psi(zeta), zeta = r - |u_eq| / mu_3 - epsilon
-    rho = (-p[NP + 8] * psi(r[0] - abs(z[4]) / p[NP + 10] - p[NP + 12], c),
-           -p[NP + 9] * psi(r[1] - abs(z[5]) / p[NP + 11] - p[NP + 13], c))
+    rho = (-p[L.mu2_1] * psi(r[0] - abs(z[Z.u_eq_1]) / p[L.mu3_1] - p[L.epsilon_1], c),
+           -p[L.mu2_2] * psi(r[1] - abs(z[Z.u_eq_2]) / p[L.mu3_2] - p[L.epsilon_2], c))
     return s_hat, integ, ueq, rho
 
 
@@ -84,9 +94,10 @@ def adaptive_rate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, V)
     terms = _observer_terms(p, z, E, ref)
     s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, coefficients(p))
     bv = apply_b(V, terms[4])
-    out = np.empty(8)
-    for i in range(2):
-        out[i], out[2 + i], out[4 + i], out[6 + i] = s_hat[i] + bv[i], integ[i], ueq[i], rho[i]
+    out = np.empty(8)  # the rates of z[:8], in the layout Z
+    for i, (ks, ki, ku, kr) in enumerate(((Z.s_hat_1, Z.I_1, Z.u_eq_1, Z.rho_1),
+                                          (Z.s_hat_2, Z.I_2, Z.u_eq_2, Z.rho_2))):
+        out[ks], out[ki], out[ku], out[kr] = s_hat[i] + bv[i], integ[i], ueq[i], rho[i]
     return out
 
 
@@ -98,24 +109,26 @@ def adaptive_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray
     (``b`` in ``out[8]``)."""
     terms = _observer_terms(p, z, E, ref)
     s_hat, integ, ueq, rho = _rates_without_input(p, z, terms, coefficients(p))
-    for i in range(2):
-        out[i] = z[i] + dt * s_hat[i]
-        out[2 + i] = z[2 + i] + dt * integ[i]
-        out[4 + i] = z[4 + i] + dt * ueq[i]
-        out[6 + i] = z[6 + i] + dt * rho[i]
-    out[8] = terms[4]
+    for i, (ks, ki, ku, kr) in enumerate(((Z.s_hat_1, Z.I_1, Z.u_eq_1, Z.rho_1),
+                                          (Z.s_hat_2, Z.I_2, Z.u_eq_2, Z.rho_2))):
+        out[ks] = z[ks] + dt * s_hat[i]
+        out[ki] = z[ki] + dt * integ[i]
+        out[ku] = z[ku] + dt * ueq[i]
+        out[kr] = z[kr] + dt * rho[i]
+    out[Z.b] = terms[4]
     return apply_b_inverse(terms[3], terms[4]), terms[2]
 
 
 @kernel
 def adaptive_commit(p: np.ndarray, z_next: np.ndarray, V, dt: float) -> np.ndarray:
     """Complete the prepared step ``z_next`` with the input term ``dt B(E) V`` of (3.6)."""
-    bv = apply_b(V, z_next[8])
-    z_next[0] += dt * bv[0]
-    z_next[1] += dt * bv[1]
+    bv = apply_b(V, z_next[Z.b])
+    z_next[Z.s_hat_1] += dt * bv[0]
+    z_next[Z.s_hat_2] += dt * bv[1]
     return z_next
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class AdaptiveObserver:
     """Adaptive sliding-mode disturbance observer; defaults from Table 1 (DO, adaptive mechanism).
@@ -156,14 +169,18 @@ class AdaptiveObserver:
     zero (``e(0) = s(0)``)."""
 
     name: ClassVar[str] = "adaptive"
+    role: ClassVar[str] = "observer"
+    layout: ClassVar = L
 
-    def pack(self, surface: SurfaceParams) -> np.ndarray:
-        """``[surface(7), kappa1, kappa2, mu1, r0, mu2, mu3, epsilon, sat_k, sat_iota]`` (23,)."""
-        return np.concatenate([surface.pack(), self.kappa1, self.kappa2, self.mu1, self.r0,
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
+        return np.concatenate([ctx.surface.pack(), self.kappa1, self.kappa2, self.mu1, self.r0,
                                self.mu2, self.mu3, self.epsilon, [self.sat_k, self.sat_iota]])
 
-    def initial_state(self, surface: SurfaceParams, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        s0 = sliding_variable(tuple(E0), ref0[4], surface.pack())
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`Z`: ``s_hat(0)`` from the measured error (deviation D5), the rest from
+        the record."""
+        s0 = sliding_variable(tuple(ctx.E0), ctx.ref0[REF.omega_r], ctx.surface.pack())
         if self.s_hat0 == "zero":
             s0 = (0.0, 0.0)
         return np.array([*s0, 0.0, 0.0, *self.u_eq0, *self.rho0, 0.0], dtype=np.float64)

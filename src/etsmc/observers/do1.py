@@ -25,10 +25,15 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import sig, sign
-from etsmc.observers.channels import channel_commit, channel_drift, channel_error
+from etsmc.observers.channels import Z, channel_commit, channel_drift, channel_error, channel_state
 from etsmc.params import STRICT, Positive
 from etsmc.surface import apply_b_inverse
+
+L = layout("Do1", "lambda1", "lambda2")
+"""Packed gains: ``lambda_1`` of the ``sig(e)^(1/2)`` term, ``lambda_2`` of the ``sign`` layer."""
 
 
 @kernel
@@ -36,16 +41,17 @@ def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt:
                    out: np.ndarray):
     """``d_hat = M(E)^-1 z_2`` (no adaptive gains: ``nan``) and the forward-Euler step (into ``out``) of the
     super-twisting observer without its ``M V`` term (``E_y``, the entry of ``M``, in ``z[4]``)."""
-    lam1, lam2 = p[0], p[1]
+    lam1, lam2 = p[L.lambda1], p[L.lambda2]
     e = channel_error(z, E)
     f0 = channel_drift(E, ref)
-    for i in range(2):
-        out[i] = z[i] + dt * (f0[i] + z[2 + i] - lam1 * sig(e[i], 0.5))
-        out[2 + i] = z[2 + i] - dt * lam2 * sign(e[i])
-    out[4] = E[1]
-    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan)
+    for i, (k1, k2) in enumerate(((Z.z1_x, Z.z2_x), (Z.z1_theta, Z.z2_theta))):
+        out[k1] = z[k1] + dt * (f0[i] + z[k2] - lam1 * sig(e[i], 0.5))
+        out[k2] = z[k2] - dt * lam2 * sign(e[i])
+    out[Z.e_y] = E[1]
+    return apply_b_inverse((z[Z.z2_x], z[Z.z2_theta]), E[1]), (np.nan, np.nan)
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class Do1Observer:
     """Super-twisting observer gains, ``lambda_1 = 1.5 sqrt(L)``, ``lambda_2 = 1.1 L``, ``L = 2``."""
@@ -57,12 +63,16 @@ class Do1Observer:
     """Gain of the ``sign(e)`` layer, 1/s^2 (must exceed the bound ``L`` of ``|Delta'|``)."""
 
     name: ClassVar[str] = "do1"
+    role: ClassVar[str] = "observer"
+    layout: ClassVar = L
 
-    def pack(self, surface) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
         return np.array([self.lambda1, self.lambda2])
 
-    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        return np.array([E0[0], E0[2], 0.0, 0.0, E0[1]], dtype=np.float64)
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`etsmc.observers.channels.Z`."""
+        return channel_state(ctx)
 
     estimate = staticmethod(do1_estimate)
     commit = staticmethod(channel_commit)

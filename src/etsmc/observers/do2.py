@@ -27,10 +27,15 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import sig
-from etsmc.observers.channels import channel_commit, channel_drift, channel_error
+from etsmc.observers.channels import Z, channel_commit, channel_drift, channel_error, channel_state
 from etsmc.params import STRICT, Positive
 from etsmc.surface import apply_b_inverse
+
+L = layout("Do2", "k1", "k2", "a", "b")
+"""Packed gains and exponents of the fixed-time observer."""
 
 
 @kernel
@@ -38,16 +43,17 @@ def do2_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt:
                    out: np.ndarray):
     """``d_hat = M(E)^-1 z_2`` (no adaptive gains: ``nan``) and the forward-Euler step (into ``out``) of the
     fixed-time observer without its ``M V`` term (``E_y``, the entry of ``M``, in ``z[4]``)."""
-    k1, k2, a, b = p[0], p[1], p[2], p[3]
+    k1, k2, a, b = p[L.k1], p[L.k2], p[L.a], p[L.b]
     e = channel_error(z, E)
     f0 = channel_drift(E, ref)
-    for i in range(2):
-        out[i] = z[i] + dt * (f0[i] + z[2 + i] - k1 * (sig(e[i], a) + sig(e[i], b)))
-        out[2 + i] = z[2 + i] - dt * k2 * (sig(e[i], 2 * a - 1) + sig(e[i], 2 * b - 1))
-    out[4] = E[1]
-    return apply_b_inverse((z[2], z[3]), E[1]), (np.nan, np.nan)
+    for i, (j1, j2) in enumerate(((Z.z1_x, Z.z2_x), (Z.z1_theta, Z.z2_theta))):
+        out[j1] = z[j1] + dt * (f0[i] + z[j2] - k1 * (sig(e[i], a) + sig(e[i], b)))
+        out[j2] = z[j2] - dt * k2 * (sig(e[i], 2 * a - 1) + sig(e[i], 2 * b - 1))
+    out[Z.e_y] = E[1]
+    return apply_b_inverse((z[Z.z2_x], z[Z.z2_theta]), E[1]), (np.nan, np.nan)
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class Do2Observer:
     """Fixed-time observer gains (not in the article; see the module docstring)."""
@@ -63,12 +69,16 @@ class Do2Observer:
     """Exponent ``1 < b < 1.5``."""
 
     name: ClassVar[str] = "do2"
+    role: ClassVar[str] = "observer"
+    layout: ClassVar = L
 
-    def pack(self, surface) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
         return np.array([self.k1, self.k2, self.a, self.b])
 
-    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
-        return np.array([E0[0], E0[2], 0.0, 0.0, E0[1]], dtype=np.float64)
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`etsmc.observers.channels.Z`."""
+        return channel_state(ctx)
 
     estimate = staticmethod(do2_estimate)
     commit = staticmethod(channel_commit)

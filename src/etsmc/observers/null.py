@@ -8,6 +8,8 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context
 from etsmc.params import STRICT
 
 
@@ -24,17 +26,21 @@ def null_commit(p: np.ndarray, z_next: np.ndarray, V, dt: float) -> np.ndarray:
     return z_next
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class NullObserver:
     """Estimate zero; lets the engine run a controller without compensation and without an ``if``."""
 
     kind: Literal["none"] = "none"
     name: ClassVar[str] = "none"
+    role: ClassVar[str] = "observer"
 
-    def pack(self, surface) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """No parameters."""
         return np.zeros(0)
 
-    def initial_state(self, surface, E0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     estimate = staticmethod(null_estimate)

@@ -26,6 +26,8 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context
 from etsmc.params import STRICT, NonNegative, Positive
 
 # Packed parameters: the names of the offsets
@@ -85,6 +87,7 @@ def dynamic_step(p: np.ndarray, x: np.ndarray, V, dt: float, a: np.ndarray, b: n
         x[m] = acc
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class DynamicPlant:
     """Mass, inertia and velocity-controlled wheel motors (module docstring); defaults: a small
@@ -113,17 +116,27 @@ class DynamicPlant:
     damping_omega: NonNegative = 0.0
     """Angular damping ``c_omega``, N m s."""
     name: ClassVar[str] = "dynamic"
+    role: ClassVar[str] = "plant"
+    torques: ClassVar[bool] = True
+    """Whether it models wheel torques (a free-spinning wheel fault needs that)."""
+    state_size: ClassVar[int] = STATE
+    state_names: ClassVar[tuple[str, ...]] = ("x", "y", "theta", "v_body", "omega_body")
+    """The state is ``(x, y, theta, v, omega)``: the pose, then the body velocity."""
 
-    def pack(self, free_wheels: tuple[float, float] = (math.inf, math.inf)) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """``[m_e, I_e, r, L, K, tau_max, c_v, c_omega, free_R, free_L]`` (offsets ``P_*``): the
+        start times of the actuator's free-wheel faults last (``inf``: none)."""
+        act = getattr(ctx.scenario, "actuator", None)
+        free_wheels = act.free_wheels() if hasattr(act, "free_wheels") else (math.inf, math.inf)
         r, L, iw = self.wheel_radius, self.track_width, self.wheel_inertia
         m_e = self.mass + 2.0 * iw / r**2
         i_e = self.inertia + iw * L**2 / (2.0 * r**2)
         return np.array([m_e, i_e, r, L, self.motor_gain, self.torque_max, self.damping_v,
                          self.damping_omega, *free_wheels], dtype=np.float64)
 
-    def initial_state(self, q0: np.ndarray, velocity=(0.0, 0.0)) -> np.ndarray:
-        """The pose ``q0`` moving with the body velocity ``velocity = (v, omega)`` (at rest by
-        default)."""
-        return np.array([*q0, *velocity], dtype=np.float64)
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """The pose ``ctx.q0`` moving with the body velocity ``ctx.velocity0 = (v, omega)`` (at
+        rest by default)."""
+        return np.array([*ctx.q0, *ctx.velocity0], dtype=np.float64)
 
     step = staticmethod(dynamic_step)

@@ -40,12 +40,14 @@ import math
 from dataclasses import dataclass as plain_dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, model_validator
 from pydantic.dataclasses import dataclass
 
+from etsmc.components import register
+from etsmc.components.contract import Context
 from etsmc.params import STRICT, Positive
 
 MODEL_FILE = "diffdrive.xml"
@@ -67,11 +69,13 @@ class PlantError(ValueError):
     """A plant that cannot be built; the message is one line naming the file and the problem."""
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class MujocoPlantSpec:
     """``[plant] kind = "mujoco"``: a MuJoCo model and the values that override its own.
 
-    Every ``None`` keeps the model file's value.
+    Every ``None`` keeps the model file's value. A plant stepped from Python (``stepped``): the
+    engine builds it with :meth:`build` and drives it with :func:`etsmc.engine.run_stepped`.
     """
 
     kind: Literal["mujoco"] = "mujoco"
@@ -98,6 +102,32 @@ class MujocoPlantSpec:
         return self
     torque_limit: Positive | None = None
     """N m, each wheel motor's torque range ``[-limit, limit]`` (shipped file: 0.5)."""
+
+    name: ClassVar[str] = "mujoco"
+    role: ClassVar[str] = "plant"
+    torques: ClassVar[bool] = True
+    """Whether it models wheel torques (a free-spinning wheel fault needs that)."""
+    stepped: ClassVar[bool] = True
+    """Stepped from Python, not by the compiled loop (MuJoCo's physics)."""
+    state_size: ClassVar[int] = 3
+    """What the loop reads of it: the pose."""
+
+    def pack(self, ctx: Context) -> np.ndarray:
+        """No packed parameters: the model is the plant."""
+        return np.zeros(0)
+
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """The pose (the model holds the rest of its state)."""
+        return np.array(ctx.q0, dtype=np.float64)
+
+    def build(self, scenario) -> MujocoPlant:
+        """The plant of ``scenario`` (its model loaded, checked against the actuator's
+        geometry): :class:`PlantError` in one line when it cannot be."""
+        from etsmc.simulate import check_geometry
+
+        plant = MujocoPlant.from_spec(self, scenario.simulation.dt)
+        check_geometry(scenario, plant)
+        return plant
 
 
 def _mujoco():

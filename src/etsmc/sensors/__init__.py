@@ -1,8 +1,8 @@
 """Sensors: what the robot side measures of the pose (the first stage of the loop).
 
 Contract (same pattern as controllers, observers and triggers): a sensor holds only its
-parameters, packed by ``pack(dt)``; its memory ``w`` (1-D ``float64``, the last measurement)
-starts at ``initial_state(q0)`` and is owned by the engine; the kernel
+parameters, packed by ``pack(ctx)``; its memory ``w`` (1-D ``float64``, the last measurement)
+starts at ``initial_state(ctx)`` and is owned by the engine; the kernel
 
 ``measure(p, w, k, q, noise) -> q_meas``
 
@@ -16,4 +16,14 @@ from __future__ import annotations
 from etsmc.sensors.ideal import IdealSensor
 from etsmc.sensors.noisy import NoisySensor
 
-SENSORS = {cls.name: cls for cls in (IdealSensor, NoisySensor)}
+__all__ = ["SENSORS", "IdealSensor", "NoisySensor"]
+
+
+def __getattr__(name: str):
+    """``SENSORS``: the registered sensor kinds (:func:`etsmc.components.kinds`), shipped and
+    installed alike."""
+    if name == "SENSORS":
+        from etsmc.components import kinds
+
+        return kinds("sensor")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

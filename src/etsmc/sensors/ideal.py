@@ -8,6 +8,8 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context
 from etsmc.params import STRICT
 
 
@@ -17,17 +19,23 @@ def ideal_measure(p: np.ndarray, w: np.ndarray, k: int, q, noise):
     return q
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class IdealSensor:
     """Exact pose measurement at every control step."""
 
     kind: Literal["ideal"] = "ideal"
     name: ClassVar[str] = "ideal"
+    passthrough: ClassVar[bool] = True
+    """Its output is its input: the loop skips its kernel (its code is -1)."""
+    role: ClassVar[str] = "sensor"
 
-    def pack(self, dt: float) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """No parameters."""
         return np.zeros(0)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     random: ClassVar[bool] = False

@@ -11,11 +11,17 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.params import STRICT, NonNegative
 from etsmc.randomness import generator
 
-# Packed parameters: p = [P_STEPS, P_STD + (0, 1, 2), P_QUANT + (0, 1, 2)]
-P_STEPS, P_STD, P_QUANT = 0, 1, 4
+L = layout("NoisySensor", "steps", "std_x", "std_y", "std_theta", "quant_x", "quant_y",
+           "quant_theta")
+"""Packed parameters: the measurement period in steps, the noise deviation and the quantisation
+step of each channel."""
+W = layout("NoisySensorState", "x", "y", "theta")
+"""The memory: the last measurement, held between measurements."""
 Triple = tuple[NonNegative, NonNegative, NonNegative]
 
 
@@ -26,14 +32,16 @@ def _quantise(x: float, step: float) -> float:
 
 @kernel
 def noisy_measure(p: np.ndarray, w: np.ndarray, k: int, q, noise):
-    """``q_meas = Q(q + sigma * noise)`` every ``p[P_STEPS]`` steps (``Q`` rounds to the
+    """``q_meas = Q(q + sigma * noise)`` every ``p[L.steps]`` steps (``Q`` rounds to the
     quantisation step of each channel), held in ``w`` in between."""
-    if k % int(p[P_STEPS]) == 0:
-        for i in range(3):
-            w[i] = _quantise(q[i] + p[P_STD + i] * noise[i], p[P_QUANT + i])
-    return w[0], w[1], w[2]
+    if k % int(p[L.steps]) == 0:
+        for i, (kw, ks, kq) in enumerate(((W.x, L.std_x, L.quant_x), (W.y, L.std_y, L.quant_y),
+                                          (W.theta, L.std_theta, L.quant_theta))):
+            w[kw] = _quantise(q[i] + p[ks] * noise[i], p[kq])
+    return w[W.x], w[W.y], w[W.theta]
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class NoisySensor:
     """Pose measurement ``(x, y, theta)`` with independent Gaussian noise per channel,
@@ -51,13 +59,17 @@ class NoisySensor:
     """The sensor's own seed: with the run's ``simulation.seed`` it picks the noise's
     realisation (:mod:`etsmc.randomness`)."""
     name: ClassVar[str] = "noisy"
+    role: ClassVar[str] = "sensor"
+    layout: ClassVar = L
 
-    def pack(self, dt: float) -> np.ndarray:
-        steps = max(1.0, float(round(self.period / dt))) if self.period > 0.0 else 1.0
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
+        steps = max(1.0, float(round(self.period / ctx.dt))) if self.period > 0.0 else 1.0
         return np.array([steps, *self.noise_std, *self.quantization], dtype=np.float64)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
-        return np.array(q0, dtype=np.float64)
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`W`: the true pose, until the first measurement (at ``t = 0``)."""
+        return np.array(ctx.q0, dtype=np.float64)
 
     @property
     def random(self) -> bool:

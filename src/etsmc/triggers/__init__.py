@@ -1,8 +1,8 @@
 """Triggers: the rule that decides when the sensor side sends a new sample.
 
-Contract (same pattern as controllers and observers): a trigger holds only its parameters, packed
-by ``pack(dt, surface)``; its memory ``w`` (1-D ``float64``) starts at ``initial_state()`` and is
-owned by the engine; the kernel updates it in place and returns it:
+Contract (:mod:`etsmc.components.contract`, as for every role): a trigger holds only its
+parameters, packed by ``pack(ctx)``; its memory ``w`` (1-D ``float64``) starts at
+``initial_state(ctx)`` and is owned by the engine; the kernel updates it in place and returns it:
 
 ``check(p, w, t, E, d_hat, E_sent, d_sent, ref) -> (event, w)``
 
@@ -19,4 +19,14 @@ from etsmc.triggers.every_step import EveryStep
 from etsmc.triggers.nath import NathTrigger
 from etsmc.triggers.periodic import Periodic
 
-TRIGGERS = {cls.name: cls for cls in (EveryStep, Periodic, ArticleTrigger, NathTrigger)}
+__all__ = ["TRIGGERS", "ArticleTrigger", "EveryStep", "NathTrigger", "Periodic"]
+
+
+def __getattr__(name: str):
+    """``TRIGGERS``: the registered trigger kinds (:func:`etsmc.components.kinds`), shipped and
+    installed alike."""
+    if name == "TRIGGERS":
+        from etsmc.components import kinds
+
+        return kinds("trigger")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

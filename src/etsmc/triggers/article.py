@@ -18,14 +18,19 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import wrap_angle
 from etsmc.params import STRICT, Positive
+
+L = layout("ArticleTrigger", "delta", "weight")
+"""Packed parameters: the threshold ``delta`` of (3.44) and the weight of (3.43)."""
 
 
 @kernel
 def measurement_error(p: np.ndarray, E, d_hat, E_sent, d_sent) -> float:
-    """``eta(t)`` of (3.43); ``p[1]`` is the weight ``2 lambda omega_m alpha_3 / xi^2``."""
-    return (abs(E[0] - E_sent[0]) + p[1] * abs(E[1] - E_sent[1])
+    """``eta(t)`` of (3.43); ``p[L.weight]`` is the weight ``2 lambda omega_m alpha_3 / xi^2``."""
+    return (abs(E[0] - E_sent[0]) + p[L.weight] * abs(E[1] - E_sent[1])
             + abs(wrap_angle(E[2] - E_sent[2])) + abs(d_hat[0] - d_sent[0])
             + abs(d_hat[1] - d_sent[1]))
 
@@ -33,10 +38,11 @@ def measurement_error(p: np.ndarray, E, d_hat, E_sent, d_sent) -> float:
 @kernel
 def article_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent, d_sent,
                   ref: np.ndarray) -> tuple[bool, np.ndarray]:
-    """Event when ``eta(t) > delta``, Eq. (3.44); ``p = [delta, weight]``."""
-    return measurement_error(p, E, d_hat, E_sent, d_sent) > p[0], w
+    """Event when ``eta(t) > delta``, Eq. (3.44) (layout :data:`L`)."""
+    return measurement_error(p, E, d_hat, E_sent, d_sent) > p[L.delta], w
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class ArticleTrigger:
     """Threshold rule (3.43)-(3.44); defaults from Experiment 2."""
@@ -48,18 +54,19 @@ class ArticleTrigger:
     """Bound ``omega_m`` on ``|omega_r|`` in the weight of (3.43), rad/s (Experiment 2: 0.6)."""
 
     name: ClassVar[str] = "article"
+    role: ClassVar[str] = "trigger"
+    layout: ClassVar = L
 
     def weight(self, surface) -> float:
         """``2 lambda omega_m alpha_3 / xi^2`` of (3.43)."""
         return 2.0 * surface.lam * self.omega_m * surface.alpha3 / surface.xi**2
 
-    def pack(self, dt: float, surface=None) -> np.ndarray:
-        """``[delta, weight]``."""
-        from etsmc.surface import SurfaceParams
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
+        return np.array([self.delta, self.weight(ctx.surface)])
 
-        return np.array([self.delta, self.weight(surface or SurfaceParams())])
-
-    def initial_state(self) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     check = staticmethod(article_check)

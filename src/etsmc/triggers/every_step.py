@@ -8,6 +8,8 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context
 from etsmc.params import STRICT
 
 
@@ -18,17 +20,21 @@ def every_step_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent,
     return True, w
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class EveryStep:
     """Continuous (non-event-triggered) operation at the engine step."""
 
     kind: Literal["every_step"] = "every_step"
     name: ClassVar[str] = "every_step"
+    role: ClassVar[str] = "trigger"
 
-    def pack(self, dt: float, surface=None) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """No parameters."""
         return np.zeros(0)
 
-    def initial_state(self) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     check = staticmethod(every_step_check)

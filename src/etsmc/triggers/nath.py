@@ -21,16 +21,22 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.functions import wrap_angle
 from etsmc.params import STRICT, NonNegative, Positive
+from etsmc.reference import REF
+
+L = layout("NathTrigger", "alpha", "varpi", "lam", "c3")
+"""Packed parameters of the reconstruction (module docstring)."""
 
 
 @kernel
 def nath_threshold(p: np.ndarray, E, vr: float) -> float:
-    """``alpha + gamma(x_e, y_e, v_r)`` (module docstring); ``p = [alpha, varpi, lambda, c3]``."""
-    lam = p[2]
+    """``alpha + gamma(x_e, y_e, v_r)`` (module docstring; layout :data:`L`)."""
+    lam = p[L.lam]
     det = abs(lam + vr * E[0] / (1.0 + E[1] * E[1]))
-    return p[0] + p[1] * (1.0 - min(det, lam) / lam)
+    return p[L.alpha] + p[L.varpi] * (1.0 - min(det, lam) / lam)
 
 
 @kernel
@@ -38,10 +44,11 @@ def nath_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent, d_sent,
                ref: np.ndarray) -> tuple[bool, np.ndarray]:
     """Event when ``beta(t) > alpha + gamma`` (reconstruction, module docstring)."""
     beta = (abs(E[0] - E_sent[0]) + abs(E[1] - E_sent[1])
-            + p[3] * abs(wrap_angle(E[2] - E_sent[2])))
-    return beta > nath_threshold(p, E, ref[3]), w
+            + p[L.c3] * abs(wrap_angle(E[2] - E_sent[2])))
+    return beta > nath_threshold(p, E, ref[REF.v_r]), w
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class NathTrigger:
     """Reconstructed Nath et al. rule; defaults from Experiment 2's parameter list."""
@@ -57,11 +64,15 @@ class NathTrigger:
     """Weight of the heading error in ``beta`` (the article's ``c_3 = 1``)."""
 
     name: ClassVar[str] = "nath"
+    role: ClassVar[str] = "trigger"
+    layout: ClassVar = L
 
-    def pack(self, dt: float, surface=None) -> np.ndarray:
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
         return np.array([self.rho, self.varpi, self.lam, self.c3])
 
-    def initial_state(self) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """No memory."""
         return np.zeros(0)
 
     check = staticmethod(nath_check)

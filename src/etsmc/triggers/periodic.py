@@ -8,22 +8,30 @@ import numpy as np
 from pydantic.dataclasses import dataclass
 
 from etsmc._kernel import kernel
+from etsmc.components import register
+from etsmc.components.contract import Context, layout
 from etsmc.params import STRICT, Positive
+
+L = layout("Periodic", "steps")
+"""Packed parameters: the period in whole engine steps."""
+W = layout("PeriodicState", "count")
+"""The memory: steps since the last event."""
 
 
 @kernel
 def periodic_check(p: np.ndarray, w: np.ndarray, t: float, E, d_hat, E_sent,
                    d_sent, ref: np.ndarray) -> tuple[bool, np.ndarray]:
-    """Event every ``p[0]`` steps; ``w[0]`` counts steps since the last event (updated in
-    place)."""
-    count = w[0] + 1.0
-    if count >= p[0]:
-        w[0] = 0.0
+    """Event every ``p[L.steps]`` steps; ``w[W.count]`` counts steps since the last event
+    (updated in place)."""
+    count = w[W.count] + 1.0
+    if count >= p[L.steps]:
+        w[W.count] = 0.0
         return True, w
-    w[0] = count
+    w[W.count] = count
     return False, w
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class Periodic:
     """Periodic sampling with period ``period`` (s)."""
@@ -32,11 +40,15 @@ class Periodic:
     period: Positive = 0.01
     """Sampling period, s; rounded to a whole number (>= 1) of engine steps."""
     name: ClassVar[str] = "periodic"
+    role: ClassVar[str] = "trigger"
+    layout: ClassVar = L
 
-    def pack(self, dt: float, surface=None) -> np.ndarray:
-        return np.array([max(1.0, round(self.period / dt))], dtype=np.float64)
+    def pack(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`L`."""
+        return np.array([max(1.0, round(self.period / ctx.dt))], dtype=np.float64)
 
-    def initial_state(self) -> np.ndarray:
+    def initial_state(self, ctx: Context) -> np.ndarray:
+        """Layout :data:`W`: no step yet."""
         return np.zeros(1)
 
     check = staticmethod(periodic_check)
