@@ -141,6 +141,15 @@ def broken() -> dict[str, str]:
     return dict(_BROKEN)
 
 
+def check_component(cls, instance=None) -> None:
+    """Check a component class against the contract of its role
+    (:func:`etsmc.components.check.check_component`): a one-line :class:`ComponentError` on the
+    first defect."""
+    from etsmc.components.check import check_component as check
+
+    check(cls, instance)
+
+
 def role_of(component) -> str:
     """The role of a component record or class."""
     role = getattr(component, "role", None)
@@ -150,4 +159,4 @@ def role_of(component) -> str:
 
 
 __all__ = ["DEFAULTS", "ENTRY_POINT_GROUP", "PACKAGES", "ROLES", "ComponentError", "broken",
-           "get", "kinds", "load_plugins", "origin", "register", "role_of"]
+           "check_component", "get", "kinds", "load_plugins", "origin", "register", "role_of"]

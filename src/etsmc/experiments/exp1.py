@@ -36,7 +36,9 @@ ABLATION_CONTROLLERS: dict[str, dict] = {
     "fc": {"kind": "fc"},
 }
 """Controllers of the ablation; ``fsmc_bl`` is FSMC with the same boundary layer as the proposed
-controller (so that the two sliding-mode designs are compared under the same smoothing)."""
+controller (so that the two sliding-mode designs are compared under the same smoothing). Every
+other registered controller that says it is a baseline (``baseline = True``, as Kanayama et al.'s
+does) joins them with its defaults (:func:`ablation_controllers`)."""
 ABLATION_OBSERVERS = ("adaptive", "do1", "do2", "none")
 
 FIGURE_NUMBERS = {"case1": {"position": 4, "errors": 6, "sliding": 8, "inputs": 10,
@@ -75,10 +77,19 @@ def run_case(case: str, controllers: dict[str, dict] | None = None) -> dict[str,
     return out
 
 
+def ablation_controllers() -> dict[str, dict]:
+    """:data:`ABLATION_CONTROLLERS` and every registered baseline controller (its defaults)."""
+    from etsmc.components import kinds
+
+    named = {ctrl.get("kind", "proposed") for ctrl in ABLATION_CONTROLLERS.values()}
+    return ABLATION_CONTROLLERS | {kind: {"kind": kind} for kind, cls in kinds("controller").items()
+                                   if getattr(cls, "baseline", False) and kind not in named}
+
+
 def ablation_variants() -> dict[str, dict]:
     """Every ablation controller with every observer: ``"ctrl+obs"`` -> overrides."""
     out = {}
-    for c_label, ctrl in ABLATION_CONTROLLERS.items():
+    for c_label, ctrl in ablation_controllers().items():
         for obs in ABLATION_OBSERVERS:
             overrides = {"observer": {"kind": obs}}
             if ctrl:

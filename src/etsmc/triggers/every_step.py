@@ -28,6 +28,8 @@ class EveryStep:
     kind: Literal["every_step"] = "every_step"
     name: ClassVar[str] = "every_step"
     role: ClassVar[str] = "trigger"
+    scheduled: ClassVar[bool] = True
+    """It sends on a schedule, whatever the error (not a threshold rule)."""
 
     def pack(self, ctx: Context) -> np.ndarray:
         """No parameters."""

@@ -41,6 +41,8 @@ class Periodic:
     """Sampling period, s; rounded to a whole number (>= 1) of engine steps."""
     name: ClassVar[str] = "periodic"
     role: ClassVar[str] = "trigger"
+    scheduled: ClassVar[bool] = True
+    """It sends on a schedule, whatever the error (not a threshold rule)."""
     layout: ClassVar = L
 
     def pack(self, ctx: Context) -> np.ndarray:
