@@ -450,6 +450,28 @@ class Scenario(_Model):
             raise
 
 
+def _rebuild() -> None:
+    """Follow the registry: each component section's union anew, the scenario model rebuilt and
+    the caches that read its schema cleared (a kind registered after etsmc was imported, as a
+    script that defines its own controller does)."""
+    from etsmc import dispatch
+    from etsmc.components import generate
+
+    for role in components.ROLES:
+        _UNIONS[role] = _kinds(DEFAULT_KINDS[role], *_registered(role))
+        default = Scenario.model_fields[role].default
+        Scenario.model_fields[role] = FieldInfo.from_annotated_attribute(_UNIONS[role], default)
+        Scenario.__annotations__[role] = _UNIONS[role]
+    Scenario.model_rebuild(force=True)
+    for cached in (_section_adapter, _fields_of, _field_at):
+        cached.cache_clear()
+    dispatch.reset()
+    generate.reset()
+
+
+components.on_change(_rebuild)
+
+
 @functools.cache
 def _section_adapter(name: str) -> TypeAdapter:
     """The validator of the top-level section ``name`` of :class:`Scenario`, as the scenario's

@@ -42,6 +42,15 @@ _ORIGIN: dict[tuple[str, str], str] = {}
 _BROKEN: dict[str, str] = {}
 """Entry points that failed to load: name -> one-line reason."""
 _STATE = {"shipped": False, "plugins": False, "loading": False}
+_HOOKS: list[Callable[[], None]] = []
+"""What to redo when a kind is registered after the registry was read (the scenario schema, the
+dispatch tables, the compiled loop): :func:`on_change`."""
+
+
+def on_change(hook: Callable[[], None]) -> None:
+    """Call ``hook()`` whenever a kind is registered once the registry has been read (a script
+    that registers its own controller after importing etsmc)."""
+    _HOOKS.append(hook)
 
 
 class ComponentError(ValueError):
@@ -70,6 +79,9 @@ def register(cls: C | None = None, *, replace: bool = False) -> C | Callable[[C]
                                  f"{_ORIGIN[(role, kind)]}); choose another kind")
         _KINDS[role][kind] = c
         _ORIGIN[(role, kind)] = where
+        if _STATE["plugins"] and old is not c:  # the registry was read already: views follow
+            for hook in _HOOKS:
+                hook()
         return c
 
     return add(cls) if cls is not None else add
@@ -159,4 +171,5 @@ def role_of(component) -> str:
 
 
 __all__ = ["DEFAULTS", "ENTRY_POINT_GROUP", "PACKAGES", "ROLES", "ComponentError", "broken",
-           "check_component", "get", "kinds", "load_plugins", "origin", "register", "role_of"]
+           "check_component", "get", "kinds", "load_plugins", "on_change", "origin", "register",
+           "role_of"]

@@ -62,11 +62,11 @@ def _array(cls, a, what: str) -> np.ndarray:
 
 
 def _context(record) -> Context:
+    """The article's default scenario's context at the designed error (the record need not be
+    registered to be checked)."""
     from etsmc.config import Scenario
 
-    scenario = Scenario().replace(**{record.role: dataclasses.asdict(record)}) \
-        if record.role != "reference" else Scenario()
-    return Context.of(scenario, E0=np.array(E0), ref0=REF.copy())
+    return Context.of(Scenario(), E0=np.array(E0), ref0=REF.copy())
 
 
 def check_component(cls, instance=None) -> None:

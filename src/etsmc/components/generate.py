@@ -143,17 +143,35 @@ def source(tables: dict[str, tuple] | None = None) -> str:
     return "\n".join(head) + "\n\n\n" + "\n\n\n".join(dispatch + bodies) + "\n"
 
 
-def _fingerprint(text: str, tables: dict[str, tuple]) -> str:
-    """A hash of the generated text and of every source file its code comes from."""
-    import etsmc
+def _sources(functions) -> list[Path]:
+    """The source files of ``functions`` and of every function (compiled or not) they call,
+    found through the names their code reads: what the compiled loop is made of."""
+    seen: set[int] = set()
+    files: dict[Path, None] = {}
+    todo = [getattr(f, "py_func", f) for f in functions]
+    while todo:
+        fn = todo.pop()
+        if id(fn) in seen or not isinstance(fn, types.FunctionType):
+            continue
+        seen.add(id(fn))
+        try:
+            files[Path(inspect.getsourcefile(fn))] = None
+        except TypeError:
+            continue
+        for name in _names(fn.__code__):
+            obj = fn.__globals__.get(name)
+            target = getattr(obj, "py_func", obj)
+            if isinstance(target, types.FunctionType):
+                todo.append(target)
+    return list(files)
 
+
+def _fingerprint(text: str, tables: dict[str, tuple]) -> str:
+    """A hash of the generated text and of every source file its compiled code comes from (the
+    templates, the kernels and the functions they call): an edit of any of them gives another
+    module, and numba's cache never serves a stale loop."""
     h = hashlib.sha256(text.encode())
-    files = sorted(Path(etsmc.__file__).parent.rglob("*.py"))
-    for k in (k for t in tables.values() for k in t):
-        f = inspect.getsourcefile(getattr(k, "py_func", k))
-        if f:
-            files.append(Path(f))
-    for f in dict.fromkeys(files):
+    for f in sorted(_sources([*_templates(), *(k for t in tables.values() for k in t)])):
         try:
             h.update(f.read_bytes())
         except OSError:
