@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 import etsmc
-from etsmc.dispatch import plant_step
-from etsmc.engine import disturbance_table
+from etsmc.dispatch import KC
+from etsmc.engine import disturbance_table, drivers
 from etsmc.simulate import build_loop
 
 
@@ -62,8 +62,9 @@ class SimulatedRobot:
             self.mj.step(self.V, d, self.lp.dt)
         else:
             lp = self.lp
-            plant_step(int(lp.kernel_codes()[7]), lp.plant_p, self.x, self.V, lp.dt,
-                       lp.tableau.a, lp.tableau.b, self.dist, self.k, self.scratch)
+            drivers(*lp.components()).plant_step(
+                int(lp.kernel_codes()[KC.plant_step]), lp.plant_p, self.x, self.V, lp.dt,
+                lp.tableau.a, lp.tableau.b, self.dist, self.k, self.scratch)
         self.k += 1
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from etsmc import load_scenario, simulate
+from etsmc.components.contract import Context
 from etsmc.controllers import CONTROLLERS
 from etsmc.controllers.fc import FCController, fc_world_error
 from etsmc.controllers.fsmc import FSMCController
@@ -70,10 +71,10 @@ def _fsmc_483(E, ref, V, p):
 @pytest.mark.parametrize("E", [(0.5, 1.0, 0.2), (-1.2, 0.3, -0.4), (2.0, -1.5, 1.0)])
 def test_fsmc_exact_loop_is_the_fixed_point_of_4_3(E):
     ctrl = FSMCController()
-    p = ctrl.pack(SurfaceParams())
     ref = np.array([0, 0, 0, 0.7, 0.6, 0, 0])
-    V, _, _ = ctrl.compute(p, ctrl.initial_state(None, np.array(E), ref), 0.0, 0.0, E, ref,
-                        (0.0, 0.0))
+    ctx = Context(dt=0.01, n_steps=1, surface=SurfaceParams(), E0=np.array(E), ref0=ref)
+    p = ctrl.pack(ctx)
+    V, _, _ = ctrl.compute(p, ctrl.initial_state(ctx), 0.0, 0.0, E, ref, (0.0, 0.0))
     # With omega equal to the computed one inside F, (4.3) returns the same command.
     assert _fsmc_483(E, ref, V, ctrl) == pytest.approx(np.zeros(2), abs=1e-12)
 
@@ -82,7 +83,7 @@ def test_fsmc_exact_loop_is_the_fixed_point_of_4_3(E):
 @pytest.mark.parametrize("theta_r", [0.0, 1.3])
 def test_fc_explicit_form_equals_4_5(E, theta_r):
     ctrl = FCController()
-    p = ctrl.pack(None)
+    p = ctrl.pack(Context(dt=0.01, n_steps=1, surface=SurfaceParams()))
     ref = np.array([0, 0, theta_r, 0.7, 0.6, 0, 0])
     V, _, _ = ctrl.compute(p, np.zeros(0), 0.0, 0.01, E, ref, (0.0, 0.0))
     E = np.array(E)

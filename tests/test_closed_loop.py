@@ -6,6 +6,7 @@ from scipy.integrate import solve_ivp
 
 from etsmc import load_scenario, simulate
 from etsmc.checks import bounds
+from etsmc.components.contract import Context
 from etsmc.observers.adaptive import adaptive_estimate, adaptive_rate
 from etsmc.plant import kinematics, posture_error
 from etsmc.simulate import reference_of
@@ -14,8 +15,9 @@ from etsmc.theory import ex_residual_bound, f2_at_xi, observer_error_bound
 
 def continuous_closed_loop(sc, t_end):
     """The continuous-time loop (no hold, observer as an ODE) solved at tight tolerance."""
-    ctrl, obs, surf = sc.controller, sc.observer, sc.surface
-    pc, po = ctrl.pack(surf), obs.pack(surf)
+    ctrl, obs = sc.controller, sc.observer
+    ctx = Context.of(sc)
+    pc, po = ctrl.pack(ctx), obs.pack(ctx)
     dist = sc.disturbance.signal()
     ref_gen = reference_of(sc)
 
@@ -30,8 +32,8 @@ def continuous_closed_loop(sc, t_end):
 
     q0 = np.array(sc.robot.initial_pose)
     ref0 = ref_gen.sample(np.array([0.0]))[0]
-    y0 = np.concatenate([q0, obs.initial_state(surf, np.array(posture_error(tuple(q0), ref0)),
-                                                ref0)])
+    y0 = np.concatenate([q0, obs.initial_state(Context.of(
+        sc, E0=np.array(posture_error(tuple(q0), ref0)), ref0=ref0))])
     t_eval = np.arange(0, t_end + 1e-9, 0.01)
     sol = solve_ivp(rhs, (0, t_end), y0, t_eval=t_eval, rtol=1e-10, atol=1e-10, method="RK45")
     assert sol.success

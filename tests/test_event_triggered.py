@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from etsmc import load_scenario, simulate
+from etsmc.components.contract import Context
 from etsmc.experiments import exp2
 from etsmc.metrics import event_metrics
 from etsmc.surface import SurfaceParams
@@ -111,7 +112,7 @@ def test_et_controller_is_3_29_on_sampled_values():
     from etsmc.controllers.proposed import ProposedController
     from etsmc.controllers.proposed_et import ProposedETController
 
-    surf = SurfaceParams()
+    surf = Context(dt=0.01, n_steps=1, surface=SurfaceParams())  # the packing's context
     ref = np.array([0, 0, 0, 0.7, 0.6, 0, 0.0])
     et, plain = ProposedETController(beta2=2.0, beta3=3.0), ProposedController(beta=(3.0, 2.0))
     E = (0.0, 0.4, -0.1)  # E_x = 0: the two laws coincide

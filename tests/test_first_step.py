@@ -11,9 +11,13 @@ import pytest
 import etsmc
 from etsmc.actuators import LimitedActuator
 from etsmc.actuators.limited import Fault
+from etsmc.components.contract import Context
 from etsmc.config import ScenarioError
 from etsmc.metrics import run_metrics
 from etsmc.simulate import build_loop
+
+CTX = Context(dt=0.01, n_steps=1, surface=None)
+"""A packing context (the step of 0.01 s; these components read nothing else)."""
 
 
 def run(sc):
@@ -69,7 +73,7 @@ def test_energy_of_the_commanded_and_the_applied_command():
 def test_the_wheel_speed_limit_holds_under_a_bias_fault():
     act = LimitedActuator(wheel_speed_max=20.0,
                           faults=(Fault(kind="bias", wheel="right", value=8.0),))
-    p, w = act.pack(0.01), act.initial_state()
+    p, w = act.pack(CTX), act.initial_state(CTX)
     from etsmc._kernel import python_function
 
     apply = python_function(act.apply)
@@ -79,7 +83,7 @@ def test_the_wheel_speed_limit_holds_under_a_bias_fault():
         wheels = ((v + om * L / 2) / r, (v - om * L / 2) / r)
         assert max(abs(x) for x in wheels) <= 20.0 * (1 + 1e-12), (V, wheels)
     # below the limit, the bias acts in full: 8 rad/s on the right wheel
-    w = act.initial_state()
+    w = act.initial_state(CTX)
     v, om = apply(p, w, 0.0, (0.2, 0.0), 0.01)
     assert (v + om * L / 2) / r == pytest.approx(0.2 / r + 8.0)
 

@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 
 import etsmc
 from etsmc.actuators.limited import Fault, LimitedActuator, limited_apply
+from etsmc.components.contract import Context
 from etsmc.engine import run, run_stepped
 from etsmc.plants.dynamic import DynamicPlant, dynamic_rate
 from etsmc.sensors.noisy import NoisySensor, noisy_measure
@@ -21,6 +22,9 @@ from etsmc.simulate import build_loop
 REGRESSION = Path(__file__).parent / "regression"
 sys.path.insert(0, str(REGRESSION))
 import shipped  # noqa: E402
+
+CTX = Context(dt=0.01, n_steps=1, surface=None)
+"""A packing context (the step of 0.01 s; these components read nothing else)."""
 
 
 @pytest.fixture(autouse=True)
@@ -61,7 +65,7 @@ def test_noisy_sensor_statistics_quantisation_and_rate():
     again = etsmc.simulate(sc)
     assert np.array_equal(again.E_meas, res.E_meas)  # seeded
     # quantisation and rate, on the kernel itself
-    p = NoisySensor(quantization=(0.1, 0.1, 0.05), period=0.05).pack(0.01)
+    p = NoisySensor(quantization=(0.1, 0.1, 0.05), period=0.05).pack(CTX)
     w = np.zeros(3)
     for k, q in enumerate([(0.26, -0.31, 0.12), (5.0, 5.0, 5.0)]):
         got = noisy_measure(p, w, k * 5, q, (0.0, 0.0, 0.0))
@@ -93,7 +97,7 @@ def test_actuator_limits_hold():
                                                      ("stuck", 0.0, 0.0, 1.0)])
 def test_faults_act_on_their_wheel_from_their_start(kind, value, right, left):
     act = LimitedActuator(faults=(Fault(kind=kind, wheel="right", start=1.0, value=value),))
-    p, w = act.pack(0.01), act.initial_state()
+    p, w = act.pack(CTX), act.initial_state(CTX)
     r, L = act.wheel_radius, act.track_width
     V = (0.5, 0.4)
     assert np.allclose(limited_apply(p, w, 0.5, V, 0.01), V)  # before its start
@@ -119,7 +123,7 @@ def test_a_free_wheel_needs_a_plant_with_dynamics():
 def test_dynamic_plant_against_an_adaptive_solver():
     """One held set-point from rest: the RK4 step of the engine against scipy's DOP853."""
     plant = DynamicPlant()
-    p = plant.pack()
+    p = plant.pack(CTX)
     V, d = (0.6, 0.8), (0.05, -0.1)
     sc = case1(plant={"kind": "dynamic"}, disturbance={"d1": {"constant": d[0]},
                                                        "d2": {"constant": d[1]}},
@@ -127,7 +131,7 @@ def test_dynamic_plant_against_an_adaptive_solver():
     lp = build_loop(sc)
     dist = np.empty((2, 2, 4))
     dist[0], dist[1] = d
-    x = plant.initial_state(np.zeros(3))
+    x = plant.initial_state(CTX)
     scratch = np.empty((4, 5))
     for k in range(1000):
         plant.step(p, x, V, 0.001, lp.tableau.a, lp.tableau.b, np.repeat(dist[:, :1], 1001, 1), k,
