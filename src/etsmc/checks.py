@@ -6,7 +6,15 @@ actual | holds``. ``holds`` is ``True``, ``False`` (violated) or ``None`` (a bou
 statement that says nothing here, with the reason in ``actual``). The same report guards every
 run (:func:`guard`: one warning line per violated condition, or an error under
 ``simulation.on_violation = "error"``), and :func:`diagnose` judges a finished run (status
-``degraded`` when its tracking or observer visibly broke down).
+``degraded`` when its tracking or observer visibly broke down; a warning when it left
+Assumption 2's region or outran (3.49)'s ``Gamma``).
+
+Readings (:data:`etsmc.theory.GAMMA_READINGS`, :data:`etsmc.theory.BETA1_READINGS`): a row
+whose verdict depends on how the article is read keeps in ``holds`` the verdict under the
+default reading (the one the article's proof needs) and in ``values["readings"]`` the verdict
+under each, with ``values["reading"]`` naming the default: Theorem 1's ``Gamma_i`` ("proof",
+(3.20), or "statement") for ``theorem3.*`` and ``theorem4.*``, and (3.45)'s ``beta_3`` in the
+bound of ``beta_1`` ("B" or "A") for ``theorem4.beta1.*`` (keys ``"proof, B"``, ...).
 
 A priori bounds (:class:`Bounds`), all from the scenario file:
 
@@ -25,6 +33,7 @@ A priori bounds (:class:`Bounds`), all from the scenario file:
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from collections.abc import Callable
@@ -34,20 +43,48 @@ import numpy as np
 
 from etsmc._kernel import python_function
 from etsmc.config import Scenario, ScenarioError
+from etsmc.diagnostics import (
+    CONVERGE_FACTOR,
+    CONVERGE_FROM,
+    ESTIMATE_FACTOR,
+    ESTIMATE_MARGIN,
+    R_RUNAWAY,
+    Diagnostic,
+    RunSummary,
+    diagnose,
+    judge,
+    observed_gamma,
+    region_exit,
+    summarize_run,
+)
 from etsmc.functions import alpha_coefficients
 from etsmc.plant import posture_error
 from etsmc.result import jsonable
 from etsmc.surface import sliding_variable
 from etsmc.theory import (
+    BETA1_BOUND,
+    BETA1_READINGS,
+    GAMMA_PROOF,
+    GAMMA_READINGS,
+    adaptive_chi,
     b_bound,
+    command_sup,
     controller_settling,
+    estimation_rate_bound,
     et_gain_bounds,
     ex_residual_bound,
-    f2_at_xi,
     inter_event_gamma,
     observer_error_bound,
     observer_settling_time,
+    pi_max,
+    sat_slope_factor,
 )
+
+__all__ = ["CONVERGE_FACTOR", "CONVERGE_FROM", "ESTIMATE_FACTOR", "ESTIMATE_MARGIN", "MAX_GRID",
+           "R_RUNAWAY", "Bounds", "CheckError", "CheckWarning", "Diagnostic", "Report", "Row",
+           "RunSummary", "adaptive_level", "bounds", "check", "command_bound", "diagnose",
+           "ex_residual_bound", "guard", "hold_time", "judge", "observed_gamma", "region",
+           "region_exit", "summarize_run", "zeno_bound"]
 
 MAX_GRID = 2_000_000
 """Largest number of samples of the reference signals used for Assumption 1's bounds."""
@@ -81,10 +118,32 @@ class Row:
         if self.holds is not None:  # a NumPy bool would escape ``holds is False``
             object.__setattr__(self, "holds", bool(self.holds))
 
+    @property
+    def readings(self) -> dict[str, bool]:
+        """The verdict under each reading of the article (``{}`` for a row that depends on
+        none); ``holds`` is the verdict under :attr:`reading`, the default."""
+        return self.values.get("readings", {})
+
+    @property
+    def reading(self) -> str | None:
+        """The default reading (``None`` for a row that depends on none)."""
+        return self.values.get("reading")
+
+    def holds_text(self) -> str:
+        """``yes``, ``NO`` or ``-``, and for a row that depends on a reading the readings whose
+        verdict differs from the default's (or that every reading agrees)."""
+        word = {True: "yes", False: "NO", None: "-"}
+        if not self.readings:
+            return word[self.holds]
+        differ = [f"{k}: {word[v]}" for k, v in self.readings.items() if v != self.holds]
+        return (f"{word[self.holds]} ({'; '.join(differ)})" if differ
+                else f"{word[self.holds]} (every reading)")
+
     def warning(self) -> str:
         """The one-line warning of a violated condition."""
         eq = self.equation if self.equation.startswith("(") else f"({self.equation})"
-        return (f"{self.condition} {eq} violated: required {self.required}, "
+        how = f" (reading {self.reading}; {self.holds_text()})" if self.readings else ""
+        return (f"{self.condition} {eq} violated{how}: required {self.required}, "
                 f"actual {self.actual}" + (f": {self.consequence}" if self.consequence else ""))
 
 
@@ -108,8 +167,8 @@ class Report:
     def to_text(self) -> str:
         """A plain-text table (``condition | equation | required | actual | holds``)."""
         head = ("condition", "equation", "required", "actual", "holds")
-        body = [(r.condition, r.equation, r.required, r.actual,
-                 {True: "yes", False: "NO", None: "-"}[r.holds]) for r in self.rows]
+        body = [(r.condition, r.equation, r.required, r.actual, r.holds_text())
+                for r in self.rows]
         widths = [min(60, max(len(x[i]) for x in [head, *body])) for i in range(5)]
         fmt = lambda cells: " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True))
         lines = [fmt(head), "-+-".join("-" * w for w in widths), *map(fmt, body)]
@@ -186,15 +245,32 @@ def check(sc: Scenario) -> Report:
     b = bounds(sc)
     rows: list[Row] = []
     rows += _assumptions(sc, b)
-    gamma, Gamma, r_bar = _observer_rows(sc, b, rows)
-    _controller_rows(sc, b, gamma, Gamma, rows)
-    _trigger_rows(sc, b, gamma, rows)
+    res, r_bar = _observer_rows(sc, b, rows)
+    _controller_rows(sc, b, res, rows)
+    _trigger_rows(sc, b, res, rows)
     _discrete_rows(sc, b, r_bar, rows)
     _actuator_rows(sc, b, rows)
     bd = {k: v for k, v in asdict(b).items()}
-    bd["gamma"] = gamma
+    bd["gamma"] = None if res is None else res[next(iter(res))][1]
     bd["r_bar"] = r_bar
     return Report(sc.name, rows, bd)
+
+
+def _verdict(verdicts: dict[str, bool]) -> tuple[bool, dict]:
+    """``holds`` (the first, default, reading's verdict) and the ``values`` entries that name
+    every reading; a single entry is no reading (``{}``)."""
+    first = next(iter(verdicts))
+    if len(verdicts) == 1:
+        return bool(verdicts[first]), {}
+    return bool(verdicts[first]), {"readings": {k: bool(v) for k, v in verdicts.items()},
+                                   "reading": first}
+
+
+def _pairs(by: dict[str, np.ndarray], fmt=_g) -> str:
+    """``(a, b)`` of the default reading, and ``[other: (c, d)]`` for each other reading."""
+    items = [(k, f"({fmt(v[0])}, {fmt(v[1])})") for k, v in by.items()]
+    head = items[0][1]
+    return head + "".join(f" [{k}: {v}]" for k, v in items[1:]) if len(items) > 1 else head
 
 
 def _assumptions(sc: Scenario, b: Bounds) -> list[Row]:
@@ -223,8 +299,9 @@ def _assumptions(sc: Scenario, b: Bounds) -> list[Row]:
 
 
 def _observer_rows(sc: Scenario, b: Bounds, rows: list[Row]):
-    """Theorem 1 for the adaptive observer; returns ``(gamma, Gamma, r_bar)`` (``gamma`` the
-    residual set of the estimation error, or ``None`` where no a priori one exists)."""
+    """Theorems 1 and 2 for the adaptive observer; returns ``(res, r_bar)`` with ``res`` the
+    estimation bounds ``{reading: (Gamma, gamma)}`` (the default reading first, one entry where
+    nothing depends on a reading; ``None`` where no a priori bound exists)."""
     from etsmc.observers import AdaptiveObserver, NullObserver
 
     obs, surf = sc.observer, sc.surface
@@ -233,12 +310,12 @@ def _observer_rows(sc: Scenario, b: Bounds, rows: list[Row]):
         rows.append(Row("theorem1.none", "No observer: estimation error = Delta", "Remark 3",
                         "-", f"gamma = Delta_bar = ({_g(gamma[0])}, {_g(gamma[1])})", None,
                         values={"gamma": gamma}))
-        return gamma, gamma, None
+        return {"-": (gamma, gamma)}, None
     if not isinstance(obs, AdaptiveObserver):
         rows.append(Row("theorem1.other", f"Observer {obs.name}: no a priori residual set",
                         "Theorem 1", "-", "the article states Theorem 1 for the adaptive "
                         "observer (3.6) only; conditions needing gamma are not evaluated", None))
-        return None, None, None
+        return None, None
     a1, _, a3, _, _ = alpha_coefficients(surf.xi, surf.alpha3)
     r_bar = adaptive_level(obs, b.delta_bar)
     q = b.delta_bar + np.asarray(obs.kappa2) + r_bar
@@ -256,46 +333,81 @@ def _observer_rows(sc: Scenario, b: Bounds, rows: list[Row]):
                     "T_obs defined (Theorem 1's condition holds)",
                     f"T_obs <= {_g(t_obs)} s" if math.isfinite(t_obs) else
                     "undefined (kappa_1 condition fails)", None, values={"T_obs": t_obs}))
-    gamma = observer_error_bound(surf, obs, b.b_bar)
-    Gamma = np.asarray(obs.kappa1) * f2_at_xi(surf)
+    res = {}
+    for reading in GAMMA_READINGS:  # the proof's (3.20) first: the default
+        big = estimation_rate_bound(surf, obs, q if reading == GAMMA_PROOF else None)
+        res[reading] = (big, observer_error_bound(surf, obs, b.b_bar, q if reading ==
+                                                  GAMMA_PROOF else None))
+    gamma_by = {k: v[1] for k, v in res.items()}
+    big_by = {k: v[0] for k, v in res.items()}
     rows.append(Row("theorem1.gamma", "Theorem 1: residual set of the estimation error",
-                    "Theorem 1", "-", f"gamma = ({_g(gamma[0])}, {_g(gamma[1])}), Gamma = "
-                    f"({_g(Gamma[0])}, {_g(Gamma[1])}), b_bar = {_g(b.b_bar)}", None,
-                    values={"gamma": gamma, "Gamma": Gamma, "b_bar": b.b_bar}))
-    return gamma, Gamma, r_bar
+                    "Theorem 1, (3.20)-(3.21)", "-",
+                    f"gamma = {_pairs(gamma_by)}, Gamma = {_pairs(big_by)}, b_bar = "
+                    f"{_g(b.b_bar)}", None,
+                    values={"gamma": res[GAMMA_PROOF][1], "Gamma": res[GAMMA_PROOF][0],
+                            "b_bar": b.b_bar, "reading": GAMMA_PROOF,
+                            "by_reading": {k: {"Gamma": v[0], "gamma": v[1]}
+                                           for k, v in res.items()}}))
+    chi = adaptive_chi(surf, obs, b.d_dot_bar)
+    eps = np.asarray(obs.epsilon)
+    rows.append(Row("theorem2.chi", "Theorem 2: the adaptive gain settles within epsilon_i / 2",
+                    "(3.26)", f"epsilon_i > 2 chi_i = ({_g(2 * chi[0])}, {_g(2 * chi[1])}), "
+                    "f(chi_i) = delta_2i / (mu_2i mu_3i)",
+                    f"epsilon = ({eps[0]:g}, {eps[1]:g})", bool(np.all(eps > 2.0 * chi)),
+                    "Theorem 2's premise: r_i > |Delta_i| (3.27) is not established, nor "
+                    "Theorem 1's r_i > Delta_bar_i; raise epsilon_i, mu_2i or mu_3i",
+                    {"required": 2.0 * chi, "actual": eps, "chi": chi}))
+    return res, r_bar
 
 
-def _controller_rows(sc: Scenario, b: Bounds, gamma, Gamma, rows: list[Row]) -> None:
+def _switching_gains(ctrl, x_m: float) -> np.ndarray:
+    """``(beta_1, beta_2)`` that Theorem 3's conditions see: (3.29)'s gains, or (3.42)'s
+    smallest ``beta_1 = |E_x_k| + beta_3 = beta_3`` (at ``E_x_k = 0``) with ``x_m = 0``, its
+    largest ``x_m + beta_3`` with ``x_m`` the bound of ``|E_x_k|``."""
+    if ctrl.name == "proposed":
+        return np.array(ctrl.beta)
+    return np.array([ctrl.beta3 + x_m, ctrl.beta2])
+
+
+def _controller_rows(sc: Scenario, b: Bounds, res, rows: list[Row]) -> None:
     ctrl, surf = sc.controller, sc.surface
     if ctrl.name not in ("proposed", "proposed_et"):
         rows.append(Row(f"controller.{ctrl.name}", f"Controller {ctrl.name}: no conditions",
                         "-", "-", "the article states no conditions for this baseline", None))
         return
-    beta = (np.array(ctrl.beta) if ctrl.name == "proposed"
-            else np.array([ctrl.beta3, ctrl.beta2]))  # (3.42): beta_1 >= beta_3
+    beta = _switching_gains(ctrl, 0.0)
     x_res = ex_residual_bound(surf, b.omega_m)
     rows.append(Row("remark8", "Remark 8: residual set of the tracking error", "Remark 8", "-",
                     f"|E_x| < {_g(x_res)} m, |E_y| < xi = {surf.xi:g} after T_c", None,
                     values={"x": x_res, "y": surf.xi}))
-    if gamma is None:
+    if res is None:
         return
-    if Gamma is not None and ctrl.name == "proposed":
-        ok = bool(np.all(beta > Gamma))
-        rows.append(Row("theorem3.beta", "(3.29): beta_i > Gamma_i", "(3.29)",
-                        f"beta_i > Gamma_i = ({_g(Gamma[0])}, {_g(Gamma[1])})",
-                        f"beta = ({beta[0]:g}, {beta[1]:g})", ok,
-                        "the switching gain does not dominate the observer's error bound",
-                        {"required": Gamma, "actual": beta}))
-    cb = controller_settling(surf, tuple(beta), ctrl.k, gamma, b.s0, float(b.E0[1]),
-                             b.g if b.g > 0.0 else 1.0)  # T_rs replaced below when g = 0
+    et = " (beta_1 = |E_x_k| + beta_3 >= beta_3)" if ctrl.name == "proposed_et" else ""
+    holds, rd = _verdict({k: bool(np.all(beta > v[0])) for k, v in res.items()})
+    big = res[next(iter(res))][0]
+    rows.append(Row("theorem3.beta", "(3.29): beta_i > Gamma_i", "(3.29)",
+                    f"beta_i > Gamma_i = {_pairs({k: v[0] for k, v in res.items()})}",
+                    f"beta = ({beta[0]:g}, {beta[1]:g}){et}", holds,
+                    "the switching gain does not dominate the observer's error bound",
+                    {"required": big, "actual": beta, **rd}))
+    cbs = {k: controller_settling(surf, tuple(beta), ctrl.k, v[1], b.s0, float(b.E0[1]),
+                                  b.g if b.g > 0.0 else 1.0)  # T_rs replaced below when g = 0
+           for k, v in res.items()}
+    cb = cbs[next(iter(cbs))]
+    holds, rd = _verdict({k: v.applies for k, v in cbs.items()})
     rows.append(Row("theorem3.K1", "Theorem 3: K_1 = sqrt(2) min(beta_i - gamma_i) > 0",
-                    "(3.32)", f"beta_i > gamma_i = ({_g(gamma[0])}, {_g(gamma[1])})",
-                    f"beta = ({beta[0]:g}, {beta[1]:g}), K_1 = {_g(cb.K1)}", cb.applies,
+                    "(3.32)", f"beta_i > gamma_i = {_pairs({k: v[1] for k, v in res.items()})}",
+                    f"beta = ({beta[0]:g}, {beta[1]:g}){et}, K_1 = {_g(cb.K1)}", holds,
                     "a sufficient condition: the reaching-time bound T_rc (3.33) does not apply "
-                    "(the loop may still converge)", {"K1": cb.K1, "gamma": gamma}))
+                    "(the loop may still converge)",
+                    {"K1": cb.K1, "gamma": res[next(iter(res))][1], **rd,
+                     **({"K1_by_reading": {k: v.K1 for k, v in cbs.items()}} if rd else {})}))
+    t_rc = {k: v.T_rc for k, v in cbs.items()}
+    text = "; ".join(f"{k}: " + (f"T_rc <= {_g(v)} s" if math.isfinite(v) else
+                                 "undefined (K_1 <= 0)") for k, v in t_rc.items())
     rows.append(Row("theorem3.T_rc", "Theorem 3: reaching time", "(3.33)", "K_1 > 0",
-                    f"T_rc <= {_g(cb.T_rc)} s" if cb.applies else "undefined (K_1 <= 0)", None,
-                    values={"T_rc": cb.T_rc}))
+                    text if len(t_rc) > 1 else text.partition(": ")[2], None,
+                    values={"T_rc": cb.T_rc, **({"T_rc_by_reading": t_rc} if rd else {})}))
     t_rs = cb.T_rs if b.g > 0.0 else math.inf
     rows.append(Row("theorem3.T_rs", "Theorem 3: sliding time", "(3.41)", "g > 0",
                     f"T_rs <= {_g(t_rs)} s (g = {_g(b.g)})" if b.g > 0 else
@@ -306,8 +418,8 @@ def _controller_rows(sc: Scenario, b: Bounds, gamma, Gamma, rows: list[Row]) -> 
                         "convergence to a layer around s = 0 (deviation D2)", None))
 
 
-def _trigger_rows(sc: Scenario, b: Bounds, gamma, rows: list[Row]) -> None:
-    trig, ctrl, surf = sc.trigger, sc.controller, sc.surface
+def _trigger_rows(sc: Scenario, b: Bounds, res, rows: list[Row]) -> None:
+    trig, ctrl = sc.trigger, sc.controller
     if trig.name != "article":
         return
     ok = trig.omega_m >= b.omega_m
@@ -315,85 +427,156 @@ def _trigger_rows(sc: Scenario, b: Bounds, gamma, rows: list[Row]) -> None:
                     f"trigger.omega_m >= {_g(b.omega_m)} rad/s", f"omega_m = {trig.omega_m:g}",
                     ok, "the weight of E_y in (3.43) is smaller than Theorem 4 assumes",
                     {"required": b.omega_m, "actual": trig.omega_m}))
-    if ctrl.name == "proposed_et" and gamma is not None and b.omega_m <= 0.0:
+    if ctrl.name == "proposed_et" and res is not None and b.omega_m <= 0.0:
         rows.append(Row("theorem4.undefined", "Theorem 4: gain conditions", "(3.45)",
                         "omega_m > 0", "omega_m = 0: (3.45) divides by omega_m, its bounds are "
                         "undefined (Assumption 1 fails)", None))
-    elif ctrl.name == "proposed_et" and gamma is not None:
-        ends = {}
-        for ex_k in (0.0, b.x_m):
-            ends[ex_k] = eb = et_gain_bounds(
-                surf, v_m=b.v_m, omega_m=b.omega_m, omega_dot_m=b.omega_dot_m, x_m=b.x_m,
-                y_m=b.y_m, k_s=ctrl.k_s, delta=trig.delta, gamma1=float(gamma[0]),
-                gamma2=float(gamma[1]), ex_k=ex_k, beta1=ex_k + ctrl.beta3, beta2=ctrl.beta2,
-                beta3=ctrl.beta3)
-        # both sides of the beta_1 condition are affine in |E_x_k|: beta_1 = |E_x_k| + beta_3
-        # meets the bound A delta + beta_3 + slope |E_x_k| only where |E_x_k| >= A delta / (1 - slope)
-        slope = (ends[b.x_m].beta1_min - ends[0.0].beta1_min) / b.x_m
-        e_star = ((ends[0.0].beta1_min - ctrl.beta3) / (1.0 - slope) if slope < 1.0
-                  else math.inf)
-        why = (f"with beta_1 = |E_x_k| + beta_3 the condition holds only for |E_x_k| >= "
-               f"{_g(e_star)} m, whatever beta_3: near E_x = 0 Theorem 4's stability guarantee "
-               "does not apply")
-        for ex_k, eb in ends.items():
-            rows.append(Row(f"theorem4.beta1.{'0' if ex_k == 0 else 'x_m'}",
-                            f"Theorem 4: beta_1 at |E_x_k| = {ex_k:.3g}", "(3.45)",
-                            f"beta_1 >= {_g(eb.beta1_min)}", f"beta_1 = |E_x_k| + beta_3 = "
-                            f"{ex_k + ctrl.beta3:.4g}", bool(eb.satisfied["beta1"]), why,
-                            {"required": eb.beta1_min, "actual": ex_k + ctrl.beta3,
-                             "E_x_min": e_star}))
-        rows.append(Row("theorem4.beta2", "Theorem 4: beta_2", "(3.45)",
-                        f"beta_2 >= {_g(eb.beta2_min)}", f"beta_2 = {ctrl.beta2:g}",
-                        bool(eb.satisfied["beta2"]), "a sufficient condition: Theorem 4's "
-                        "stability guarantee does not apply",
-                        {"required": eb.beta2_min, "actual": ctrl.beta2}))
-        rows.append(Row("theorem4.beta3", "Theorem 4: beta_3", "(3.45)",
-                        f"beta_3 >= {_g(eb.beta3_min)}", f"beta_3 = {ctrl.beta3:g}",
-                        bool(eb.satisfied["beta3"]), "a sufficient condition: Theorem 4's "
-                        "stability guarantee does not apply",
-                        {"required": eb.beta3_min, "actual": ctrl.beta3}))
+    elif ctrl.name == "proposed_et" and res is not None:
+        _theorem4_rows(sc, b, res, rows)
     z = zeno_bound(sc, b)
     informative = z["bound"] >= sc.simulation.dt
+    how = ("upper bound over the region" if z["method"] == "bound"
+           else "grid estimate, not a bound: Theorem 5 is stated for (3.42)")
     rows.append(Row("theorem5.zeno", "Theorem 5: inter-event lower bound", "(3.49)",
                     f"delta / Gamma >= dt = {sc.simulation.dt:g} s to say anything here",
-                    f"delta / Gamma = {z['bound']:.3g} s (a priori Gamma = {z['Gamma']:.4g})"
+                    f"delta / Gamma = {z['bound']:.3g} s (a priori Gamma = {z['Gamma']:.4g}, "
+                    f"{how}, command over t in [0, {b.T:g}] s; at t = 0 only: "
+                    f"{z['Gamma_t0']:.4g})"
                     + ("" if informative else ": below one step, the bound says nothing about "
-                       "this discretisation"), True if informative else None, values=z))
+                       "this discretisation"),
+                    (True if informative else None) if z["method"] == "bound" else None,
+                    values=z))
 
 
-def command_bound(sc: Scenario, b: Bounds, points: int = 7) -> tuple[float, float]:
-    """``(sup |v|, sup |omega|)`` of the controller's command over ``Omega_E``, evaluated on a
-    grid (``points`` values of each of ``E_x, E_y, E_theta``, ``omega_r`` at ``+-omega_m``,
-    ``v_r`` at ``+-v_m`` and ``d_hat`` at the corners of ``+-delta_1``): a grid estimate of the
-    supremum, not a proof."""
+def _theorem4_rows(sc: Scenario, b: Bounds, res, rows: list[Row]) -> None:
+    """(3.45) under each reading of Theorem 1's ``Gamma`` and of ``beta_1``'s ``beta_3``."""
+    trig, ctrl, surf = sc.trigger, sc.controller, sc.surface
+    ends = {}  # {(gamma reading, |E_x_k|): ETGainBounds}
+    for g_read, (_, gam) in res.items():
+        for ex_k in (0.0, b.x_m):
+            ends[g_read, ex_k] = et_gain_bounds(
+                surf, v_m=b.v_m, omega_m=b.omega_m, omega_dot_m=b.omega_dot_m, x_m=b.x_m,
+                y_m=b.y_m, k_s=ctrl.k_s, delta=trig.delta, gamma1=float(gam[0]),
+                gamma2=float(gam[1]), ex_k=ex_k, beta1=ex_k + ctrl.beta3, beta2=ctrl.beta2,
+                beta3=ctrl.beta3)
+    first = next(iter(res))
+    # (3.42)'s beta_1 = |E_x_k| + beta_3 and (3.45)'s bound {...} delta + beta_3 (reading A) are
+    # both affine in |E_x_k|: they meet only where |E_x_k| >= A delta / (1 - slope)
+    slope = (ends[first, b.x_m].beta1_min - ends[first, 0.0].beta1_min) / b.x_m
+    e_star = ((ends[first, 0.0].beta1_min - ctrl.beta3) / (1.0 - slope) if slope < 1.0
+              else math.inf)
+    why = (f"under reading A (beta_1 = |E_x_k| + beta_3 against {{...}} delta + the same "
+           f"beta_3) the condition holds only for |E_x_k| >= {_g(e_star)} m, whatever beta_3; "
+           "under reading B (the proof's Case 1) raise beta_3 above its bound by {...} delta: "
+           "Theorem 4's stability guarantee does not apply")
+    for ex_k in (0.0, b.x_m):
+        req = {}
+        verdicts = {}
+        for g_read in res:
+            eb = ends[g_read, ex_k]
+            for b_read in BETA1_READINGS:  # "B" first: the default
+                need = eb.beta1_min_B if b_read == BETA1_BOUND else eb.beta1_min
+                key = f"{g_read}, {b_read}" if len(res) > 1 else b_read
+                req[key] = need
+                verdicts[key] = ex_k + ctrl.beta3 >= need
+        holds, rd = _verdict(verdicts)
+        default = next(iter(req))
+        others = "".join(f" [{k}: {_g(v)}]" for k, v in list(req.items())[1:])
+        rows.append(Row(f"theorem4.beta1.{'0' if ex_k == 0 else 'x_m'}",
+                        f"Theorem 4: beta_1 at |E_x_k| = {ex_k:.3g}", "(3.45)",
+                        f"beta_1 >= {_g(req[default])}{others}",
+                        f"beta_1 = |E_x_k| + beta_3 = {ex_k + ctrl.beta3:.4g}", holds, why,
+                        {"required": req[default], "actual": ex_k + ctrl.beta3,
+                         "E_x_min": e_star, "required_by_reading": req, **rd}))
+    for name, attr, gain in (("beta2", "beta2_min", ctrl.beta2), ("beta3", "beta3_min",
+                                                                    ctrl.beta3)):
+        req = {g_read: getattr(ends[g_read, 0.0], attr) for g_read in res}
+        holds, rd = _verdict({k: gain >= v for k, v in req.items()})
+        others = "".join(f" [{k}: {_g(v)}]" for k, v in list(req.items())[1:])
+        rows.append(Row(f"theorem4.{name}", f"Theorem 4: {name.replace('beta', 'beta_')}",
+                        "(3.45)", f"{name.replace('beta', 'beta_')} >= {_g(req[first])}"
+                        f"{others}", f"{name.replace('beta', 'beta_')} = {gain:g}", holds,
+                        "a sufficient condition: Theorem 4's stability guarantee does not apply",
+                        {"required": req[first], "actual": gain,
+                         **({"required_by_reading": req} if rd else {}), **rd}))
+
+
+def command_bound(sc: Scenario, b: Bounds, points: int = 7, t: float | None = None
+                  ) -> tuple[float, float]:
+    """``(max |v|, max |omega|)`` of the controller's command over ``Omega_E`` on a grid
+    (``points`` values of each of ``E_x, E_y, E_theta``, ``omega_r`` at ``+-omega_m``, ``v_r``
+    at ``+-v_m``, ``omega_r'`` at ``+-omega_dot_m`` and ``d_hat`` at the corners of
+    ``+-delta_1``, at time ``t``, the end of the run by default): a grid estimate of the
+    supremum from below, not a bound; the theory's bound for (3.29) / (3.42) is
+    :func:`etsmc.theory.command_sup`."""
     ctrl, surf = sc.controller, sc.surface
+    t = b.T if t is None else t
     compute = python_function(ctrl.compute)
     p = np.ascontiguousarray(ctrl.pack(surf), dtype=np.float64)
     vs, ws = 0.0, 0.0
+    corners = [(s1 * b.d_bar[0], s2 * b.d_bar[1]) for s1 in (1, -1) for s2 in (1, -1)]
     for ex in np.linspace(-b.x_m, b.x_m, points):
         for ey in np.linspace(-b.y_m, b.y_m, points):
             for eth in np.linspace(-math.pi, math.pi, points):
                 E = (float(ex), float(ey), float(eth))
-                for wr in {b.omega_m, -b.omega_m}:
-                    for vr in {b.v_m, -b.v_m}:
-                        ref = np.array([0.0, 0.0, 0.0, vr, wr, 0.0, b.omega_dot_m])
-                        x = np.ascontiguousarray(ctrl.initial_state(surf, np.array(E), ref),
-                                                 dtype=np.float64)
-                        for dh in ((b.d_bar[0], b.d_bar[1]), (-b.d_bar[0], -b.d_bar[1])):
-                            V = compute(p, x.copy(), 0.0, sc.simulation.dt, E, ref, dh)[0]
-                            if np.isfinite(V[0]) and np.isfinite(V[1]):
-                                vs, ws = max(vs, abs(V[0])), max(ws, abs(V[1]))
+                for wr, vr, dw in itertools.product({b.omega_m, -b.omega_m}, {b.v_m, -b.v_m},
+                                                    {b.omega_dot_m, -b.omega_dot_m}):
+                    ref = np.array([0.0, 0.0, 0.0, vr, wr, 0.0, dw])
+                    x = np.ascontiguousarray(ctrl.initial_state(surf, np.array(E), ref),
+                                             dtype=np.float64)
+                    for dh in corners:
+                        with np.errstate(all="ignore"):
+                            V = compute(p, x.copy(), t, sc.simulation.dt, E, ref, dh)[0]
+                        if np.isfinite(V[0]) and np.isfinite(V[1]):
+                            vs, ws = max(vs, abs(V[0])), max(ws, abs(V[1]))
     return vs, ws
 
 
 def zeno_bound(sc: Scenario, b: Bounds | None = None) -> dict:
-    """(3.49) from a priori quantities: ``{"Gamma", "bound", "v_bar", "omega_bar"}``."""
+    """(3.49) from a priori quantities: ``{"Gamma", "bound", "v_bar", "omega_bar", "Gamma_t0",
+    "method"}``. ``Gamma`` of (3.51) (:func:`etsmc.theory.inter_event_gamma`) takes the
+    command's supremum over Assumption 2's region, the reference's range and every time of the
+    run (the ``exp(-lambda_s t)`` of (3.29) / (3.42) is smallest at ``t = T``): for the proposed
+    law the term-by-term bound :func:`etsmc.theory.command_sup` (``method = "bound"``), for
+    another controller a grid estimate (:func:`command_bound`, ``method = "grid"``).
+    ``Gamma_t0`` is the same with the command at ``t = 0`` only, for comparison."""
     b = b or bounds(sc)
-    v_bar, w_bar = command_bound(sc, b)
+    ctrl = sc.controller
+    if ctrl.name in ("proposed", "proposed_et"):
+        beta = _switching_gains(ctrl, b.x_m)
+        sup = lambda t: command_sup(
+            sc.surface, beta1=float(beta[0]), beta2=float(beta[1]), k=ctrl.k, k_s=ctrl.k_s,
+            lambda_s=ctrl.lambda_s, t=t, v_m=b.v_m, omega_m=b.omega_m,
+            omega_dot_m=b.omega_dot_m, x_m=b.x_m, y_m=b.y_m, d_hat_bar=b.d_bar)
+        method = "bound"
+    else:
+        sup = lambda t: command_bound(sc, b, t=t)
+        method = "grid"
     weight = sc.trigger.weight(sc.surface)
-    gam = inter_event_gamma(v_m=b.v_m, omega_m=b.omega_m, x_m=b.x_m, y_m=b.y_m, weight=weight,
-                            v_bar=v_bar, omega_bar=w_bar, d_bar=b.d_bar, d_dot_bar=b.d_dot_bar)
-    return {"Gamma": gam, "bound": sc.trigger.delta / gam, "v_bar": v_bar, "omega_bar": w_bar}
+    gam = {}
+    for t, name in ((b.T, "Gamma"), (0.0, "Gamma_t0")):
+        v_bar, w_bar = sup(t)
+        gam[name] = inter_event_gamma(v_m=b.v_m, omega_m=b.omega_m, x_m=b.x_m, y_m=b.y_m,
+                                      weight=weight, v_bar=v_bar, omega_bar=w_bar,
+                                      d_bar=b.d_bar, d_dot_bar=b.d_dot_bar)
+        if name == "Gamma":
+            bars = {"v_bar": v_bar, "omega_bar": w_bar}
+    return {"Gamma": gam["Gamma"], "bound": sc.trigger.delta / gam["Gamma"], **bars,
+            "Gamma_t0": gam["Gamma_t0"], "method": method}
+
+
+def hold_time(trig, dt: float) -> tuple[float, str]:
+    """How long the engine holds a command, s, and in words: the period (rounded to whole
+    steps) for periodic sampling, one step otherwise; an event-triggered command is held from
+    one event to the next, at least one step (no a priori longest hold)."""
+    steps = getattr(trig, "hold_steps", None)
+    if steps is not None:
+        n = steps(dt)
+        return n * dt, f"h = the period, {n} step{'s' * (n != 1)} = {n * dt:g} s"
+    if trig.name == "every_step":
+        return dt, f"h = dt = {dt:g} s"
+    return dt, (f"h >= dt = {dt:g} s (held until the next event: the row is necessary, not "
+                "sufficient)")
 
 
 def _discrete_rows(sc: Scenario, b: Bounds, r_bar, rows: list[Row]) -> None:
@@ -402,38 +585,48 @@ def _discrete_rows(sc: Scenario, b: Bounds, r_bar, rows: list[Row]) -> None:
 
     dt, obs, ctrl = sc.simulation.dt, sc.observer, sc.controller
     if isinstance(obs, AdaptiveObserver) and r_bar is not None:
-        slope = obs.sat_k / (2.0 * obs.sat_iota**2)
+        # the forward-Euler maps of sigma and e (3.6)-(3.7) contract where their largest slopes
+        # times the step stay below 2: sat's largest slope is not its slope at 0
+        slope0 = obs.sat_k / (2.0 * obs.sat_iota**2)
+        slope = slope0 * sat_slope_factor(obs.sat_k, obs.sat_iota)
         lhs = dt * (np.asarray(obs.kappa2) + r_bar) * slope
+        lhs_e = dt * np.asarray(obs.kappa1) * pi_max(sc.surface)
         rows.append(Row("discrete.observer_euler", "Forward-Euler observer step is stable",
-                        "sampled (3.6)", "dt (kappa_2i + r_i) k / (2 iota^2) < 2",
+                        "sampled (3.6)", "dt (kappa_2i + r_i) max sat' < 2 and "
+                        "dt kappa_1i max Psi' < 2",
                         f"({lhs[0]:.3g}, {lhs[1]:.3g}) with r_i = r_bar_i = ({_g(r_bar[0])}, "
-                        f"{_g(r_bar[1])})", bool(np.all(lhs < 2.0)),
-                        "the sampled observer oscillates or diverges; reduce dt or the slope of "
-                        "sat (k / (2 iota^2))", {"actual": lhs}))
+                        f"{_g(r_bar[1])}), max sat' = {slope:.4g} ({slope / slope0:.3g} x "
+                        f"k / (2 iota^2)); ({lhs_e[0]:.3g}, {lhs_e[1]:.3g})",
+                        bool(np.all(lhs < 2.0) and np.all(lhs_e < 2.0)),
+                        "the sampled observer may oscillate or diverge; reduce dt, the slope of "
+                        "sat (k, iota), kappa_2 or kappa_1",
+                        {"actual": lhs, "actual_e": lhs_e, "sat_slope_max": slope,
+                         "sat_slope_0": slope0}))
     if ctrl.name not in ("proposed", "proposed_et"):
         return
-    beta = (np.array(ctrl.beta) if ctrl.name == "proposed"
-            else np.array([ctrl.beta3 + b.x_m, ctrl.beta2]))
+    h, said = hold_time(sc.trigger, dt)
+    beta = _switching_gains(ctrl, b.x_m)
     if ctrl.switching == "sign":
-        amp = beta * dt / 2.0
+        amp = beta * h / 2.0
         rows.append(Row("discrete.sign", "Literal sign under a held command", "sampled (3.29)",
                         "a continuous switching function", "sign: the command switches every "
-                        f"step, s chatters with amplitude about beta dt / 2 = ({amp[0]:.3g}, "
-                        f"{amp[1]:.3g})", False, "expect chattering of the command and of s "
-                        "(deviation D2)", {"amplitude": amp}))
+                        f"sample, s chatters with amplitude about beta h / 2 = ({amp[0]:.3g}, "
+                        f"{amp[1]:.3g}), {said}", False, "expect chattering of the command and "
+                        "of s (deviation D2)", {"amplitude": amp, "hold": h}))
         return
     g_end = beta / ctrl.switching_width + ctrl.k + ctrl.k_s**2 * math.exp(ctrl.lambda_s * b.T)
-    lhs = g_end * dt
+    lhs = g_end * h
     ok = bool(np.all(lhs < 2.0))
     base = beta / ctrl.switching_width + ctrl.k  # g without the k_s term
-    arg = (2.0 / dt - base) / ctrl.k_s**2  # g(t) dt = 2 where exp(lambda_s t) = arg
+    arg = (2.0 / h - base) / ctrl.k_s**2  # g(t) h = 2 where exp(lambda_s t) = arg
     cross = [0.0 if a <= 1.0 else (math.log(a) / ctrl.lambda_s if ctrl.lambda_s > 0 else math.inf)
              for a in arg]
     rows.append(Row("discrete.boundary_layer", "Boundary layer stable under sampling",
-                    "sampled (3.29)", "g dt < 2 up to t = T, g = beta_i / width + k + k_s^2 "
-                    "exp(lambda_s t)", f"g dt = ({lhs[0]:.3g}, {lhs[1]:.3g}) at t = {b.T:g} s",
-                    ok, f"the loop chatters inside the layer from about t = {min(cross):.3g} s",
-                    {"actual": lhs, "t_cross": cross}))
+                    "sampled (3.29)", "g h < 2 up to t = T, g = beta_i / width + k + k_s^2 "
+                    "exp(lambda_s t), h the hold", f"g h = ({lhs[0]:.3g}, {lhs[1]:.3g}) at "
+                    f"t = {b.T:g} s, {said}", ok,
+                    f"the loop chatters inside the layer from about t = {min(cross):.3g} s",
+                    {"actual": lhs, "t_cross": cross, "hold": h}))
 
 
 def _actuator_rows(sc: Scenario, b: Bounds, rows: list[Row]) -> None:
@@ -467,110 +660,3 @@ def guard(sc: Scenario, log: Callable[[str], None] | None = None) -> Report:
         else:
             log(f"warning: {sc.name}: {row.warning()}")
     return report
-
-
-@dataclass(frozen=True)
-class Diagnostic:
-    """A finding about a finished run."""
-
-    key: str
-    message: str
-    degrades: bool
-    """True when the run's result is not what ``ok`` promises (status becomes ``degraded``)."""
-
-
-CONVERGE_FROM, CONVERGE_FACTOR = 0.05, 0.5
-"""A run that starts at least 5 cm off the reference and keeps half of that error or more over
-the steady window has not converged (even inside Remark 8's set)."""
-R_RUNAWAY = 10.0
-"""An adaptive gain above this multiple of its a priori level ``r_bar`` has run away."""
-ESTIMATE_FACTOR, ESTIMATE_MARGIN = 2.0, 0.1
-"""An estimate with ``|d_hat_i| > 2 delta_1i + 0.1`` over the steady window is far outside
-Assumption 3's bound."""
-
-
-@dataclass(frozen=True)
-class RunSummary:
-    """What :func:`judge` needs of a finished run (steady window ``t >= metrics.steady_start``):
-    the largest ``|E_x|``, ``|E_y|``, position error and ``|d_hat_i|`` there (``None`` when the
-    run ended before the window), the initial position error and the final adaptive gains."""
-
-    ex: float | None
-    ey: float | None
-    e_late: float | None
-    dh: tuple[float, float] | None
-    e0: float
-    r_end: tuple[float, float]
-
-
-def summarize_run(sc: Scenario, result) -> RunSummary:
-    """The :class:`RunSummary` of a result."""
-    late = result.t >= sc.metrics.steady_start - 1e-12
-    reached = len(result.t) >= 2 and result.t[-1] >= sc.metrics.steady_start \
-        and np.count_nonzero(late) >= 2
-    E = result.E
-    mx = lambda a: float(np.nanmax(a)) if reached else None
-    return RunSummary(ex=mx(np.abs(E[late, 0])), ey=mx(np.abs(E[late, 1])),
-                      e_late=mx(np.hypot(E[late, 0], E[late, 1])),
-                      dh=(mx(np.abs(result.d_hat[late, 0])), mx(np.abs(result.d_hat[late, 1])))
-                      if reached else None,
-                      e0=float(np.hypot(E[0, 0], E[0, 1])) if len(E) else 0.0,
-                      r_end=(float(result.r[-1, 0]), float(result.r[-1, 1])) if len(E)
-                      else (math.nan, math.nan))
-
-
-def judge(sc: Scenario, omega_m: float, d_bar, r_bar, run: RunSummary) -> list[Diagnostic]:
-    """The rules of :func:`diagnose` on a run's summary (the Monte Carlo batch judges its runs
-    with them too): tracking outside Remark 8's set over the steady window, or not converging;
-    an estimate far outside Assumption 3's bound ``d_bar``; an adaptive gain above
-    :data:`R_RUNAWAY` times its level ``r_bar`` (``None``: no adaptive gain)."""
-    out: list[Diagnostic] = []
-    start = sc.metrics.steady_start
-    if run.ex is not None:
-        x_tol = max(ex_residual_bound(sc.surface, omega_m), sc.surface.xi)
-        y_tol = sc.surface.xi
-        if run.ex > x_tol or run.ey > y_tol:
-            out.append(Diagnostic("tracking", f"tracking error outside Remark 8's set over t >= "
-                                  f"{start:g} s: max |E_x| = {run.ex:.3g} m (set {x_tol:.3g}), "
-                                  f"max |E_y| = {run.ey:.3g} m (set {y_tol:.3g})", True))
-        elif run.e0 >= CONVERGE_FROM and run.e_late >= CONVERGE_FACTOR * run.e0:
-            out.append(Diagnostic("tracking", f"tracking error did not converge: max position "
-                                  f"error {run.e_late:.3g} m over t >= {start:g} s, "
-                                  f"{run.e_late / run.e0:.2g} of the initial {run.e0:.3g} m",
-                                  True))
-        d_bar = np.asarray(d_bar)
-        dh = np.asarray(run.dh)
-        far = dh > ESTIMATE_FACTOR * d_bar + ESTIMATE_MARGIN
-        if np.any(far):
-            i = int(np.argmax(far))
-            out.append(Diagnostic("observer.estimate", f"disturbance estimate far outside "
-                                  f"Assumption 3's bound: max |d_hat_{i + 1}| = {dh[i]:.3g} "
-                                  f"over t >= {start:g} s, bound delta_1{i + 1} = "
-                                  f"{d_bar[i]:.3g}", True))
-    if r_bar is not None and np.all(np.isfinite(run.r_end)):
-        high = np.asarray(run.r_end) > R_RUNAWAY * np.asarray(r_bar)
-        if np.any(high):
-            i = int(np.argmax(high))
-            out.append(Diagnostic("observer.gain", f"adaptive gain ran away: r_{i + 1}(T) = "
-                                  f"{run.r_end[i]:.3g}, more than {R_RUNAWAY:g} x its a priori "
-                                  f"level {r_bar[i]:.3g} (3.23)", True))
-    return out
-
-
-def diagnose(sc: Scenario, result, report: Report | None = None) -> list[Diagnostic]:
-    """Judge a finished run (:func:`judge` on :func:`summarize_run`), and an inter-event time
-    below an informative (3.49) bound. Runs that diverged are judged by their status."""
-    report = report or check(sc)
-    bd = report.bounds
-    if len(result.t) < 2:
-        return []
-    out = judge(sc, bd["omega_m"], bd["d_bar"], bd.get("r_bar"), summarize_run(sc, result))
-    t = result.t
-    zeno = next((r for r in report.rows if r.key == "theorem5.zeno"), None)
-    if zeno is not None and zeno.holds:
-        times = t[result.event]
-        if len(times) > 1 and float(np.min(np.diff(times))) < zeno.values["bound"] - 1e-12:
-            out.append(Diagnostic("theorem5.observed", f"an inter-event time "
-                                  f"{float(np.min(np.diff(times))):.3g} s is below the a priori "
-                                  f"bound (3.49) {zeno.values['bound']:.3g} s", False))
-    return out

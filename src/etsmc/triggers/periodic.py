@@ -33,8 +33,13 @@ class Periodic:
     """Sampling period, s; rounded to a whole number (>= 1) of engine steps."""
     name: ClassVar[str] = "periodic"
 
+    def hold_steps(self, dt: float) -> int:
+        """Engine steps between two samples (the command is held that long): the period
+        rounded to whole steps, at least one."""
+        return max(1, round(self.period / dt))
+
     def pack(self, dt: float, surface=None) -> np.ndarray:
-        return np.array([max(1.0, round(self.period / dt))], dtype=np.float64)
+        return np.array([float(self.hold_steps(dt))], dtype=np.float64)
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(1)
