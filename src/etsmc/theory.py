@@ -18,6 +18,7 @@ Two statements of the article can be read two ways (``docs/checks.md``, deviatio
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -249,28 +250,29 @@ def command_sup(surface: SurfaceParams, *, beta1: float, beta2: float, k: float,
     return float(u1 + b_max * u2 + d_hat_bar[0]), float(u2 + d_hat_bar[1])
 
 
+@functools.lru_cache(maxsize=256)
 def sat_slope_factor(k: float, iota: float) -> float:
     """``max sat'(x) / sat'(0)`` of the observer's ``sat`` (after (3.6), corrected form D1).
 
     With ``z = x / iota`` and ``c = k / (2 iota)``, ``sat(x) = tanh(c z / (1 - z^2))`` on
     ``|z| < 1`` and ``sat'(x) = (k / (2 iota^2)) sech^2(c z / (1 - z^2)) (1 + z^2) / (1 - z^2)^2``:
     the factor depends on ``c`` alone, 1 for a steep ``sat`` (large ``c``) and growing as ``c``
-    shrinks (4.47 for ``k = iota = 0.1``). Found on a grid of ``z`` and refined by
-    ``scipy.optimize.minimize_scalar``.
+    shrinks (4.47 for ``k = iota = 0.1``). Found on a grid of ``z`` and refined around its best
+    point by ``scipy.optimize.minimize_scalar``.
     """
     from scipy.optimize import minimize_scalar
 
     cc = k / (2.0 * iota)
 
     def ratio(z):
-        u = cc * z / (1.0 - z * z)
-        return (1.0 + z * z) / ((1.0 - z * z) ** 2 * math.cosh(u) ** 2) if u < 350.0 else 0.0
+        u = np.minimum(cc * z / (1.0 - z * z), 350.0)  # sech^2 underflows to 0 beyond
+        return (1.0 + z * z) / ((1.0 - z * z) ** 2 * np.cosh(u) ** 2)
 
     grid = np.linspace(0.0, 1.0, 401)[:-1]
-    vals = [ratio(z) for z in grid]
+    vals = ratio(grid)
     i = int(np.argmax(vals))
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)] if i + 1 < len(grid) else 1.0
-    best = minimize_scalar(lambda z: -ratio(z), bounds=(lo, min(hi, 1.0 - 1e-12)),
+    lo, hi = grid[max(i - 1, 0)], (grid[i + 1] if i + 1 < grid.size else 1.0 - 1e-12)
+    best = minimize_scalar(lambda z: -float(ratio(np.float64(z))), bounds=(lo, hi),
                            method="bounded", options={"xatol": 1e-12})
     return float(max(vals[i], -best.fun))
 
