@@ -463,3 +463,39 @@ def test_reference_against_the_wheel_speed_limit():
     tight = rows(base.replace(actuator={"kind": "limited", "wheel_speed_max": 10.0}))
     assert tight["actuator.wheel_speed"].holds is False
     assert "actuator.wheel_speed" not in rows(base)  # no limit, no row
+
+
+def test_the_certified_study_constrains_every_row_that_can_fail():
+    """tune_exp1_certified's check patterns select every row of `etsmc check` that has a
+    verdict, over its tuned ranges (so that a feasible trial, hence every exported point, passes
+    `etsmc check` with exit 0), and a design meeting every row exists: kappa_1 above Theorem 1's
+    bound, beta above (3.20)-(3.21)'s gamma, the boundary layer wide enough for g dt < 2."""
+    import fnmatch
+
+    pytest.importorskip("optuna")
+    from etsmc.tuning.study import base_data, load_tune_scenario, trial_scenario
+
+    ts = load_tune_scenario("tune_exp1_certified")
+    data = base_data(ts.scenario)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        values = {p.key: float(math.exp(rng.uniform(math.log(p.low), math.log(p.high))))
+                  for p in ts.spec.param}
+        rep = check(trial_scenario(data, ts.spec, values))
+        for row in rep.rows:
+            if row.holds is not None:
+                assert any(fnmatch.fnmatchcase(row.key, pat) for pat in ts.spec.checks), row.key
+    sc = etsmc.load_scenario("tune_exp1_certified")
+    assert {r.key for r in check(sc).violated} >= {"theorem1.kappa1", "theorem3.K1"}  # Table 1
+    sc = sc.replace(**{"observer.mu3": [0.9, 0.9], "observer.kappa2": [0.5, 0.5],
+                       "observer.epsilon": [0.05, 0.05], "surface.lam": 0.5,
+                       "controller.k_s": 0.5})
+    need = rows(sc)["theorem1.kappa1"].values["required"]
+    sc = sc.replace(**{"observer.kappa1": list(1.05 * need)})
+    gamma = rows(sc)["theorem3.K1"].values["gamma"]
+    beta = 1.05 * gamma
+    width = 1.05 * beta[0] / (2 / 0.01 - 1.0 - 0.25 * math.exp(3.0))
+    sc = sc.replace(**{"controller.beta": list(beta), "controller.switching_width": width})
+    rep = check(sc)
+    assert rep.violated == []
+    assert all(all(r.readings.values()) for r in rep.rows if r.readings)  # statement's too

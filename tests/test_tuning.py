@@ -71,7 +71,7 @@ def test_study_writes_front_trials_and_checked_points(tmp_path):
     assert res["files"]
     for path in res["files"]:
         rep = check(load_scenario(str(path)))
-        bad = [r.key for r in rep.violated if r.key.startswith(("discrete.", "theorem3.beta"))]
+        bad = [r.key for r in rep.violated if r.key == "discrete.boundary_layer"]
         assert bad == []
     again = show(out)
     assert [r["number"] for r in again["front"]] == [r["number"] for r in res["front"]]
@@ -136,7 +136,7 @@ BAD = [
     ('key = "controller.k"\nlow = 0.2\nhigh = 5.0', 'key = "controller.k"\nlow = 5.0\nhigh = 5.0',
      "empty range"),
     ('metric = "energy"', 'metric = "joules"', "must be one of"),
-    ('checks = ["discrete.*", "theorem3.beta"]', 'checks = ["theorem9.*"]', "names no row"),
+    ('checks = ["discrete.boundary_layer"]', 'checks = ["theorem9.*"]', "names no row"),
     ('key = "controller.k"\nlow = 0.2', 'key = "metrics.steady_start"\nlow = 0.2',
      "the metric definitions (by which trials are scored)"),
     ('key = "disturbance.d1.sinusoids.0.amplitude"\ndist = "uniform"\nmode = "scale"',
