@@ -217,7 +217,7 @@ def test_adaptive_observer_estimate_and_step_at_a_designed_state():
     obs = OBSERVERS["adaptive"]()
     p = obs.pack(SURF)
     ex, wr, dt = 0.04, 0.6, 0.01
-    e, sigma, ueq, rho = (0.03, -0.02), (0.15, -0.4), (0.1, -0.05), (0.2, 0.0)
+    e, sigma, ueq, rho = (0.03, -0.02), (0.15, -0.4), (0.1, -0.05), (0.2, 0.15)
     z = np.array([ex - e[0], 0.0 - e[1], sigma[0] - e[0], sigma[1] - e[1], *ueq, *rho, 0.0])
     out = np.empty(9)
     d_hat, r = python_function(obs.estimate)(p, z.copy(), 0.0, (ex, 0.0, 0.0), REF, dt, out)
@@ -289,8 +289,8 @@ def test_nath_trigger_threshold_widens_at_the_singularity():
     """Reconstruction (D15): ``beta = |dx_e| + |dy_e| + c_3 |dtheta_e|`` against
     ``alpha + varpi (1 - min(|Delta|, lambda) / lambda)``, ``Delta = lambda + v_r x_e / (1 +
     y_e^2)``: ``alpha = 0.05`` where ``|Delta| >= lambda``, ``alpha + varpi = 0.55`` where
-    ``Delta = 0``."""
-    trig = TRIGGERS["nath"]()
+    ``Delta = 0`` (``lambda = 2``: the threshold divides ``|Delta|`` by it)."""
+    trig = TRIGGERS["nath"](lam=2.0)
     sent = (0.0, 0.0, 0.0)
     for gap, fires in ((0.05 - 1e-9, False), (0.05 + 1e-9, True)):
         assert _fires(trig, (gap / 2, 0.0, gap / 2), (0.0, 0.0), sent, (0.0, 0.0)) is fires
@@ -299,28 +299,36 @@ def test_nath_trigger_threshold_widens_at_the_singularity():
     at = (x_sing, y, 0.0)
     assert _fires(trig, at, (0.0, 0.0), (x_sing - 0.5, y, 0.0), (0.0, 0.0)) is False
     assert _fires(trig, at, (0.0, 0.0), (x_sing - 0.56, y, 0.0), (0.0, 0.0)) is True
-    assert _fires(trig, (0.5, 0.0, 0.0), (0.0, 0.0), sent, (0.0, 0.0)) is True  # Delta = 1.35
+    assert _fires(trig, (0.5, 0.0, 0.0), (0.0, 0.0), sent, (0.0, 0.0)) is True  # Delta = 2.35
+    # half-way: Delta = lambda / 2 widens the threshold by varpi / 2 = 0.25, to 0.30
+    half = (-trig.lam / 2 / REF[3], 0.0, 0.0)
+    assert _fires(trig, half, (0.0, 0.0), (half[0] - 0.29, 0.0, 0.0), (0.0, 0.0)) is False
+    assert _fires(trig, half, (0.0, 0.0), (half[0] - 0.31, 0.0, 0.0), (0.0, 0.0)) is True
 
 
 def test_dispatch_chains_call_the_kernel_of_each_code():
     """Each dispatch kernel's ``if`` chain is written by hand beside its table: at every code it
-    must run that table entry (designed inputs where the entries of a role disagree)."""
+    must run that table entry. Two designed samples tell the four triggers apart: an estimate
+    that moved by 0.6 (the article's rule counts it, Nath's does not) and an ``E_x`` that moved by
+    0.1 (above Nath's 0.05, below the article's ``delta = 0.5``); the periodic rule (3 steps)
+    waits, every-step fires."""
     if not JIT:
         pytest.skip("numba not available")
-    trigs = [TRIGGERS["every_step"](), TRIGGERS["periodic"](period=0.03), TRIGGERS["article"](),
-             TRIGGERS["nath"]()]
-    far = (0.3, 0.3, 0.3)  # every threshold rule fires; the periodic one waits
+    trigs = [TRIGGERS["every_step"](), TRIGGERS["periodic"](period=0.03),
+             TRIGGERS["article"](delta=0.5), TRIGGERS["nath"]()]
+    samples = [((0.0, 0.0, 0.0), (0.6, 0.0)), ((0.1, 0.0, 0.0), (0.0, 0.0))]
     outs = []
     for trig in trigs:
         code = dispatch.CHECK.index(trig.check)
-        p, w = trig.pack(0.01, SURF), trig.initial_state()
-        got = dispatch.trigger_check(code, p, w.copy(), 0.1, far, (0.0, 0.0), (0.0, 0.0, 0.0),
-                                     (0.0, 0.0), REF)
-        want = python_function(trig.check)(p, w.copy(), 0.1, far, (0.0, 0.0), (0.0, 0.0, 0.0),
-                                            (0.0, 0.0), REF)
-        assert bool(got[0]) == bool(want[0])
-        outs.append(bool(want[0]))
-    assert outs == [True, False, True, True]
+        p = trig.pack(0.01, SURF)
+        got, want = [], []
+        for E_now, d_now in samples:
+            args = (p, trig.initial_state(), 0.1, E_now, d_now, (0.0, 0.0, 0.0), (0.0, 0.0), REF)
+            got.append(bool(dispatch.trigger_check(code, *args)[0]))
+            want.append(bool(python_function(trig.check)(*args)[0]))
+        assert got == want
+        outs.append(tuple(want))
+    assert outs == [(True, True), (False, False), (True, False), (False, True)]
 
 
 def test_every_kernel_has_its_own_code():
