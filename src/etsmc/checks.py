@@ -24,7 +24,8 @@ A priori bounds (:class:`Bounds`), all from the scenario file:
 - Assumption 2: the article prescribes a region ``Omega_E`` but gives no ``x_m``, ``y_m``. etsmc
   takes the smallest region that holds the initial error and Remark 8's residual set:
   ``x_m = max(|E_x(0)|, lambda omega_m f_2(xi))``, ``y_m = max(|E_y(0)|, xi)``. This is a premise
-  (the theorems assume the error stays there), not something a check can establish;
+  (the theorems assume the error stays there), not something an a priori check can establish;
+  :func:`diagnose` reports a run that leaves it;
 - Assumption 3: ``delta_1i = sup |d_i|``, ``delta_2i = sup |d_i'|`` (sums of amplitudes);
 - ``b_bar`` of (A.18), ``Delta_bar_i`` from ``Delta = B d`` (Remark 3), and the level the adaptive
   gain tends to, ``r_bar_i = Delta_bar_i / mu_3i + epsilon_i`` (the zero of (3.23)'s ``zeta``
