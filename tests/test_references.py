@@ -1,5 +1,5 @@
 """Reference kinds (etsmc.references): each kind's columns against finite differences of its own
-pose, the unicycle kind against etsmc.reference.Reference, the figure-eight's closed forms, the
+pose, the unicycle kind against the unicycle ODE solved independently, the figure-eight's closed forms, the
 spline kinds' interpolation and smoothing, every bad input, the robot limits, and the staged
 scenario files."""
 
@@ -114,20 +114,110 @@ def test_cubic_waypoint_spline_rates_away_from_the_knots():
     assert np.abs(s[:, 6]).max() > 1e-3  # the jump is real
 
 
-def test_unicycle_kind_is_bit_identical_to_reference_for_shipped_scenarios():
+def unicycle_by_solver(q0, v, v_dot, omega, omega_dot, t: np.ndarray) -> np.ndarray:
+    """An independent reference: Section 4's unicycle ODE written out here and integrated by
+    scipy's DOP853 at rtol = atol = 1e-13 (forward from 0 to the sorted times ``t >= 0``), the
+    velocity columns from the given functions of time; shape ``(len(t), 7)``."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(tt, q):
+        return [v(tt) * math.cos(q[2]), v(tt) * math.sin(q[2]), omega(tt)]
+
+    sol = solve_ivp(rhs, (0.0, float(t[-1])), list(q0), method="DOP853", t_eval=t, rtol=1e-13,
+                    atol=1e-13)
+    assert sol.success
+    return np.column_stack([sol.y.T, [v(x) for x in t], [omega(x) for x in t],
+                            [v_dot(x) for x in t], [omega_dot(x) for x in t]])
+
+
+def sinusoidal_by_solver(t: np.ndarray) -> np.ndarray:
+    """:func:`sinusoidal_unicycle` by :func:`unicycle_by_solver`."""
+    return unicycle_by_solver(
+        (1.0, -0.5, 0.3), lambda x: 0.5 + 0.1 * math.sin(0.2 * x),
+        lambda x: 0.02 * math.cos(0.2 * x), lambda x: 0.4 + 0.2 * math.sin(0.3 * x),
+        lambda x: 0.06 * math.cos(0.3 * x), t)
+
+
+def test_time_varying_unicycle_against_an_independent_solver():
+    """On the grid and off it, past the first chunk of the pose table (100 s): the pose within
+    1e-9 of the ODE solved here (measured: 3e-12), the velocity columns to rounding; one time
+    alone is the same row as in a batch."""
+    ref = sinusoidal_unicycle()
+    grid = np.arange(25001) * 0.01
+    rng = np.random.default_rng(3)
+    off = np.sort(rng.uniform(0.0, 250.0, 300))
+    for t in (grid, off):
+        err = np.abs(ref.sample(t) - sinusoidal_by_solver(t))
+        assert err[:, :3].max() < 1e-9, err.max(axis=0)
+        assert err[:, 3:].max() < 1e-14
+    alone = np.array([ref.sample(np.array([x]))[0] for x in off[::10]])
+    assert np.abs(alone - ref.sample(off[::10])).max() < 1e-13
+
+
+def test_shipped_unicycle_references_against_an_independent_solver():
+    """Every shipped scenario of the default kind (constant velocities: the closed-form arc)
+    against the ODE solved here, on its simulation grid and at one off-grid time."""
+    seen = set()
     for name in etsmc.shipped_scenarios():
         sc = etsmc.load_scenario(name)
-        if getattr(sc.reference, "kind", "unicycle") != "unicycle":
+        if sc.reference.kind != "unicycle":
             continue
-        table = sc.reference.model_dump(mode="json") if hasattr(sc.reference, "model_dump") \
-            else json.loads(json.dumps(sc.reference, default=vars))
-        table.pop("kind", None)
-        spec = validate(table)
+        r = sc.reference
+        assert not r.v.sinusoids and not r.omega.sinusoids, name  # else: extend this test
+        key = (r.initial_pose, r.v.constant, r.omega.constant, sc.simulation.duration)
+        if key in seen:
+            continue
+        seen.add(key)
         n = int(round(sc.simulation.duration / sc.simulation.dt))
-        t = np.arange(n + 1) * sc.simulation.dt
-        assert np.array_equal(spec.sample(t), reference_of(sc).sample(t)), name
-        assert np.array_equal(spec.sample(np.array([0.0])), reference_of(sc).sample(
-            np.array([0.0]))), name
+        t = np.append(np.arange(n + 1) * sc.simulation.dt, 12.3456)
+        t.sort()
+        v, w = r.v.constant, r.omega.constant
+        truth = unicycle_by_solver(r.initial_pose, lambda x, v=v: v, lambda x: 0.0,
+                                   lambda x, w=w: w, lambda x: 0.0, t)
+        assert np.abs(reference_of(sc).sample(t) - truth).max() < 1e-9, name
+        assert np.array_equal(reference_of(sc).sample(np.array([0.0]))[0, :3], r.initial_pose)
+    assert seen
+
+
+def test_unicycle_one_time_costs_the_same_at_any_time():
+    """One sample far from the grid and from 0 reads the cached pose table: after the first
+    request at that time, it takes well under a millisecond (before, each call integrated from
+    0: about 40 ms at t = 45 s on the shared 2-core machine), and the table does not grow."""
+    import time
+
+    ref = sinusoidal_unicycle()
+    ref.sample(np.array([45.0]))
+    table = ref.generator().dense
+    chunks = dict(table.chunks)
+    costs = []
+    for x in np.random.default_rng(0).uniform(30.0, 60.0, 51):
+        t0 = time.perf_counter()
+        ref.sample(np.array([x]))
+        costs.append(time.perf_counter() - t0)
+    assert float(np.median(costs)) < 1e-3
+    assert table.chunks.keys() == chunks.keys()
+
+
+def test_unicycle_table_does_not_depend_on_the_order_of_requests():
+    """A time jump first (t = 1234 s, then back to 3 s) or the times in order: the same numbers,
+    bit for bit; negative times integrate backwards from q_r(0); the cache survives pickling and
+    takes no part in equality."""
+    import pickle
+
+    t = np.array([1234.5, 3.0, -150.25, 250.0])
+    a, b = sinusoidal_unicycle(), sinusoidal_unicycle()
+    first = a.sample(t)
+    second = np.array([b.sample(np.array([x]))[0] for x in np.sort(t)])
+    assert np.array_equal(first[np.argsort(t)], second)
+    back = np.array([-150.25, -75.0, -0.01, 0.0])
+    s = a.sample(back)
+    h = 1e-4
+    d = (a.sample(back + h) - a.sample(back - h)) / (2 * h)
+    assert np.abs(d[:, 0] - s[:, 3] * np.cos(s[:, 2])).max() < 1e-7
+    assert np.abs(d[:, 1] - s[:, 3] * np.sin(s[:, 2])).max() < 1e-7
+    assert np.array_equal(s[-1, :3], [1.0, -0.5, 0.3])
+    c = pickle.loads(pickle.dumps(a))
+    assert c == a == b and np.array_equal(c.sample(t), first)
 
 
 # --------------------------------------------------------------------------- figure-eight

@@ -2,12 +2,15 @@
 
 The article's circle (Experiment 1) is ``v_r = 0.7`` m/s, ``omega_r = 0.6`` rad/s from
 ``q_r(0) = 0``: the defaults. Sampling delegates to :class:`etsmc.reference.Reference`, so that
-a scenario without ``kind`` gives the same numbers as before the reference kinds existed.
+a scenario without ``kind`` gives the same numbers as before the reference kinds existed. The
+record builds that generator once and keeps it (with the pose table of a time-varying profile,
+:class:`etsmc.reference.DensePose`): sampling one time costs the same at any ``t``.
 """
 
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from typing import ClassVar, Literal
 
 import numpy as np
@@ -35,14 +38,19 @@ class UnicycleReference(ReferenceKind):
     end_time: ClassVar[float] = math.inf
 
     def generator(self) -> Reference:
-        """The :class:`etsmc.reference.Reference` this record describes."""
+        """The :class:`etsmc.reference.Reference` this record describes (built once)."""
+        return self._generator
+
+    @cached_property
+    def _generator(self) -> Reference:
         return Reference(np.array(self.initial_pose, dtype=float),
                          Signal.from_channels([self.v.channel()]),
                          Signal.from_channels([self.omega.channel()]))
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        """Reference on the grid ``t``: shape ``(len(t), 7)``, columns ``REF_COLUMNS``."""
-        return self.generator().sample(np.asarray(t, dtype=float))
+        """Reference at the times ``t`` (any, on the grid or not): shape ``(len(t), 7)``,
+        columns ``REF_COLUMNS``."""
+        return self._generator.sample(t)
 
     def bounds(self, duration: float, n: int) -> ReferenceBounds:
         """Assumption 1's bounds over ``[0, duration]`` from ``n`` samples of the signals,
