@@ -20,6 +20,7 @@ from etsmc.references import (
     CsvReference,
     FigureEightReference,
     LineReference,
+    PolylineReference,
     ReferenceInputError,
     UnicycleReference,
     WaypointsReference,
@@ -27,7 +28,7 @@ from etsmc.references import (
 from etsmc.simulate import reference_of
 
 KINDS = {c.kind: c for c in (UnicycleReference, LineReference, FigureEightReference,
-                             WaypointsReference, CsvReference)}
+                             WaypointsReference, PolylineReference, CsvReference)}
 PACKAGE = Path(etsmc.__file__).parent
 LOOP_CSV = PACKAGE / "scenarios" / "paths" / "recorded_loop.csv"
 COURSE = ((0.0, 0.0), (3.0, 0.0), (5.0, 1.5), (4.0, 4.0), (1.0, 4.0), (-1.0, 2.0))
@@ -469,3 +470,148 @@ def test_a_relative_path_is_found_beside_the_scenario_file(tmp_path):
     (tmp_path / "paths" / "recorded_loop.csv").unlink()
     with pytest.raises(etsmc.ScenarioError, match=r"recorded_loop\.csv"):
         etsmc.load_scenario(tmp_path / "mine.toml")
+
+
+# --------------------------------------------------------------------------- polyline
+
+RECT = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0))
+
+
+def joins(ref) -> np.ndarray:
+    """Times at which the polyline's pieces meet (over two laps of a closed course)."""
+    p = ref.path
+    laps = 2 if p.closed else 1
+    return np.concatenate([(p.s0 + k * p.length) / p.speed for k in range(laps)])
+
+
+def away_from_joins(ref, n: int, margin: float) -> np.ndarray:
+    end = 2 * ref.path.end if ref.path.closed else ref.path.end
+    t = np.linspace(margin, end - margin, n)
+    return t[np.min(np.abs(t[:, None] - joins(ref)[None]), axis=1) > margin]
+
+
+@pytest.mark.parametrize("transition", [0.0, 0.4])
+def test_polyline_rectangle_is_the_rectangle_at_its_speed(transition):
+    """The tutorial's rectangle: the path stays inside it and runs along its sides (every
+    straight sample lies on a side), at 0.4 m/s to 1e-6 (measured from the pose alone, by
+    central differences; asked: 0.1 %), each column consistent with the pose away from the
+    joins, the pose continuous across them, and one lap adds 2 pi to the heading."""
+    ref = PolylineReference(points=RECT, speed=0.4, radius=0.5, transition=transition,
+                            closed=True)
+    lap = ref.path.end
+    t = np.linspace(0.0, 2 * lap, 20001)
+    s = ref.sample(t)
+    assert s[:, 0].min() > -1e-12 and s[:, 0].max() < 4.0 + 1e-12
+    assert s[:, 1].min() > -1e-12 and s[:, 1].max() < 3.0 + 1e-12
+    straight = s[:, 4] == 0.0
+    side = np.minimum.reduce([np.abs(s[:, 0]), np.abs(s[:, 0] - 4), np.abs(s[:, 1]),
+                              np.abs(s[:, 1] - 3)])
+    assert straight.mean() > 0.5 and side[straight].max() < 1e-12
+    h = 1e-4
+    tt = away_from_joins(ref, 4000, 2 * h)
+    res = fd_residuals(ref, tt, h)
+    assert res.max() < 1e-6, res.max(axis=0)
+    d = (ref.sample(tt + h)[:, :2] - ref.sample(tt - h)[:, :2]) / (2 * h)
+    assert np.abs(np.hypot(d[:, 0], d[:, 1]) / 0.4 - 1.0).max() < 1e-6
+    j = joins(ref)
+    gap = np.abs(ref.sample(j + 1e-9)[:, :3] - ref.sample(j - 1e-9)[:, :3])
+    assert gap.max() < 1e-8
+    assert np.allclose(ref.sample(t + lap)[:, 2], s[:, 2] + 2 * math.pi, atol=1e-9)
+    assert np.allclose(ref.sample(t + lap)[:, :2], s[:, :2], atol=1e-9)
+    assert lap == pytest.approx((14.0 - 8 * 0.5 + 2 * math.pi * 0.5) / 0.4) if not transition \
+        else lap < (14.0 - 8 * 0.5 + 2 * math.pi * 0.5) / 0.4
+
+
+def test_polyline_corners_arcs_jump_clothoids_do_not():
+    """A circular corner: omega_r = speed / radius on the arc and jumps from 0 to it; with
+    clothoids omega_r is continuous and omega_r' = speed^2 / (radius transition) on them."""
+    arc = PolylineReference(points=RECT, speed=0.4, radius=0.5, closed=True)
+    clo = PolylineReference(points=RECT, speed=0.4, radius=0.5, transition=0.4, closed=True)
+    t = np.linspace(0.0, arc.path.end, 200001)
+    w_arc, w_clo = arc.sample(t)[:, 4], clo.sample(t)[:, 4]
+    assert w_arc.max() == pytest.approx(0.8) and np.abs(np.diff(w_arc)).max() == pytest.approx(0.8)
+    dt = t[1] - t[0]
+    assert np.abs(np.diff(w_clo)).max() <= 0.4**2 / (0.5 * 0.4) * dt * (1 + 1e-9)
+    assert np.abs(clo.sample(t)[:, 6]).max() == pytest.approx(0.8)
+    assert arc.bounds(60.0, 6001).omega_dot_m == math.inf
+    b = clo.bounds(60.0, 6001)
+    assert (b.g, b.v_m, b.omega_m) == (0.0, 0.4, pytest.approx(0.8))
+    assert b.omega_dot_m == pytest.approx(0.8)
+
+
+def test_polyline_open_runs_from_first_to_last_point_and_ends():
+    pts = ((0.0, 0.0), (3.0, 0.0), (3.0, 2.0), (6.0, 5.0))
+    ref = PolylineReference(points=pts, speed=0.5, radius=0.8, transition=0.3)
+    s = ref.sample(np.array([0.0, ref.end_time]))
+    assert np.allclose(s[0, :3], [0.0, 0.0, 0.0], atol=1e-12)
+    assert np.allclose(s[1, :3], [6.0, 5.0, math.pi / 4], atol=1e-9)
+    with pytest.raises(ReferenceInputError, match="the polyline path ends at t ="):
+        ref.check_horizon(ref.end_time + 1.0)
+    with pytest.raises(ReferenceInputError, match="not extrapolated"):
+        ref.sample(np.array([ref.end_time + 1.0]))
+    two = PolylineReference(points=((1.0, 1.0), (4.0, 5.0)), speed=1.0)
+    assert two.end_time == pytest.approx(5.0)
+    t = np.linspace(0, 5, 11)
+    assert np.allclose(two.sample(t)[:, :2], np.column_stack([1 + 0.6 * t, 1 + 0.8 * t]))
+
+
+def test_polyline_one_time_is_the_batch_row():
+    ref = PolylineReference(points=RECT, speed=0.4, radius=0.5, transition=0.4, closed=True)
+    t = np.random.default_rng(2).uniform(0.0, 200.0, 300)
+    alone = np.array([ref.sample(np.array([x]))[0] for x in t])
+    assert np.abs(alone - ref.sample(t)).max() < 1e-12
+
+
+def test_polyline_radius_that_does_not_fit_names_the_corner_and_the_largest_that_does():
+    pts = [[0, 0], [4, 0], [4, 1], [0, 1]]
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "polyline", "points": pts, "speed": 0.5, "radius": 0.8,
+                  "closed": True})
+    text = message(exc)
+    assert re.search(r"reference\.radius = 0\.8 m does not fit the corners at reference\.points"
+                     r"\.1 and reference\.points\.2: they need 1\.6 m of the 1 m segment from "
+                     r"reference\.points\.1 to reference\.points\.2; the largest radius that fits "
+                     r"every corner is 0\.5 m", text), text
+    for transition in (0.0, 0.3):
+        with pytest.raises(ValidationError) as exc:
+            validate({"kind": "polyline", "points": pts, "speed": 0.5, "radius": 0.8,
+                      "transition": transition, "closed": True})
+        largest = float(re.search(r"fits every corner is ([0-9.]+) m", message(exc)).group(1))
+        validate({"kind": "polyline", "points": pts, "speed": 0.5, "radius": largest,
+                  "transition": transition, "closed": True})  # the quoted radius fits
+        with pytest.raises(ValidationError):
+            validate({"kind": "polyline", "points": pts, "speed": 0.5,
+                      "radius": largest * 1.001, "transition": transition, "closed": True})
+
+
+@pytest.mark.parametrize(("table", "pattern"), [
+    ({"points": [[0, 0]], "speed": 0.5}, r"reference\.points has 1 point\(s\); an open course "
+                                         r"needs at least 2"),
+    ({"points": [[0, 0], [1, 0]], "speed": 0.5, "closed": True}, r"closed course needs at least 3"),
+    ({"points": [[0, 0], [2, 0], [2, 0], [2, 2]], "speed": 0.5},
+     r"reference\.points\.2 = \[2, 0\] repeats reference\.points\.1"),
+    ({"points": [[0, 0], [2, 0], [1, 0]], "speed": 0.5},
+     r"reference\.points\.1: the course turns back on itself"),
+    ({"points": [[0, 0], [5, 0], [5, 5]], "speed": 0.5, "radius": 1.0, "transition": 2.0},
+     r"reference\.transition = 2 m is too long for the corner at reference\.points\.1 .*at most "
+     r"1\.571 m"),
+    ({"points": [[0, 0], [5, 0], [5, 5]], "speed": 50.0, "radius": 0.1},
+     r"reference\.radius = 0\.1 m at speed = 50 m/s turns at 500 rad/s.*at least 0\.5 m"),
+    ({"points": [[0, 0], [5, 0]], "speed": 1e300}, r"less than or equal to 100"),
+    ({"points": [[0, 0], [5e200, 0]], "speed": 1.0}, r"less than or equal to 1000000"),
+])
+def test_bad_polyline(table, pattern):
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "polyline", **table})
+    assert re.search(pattern, message(exc)), message(exc)
+
+
+def test_polyline_scenario_fails_assumption1_g_as_documented(tmp_path):
+    """The tutorial's course: etsmc check reports assumption1.g (omega_r = 0 on the sides)."""
+    from etsmc.checks import check
+
+    sc = etsmc.load_scenario("waypoints").replace(reference={
+        "kind": "polyline", "points": [list(p) for p in RECT], "speed": 0.4, "radius": 0.5,
+        "closed": True})
+    rows = {r.key: r for r in check(sc).rows}
+    assert rows["assumption1.g"].holds is False

@@ -5,6 +5,7 @@
 ``line``           a straight line at constant speed (``omega_r = 0``: fails Assumption 1)
 ``figure_eight``   Gerono's lemniscate, every column in closed form
 ``waypoints``      a quintic (or cubic) spline through points, timed or at a speed
+``polyline``       straight segments at a speed, corners rounded by arcs (and clothoids)
 ``csv``            a recorded ``t, x, y[, theta]`` path, smoothed by a spline
 =================  ==========================================================================
 
@@ -24,13 +25,14 @@ from etsmc.references.base import (
 )
 from etsmc.references.figure_eight import FigureEightReference
 from etsmc.references.line import LineReference
+from etsmc.references.polyline import PolylineReference
 from etsmc.references.recorded import CsvReference, read_recording
 from etsmc.references.signal_spec import SignalSpec, Sinusoid
 from etsmc.references.unicycle import UnicycleReference
 from etsmc.references.waypoints import WaypointsReference
 
 REFERENCE_KINDS = (UnicycleReference, LineReference, FigureEightReference, WaypointsReference,
-                   CsvReference)
+                   PolylineReference, CsvReference)
 """Every reference record, the default (``unicycle``) first."""
 DEFAULT_REFERENCE_KIND = UnicycleReference.kind
 
@@ -40,6 +42,7 @@ __all__ = [
     "CsvReference",
     "FigureEightReference",
     "LineReference",
+    "PolylineReference",
     "ReferenceBounds",
     "ReferenceInputError",
     "SignalSpec",

@@ -12,15 +12,56 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
+
+MAX_SPEED = 100.0
+"""Fastest reference, m/s: no ground robot drives faster, and a mistyped ``1e300`` would make the
+run "diverge" at its first step instead of being refused."""
+MAX_TURN_RATE = 100.0
+"""Fastest turn of a reference, rad/s (16 turns a second)."""
+MAX_EXTENT = 1e6
+"""Largest coordinate or size of a reference, m (1000 km)."""
+MAX_ANGLE = 1e3
+"""Largest heading or angle a reference is given, rad (159 turns)."""
+MAX_FREQUENCY = 1e3
+"""Largest angular frequency of a reference's velocity signal, rad/s (about 160 Hz: beyond any
+control rate the article's grid supports)."""
+
+Coordinate = Annotated[float, Field(ge=-MAX_EXTENT, le=MAX_EXTENT)]
+"""A position coordinate, m (within :data:`MAX_EXTENT`)."""
+Extent = Annotated[float, Field(gt=0.0, le=MAX_EXTENT)]
+"""A positive size, m (at most :data:`MAX_EXTENT`)."""
+Speed = Annotated[float, Field(gt=0.0, le=MAX_SPEED)]
+"""A positive speed, m/s (at most :data:`MAX_SPEED`)."""
+Angle = Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE)]
+"""An angle, rad (within :data:`MAX_ANGLE`)."""
 
 LIMIT_GRID = 20_001
 """Samples of ``[0, duration]`` on which :func:`check_limits` looks for ``v_max``, ``omega_max``."""
 
 
+REPEAT_TOL = 1e-9
+"""Two consecutive points of a course closer than this (m) are a repeated point."""
+
+
 class ReferenceInputError(ValueError):
     """A reference that cannot be used; the message is one line naming the key, file or row."""
+
+
+def refuse_repeats(points: np.ndarray, closed: bool) -> None:
+    """Refuse a course (``reference.points``, shape ``(n, 2)``) with two consecutive equal
+    points, or a closed one whose last point repeats its first: a ``ValueError`` naming them."""
+    gaps = np.hypot(*np.diff(points, axis=0).T)
+    for i in np.flatnonzero(gaps < REPEAT_TOL):
+        raise ValueError(f"reference.points.{i + 1} = [{points[i + 1, 0]:g}, "
+                         f"{points[i + 1, 1]:g}] repeats reference.points.{i}; remove one of "
+                         "them")
+    if closed and math.dist(points[0], points[-1]) < REPEAT_TOL:
+        raise ValueError(f"reference.points.{len(points) - 1} repeats reference.points.0: a "
+                         "closed course returns to its first point by itself; drop the last point")
 
 
 def planar_kinematics(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndarray:

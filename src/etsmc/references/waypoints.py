@@ -30,6 +30,7 @@ from etsmc.references.base import (
     ReferenceInputError,
     ReferenceKind,
     horizon_error,
+    refuse_repeats,
 )
 from etsmc.references.spline import SplinePath
 
@@ -37,8 +38,6 @@ SPEED_PASSES = 30
 """Most refinements of the times of a ``speed`` course against the fitted spline's arc length."""
 SPEED_TOL = 1e-9
 """The refinement stops when no segment's arc length changes by more than this fraction."""
-REPEAT_TOL = 1e-9
-"""Two consecutive waypoints closer than this (m) are a repeated point."""
 _GAUSS = np.polynomial.legendre.leggauss(16)
 
 
@@ -78,14 +77,7 @@ class WaypointsReference(ReferenceKind):
             hint = "" if self.closed or self.degree == 3 else " (degree = 3 needs 4)"
             raise ValueError(f"reference.points has {n} point(s); {what} needs at least "
                              f"{need}{hint}")
-        pts = np.array(self.points, dtype=float)
-        gaps = np.hypot(*np.diff(pts, axis=0).T)
-        for i in np.flatnonzero(gaps < REPEAT_TOL):
-            raise ValueError(f"reference.points.{i + 1} = {_pt(pts[i + 1])} repeats "
-                             f"reference.points.{i}; remove one of them")
-        if self.closed and math.dist(pts[0], pts[-1]) < REPEAT_TOL:
-            raise ValueError(f"reference.points.{n - 1} repeats reference.points.0: a closed "
-                             "course returns to its first point by itself; drop the last point")
+        refuse_repeats(np.array(self.points, dtype=float), self.closed)
         if (self.times is None) == (self.speed is None):
             raise ValueError("reference: give either times (s, one per waypoint) or speed (m/s)"
                              ", not " + ("both" if self.times is not None else "neither"))
@@ -189,10 +181,6 @@ def _arc_lengths(spline, t: np.ndarray) -> np.ndarray:
     nodes = (t[:-1] + half)[:, None] + half[:, None] * x[None]
     d1 = spline(nodes.ravel(), 1).reshape(*nodes.shape, 2)
     return half * np.sum(w[None] * np.hypot(d1[..., 0], d1[..., 1]), axis=1)
-
-
-def _pt(p: np.ndarray) -> str:
-    return f"[{p[0]:g}, {p[1]:g}]"
 
 
 __all__ = ["WaypointsReference"]
