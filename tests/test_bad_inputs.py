@@ -265,6 +265,49 @@ CASES: dict[str, Case] = {
 }
 
 
+# --------------------------------------------------------------------------- references
+# Sizes and speeds beyond physical sense, corners a radius does not fit, splines scipy cannot
+# build: refused at load, the key and the limit named (etsmc.references).
+
+
+def reference(table: str) -> str:
+    return QUIET + "[reference]\n" + table + "\n"
+
+
+CASES.update({
+    "ref_speed_1e300": Case(reference('kind = "line"\nspeed = 1e300'),
+                            ["reference.speed", "0 < speed <= 100", "got 1e+300"]),
+    "ref_size_1e200": Case(reference('kind = "figure_eight"\nhalf_width = 1e200'),
+                           ["reference.half_width", "<= 1000000", "got 1e+200"]),
+    "ref_unicycle_v_1e300": Case(reference("v = { constant = 1e300 }"),
+                                 ["reference.v", "1e+300 m/s", "more than the 100 m/s"]),
+    "ref_unicycle_pose_1e200": Case(reference("initial_pose = [1e200, 0, 0]"),
+                                    ["reference.initial_pose.0", "<= 1000000", "got 1e+200"]),
+    "ref_signal_frequency": Case(reference(
+        "omega = { constant = 0.4, sinusoids = [{amplitude = 0.1, frequency = 1e6}] }"),
+        ["reference.omega.sinusoids.0.frequency", "1e+06 rad/s", "1000 rad/s"]),
+    "ref_figure_eight_too_fast": Case(reference('kind = "figure_eight"\nperiod = 0.01'),
+                                      ["reference.period", "1777 m/s", "at least 0.1777 s"]),
+    "ref_polyline_radius_does_not_fit": Case(reference(
+        'kind = "polyline"\npoints = [[0, 0], [4, 0], [4, 1], [0, 1]]\nspeed = 0.5\n'
+        "radius = 0.8\nclosed = true"),
+        ["reference.radius = 0.8 m does not fit", "reference.points.1 and reference.points.2",
+         "largest radius that fits every corner is 0.5 m"]),
+    "ref_polyline_far_point": Case(reference(
+        'kind = "polyline"\npoints = [[0, 0], [1e200, 0]]\nspeed = 1'),
+        ["reference.points.1.0", "<= 1000000", "got 1e+200"]),
+    "ref_waypoints_spline_swings_away": Case(reference(
+        'kind = "waypoints"\npoints = [[0, 0], [1, 1], [2, 0], [3, 1], [4, 0]]\nspeed = 0.4\n'
+        "closed = true"), ["reference.points", "between reference.points.4 and "
+                           "reference.points.0", "degree = 3"]),
+    "ref_waypoints_spline_singular": Case(reference(
+        'kind = "waypoints"\npoints = [[0, 0], [3, 0], [5, 1.5], [4, 4], [1, 4], [-1, 2]]\n'
+        "times = [0, 1, 2, 3, 4, 1e300]"),
+        ["reference.points: no open degree-5 spline passes through these 6 points",
+         "t = [0, 1, 2, 3, 4, 1e+300] s", "Colocation matrix is singular"]),
+})
+
+
 def _invoke(name: str, case: Case, tmp_path: Path, monkeypatch) -> tuple[object, Path, Path]:
     """Set the case up, run the command line in-process; the result, scenario path and out."""
     path = tmp_path / f"{name}.toml"

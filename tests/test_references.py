@@ -5,7 +5,6 @@ scenario files."""
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import re
@@ -22,16 +21,22 @@ from etsmc.references import (
     LineReference,
     PolylineReference,
     ReferenceInputError,
+    ReferenceWarning,
     UnicycleReference,
     WaypointsReference,
 )
 from etsmc.simulate import reference_of
+
+# The shared test course bulges 7 % outside its points' hull: the hull warning is tested below.
+pytestmark = pytest.mark.filterwarnings("ignore::etsmc.references.ReferenceWarning")
 
 KINDS = {c.kind: c for c in (UnicycleReference, LineReference, FigureEightReference,
                              WaypointsReference, PolylineReference, CsvReference)}
 PACKAGE = Path(etsmc.__file__).parent
 LOOP_CSV = PACKAGE / "scenarios" / "paths" / "recorded_loop.csv"
 COURSE = ((0.0, 0.0), (3.0, 0.0), (5.0, 1.5), (4.0, 4.0), (1.0, 4.0), (-1.0, 2.0))
+RECT = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0))
+"""The tutorial's rectangle."""
 
 
 def validate(table: dict, base_dir: Path | None = None):
@@ -101,15 +106,17 @@ def test_columns_match_finite_differences_of_the_pose(name):
 
 
 def test_cubic_waypoint_spline_rates_away_from_the_knots():
-    """Degree 3: omega_r' jumps at the waypoints, so it matches finite differences only between
-    them; x, y, theta and v_r everywhere."""
+    """Degree 3: omega_r' jumps at the waypoints (and, smaller, at the knots of the spline that
+    drives the curve at its speed), so it matches finite differences only between knots; x, y,
+    theta and v_r everywhere."""
     ref = WaypointsReference(points=COURSE, speed=0.5, degree=3)
     knots = ref.waypoint_times
     t = interior(ref, 2000)
     h = 1e-5
     res = fd_residuals(ref, t, h)
     assert res[:, :4].max() < 1e-6
-    away = np.min(np.abs(t[:, None] - knots[None]), axis=1) > 2 * h
+    every = np.unique(ref.path.spline.t)
+    away = np.min(np.abs(t[:, None] - every[None]), axis=1) > 2 * h
     assert res[away, 4].max() < 1e-5
     s = ref.sample(knots[1:-1] + 1e-9) - ref.sample(knots[1:-1] - 1e-9)
     assert np.abs(s[:, 6]).max() > 1e-3  # the jump is real
@@ -268,19 +275,97 @@ def test_waypoint_spline_passes_through_its_points_at_their_times():
     assert np.allclose(at[-1, :2], COURSE[0], atol=1e-10)
 
 
-def test_speed_course_runs_near_its_speed():
-    """Times from the fitted arc length: the mean speed over each segment is the requested one
-    (to 1e-6); inside a segment the shipped course's speed stays within 12 % of it (measured:
-    0.444 to 0.554 m/s)."""
-    ref = WaypointsReference(points=COURSE, speed=0.5, closed=True)
-    t = ref.waypoint_times
-    for a, b in itertools.pairwise(t):
-        tt = np.linspace(a, b, 2001)
-        v = ref.sample(tt)[:, 3]
-        mean = np.sum((v[1:] + v[:-1]) / 2 * np.diff(tt)) / (b - a)
-        assert mean == pytest.approx(0.5, rel=1e-6)
-    v = ref.sample(np.linspace(0, t[-1], 5001))[:, 3]
-    assert np.abs(v / 0.5 - 1).max() < 0.12
+def pose_speed(ref, n: int = 4000, h: float = 1e-4) -> np.ndarray:
+    """|p'| from central differences of the sampled position alone (not the v_r column)."""
+    end = ref.end_time if math.isfinite(ref.end_time) else ref.path.end
+    t = np.linspace(2 * h, end - 2 * h, n)
+    d = (ref.sample(t + h)[:, :2] - ref.sample(t - h)[:, :2]) / (2 * h)
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+@pytest.mark.parametrize(("closed", "degree", "tol"), [(True, 5, 1e-5), (False, 5, 1e-5),
+                                                       (False, 3, 1e-3), (True, 3, 1e-3)])
+def test_speed_course_runs_at_its_speed(closed, degree, tol):
+    """The curve driven along its arc length: the speed is the asked one everywhere, at the
+    natural ends of an open spline too (before: 0.444 to 0.554 m/s on the closed course at
+    0.5 m/s; asked: 1 %; measured: below 1e-6 for degree 5, 2e-5 for degree 3), and each
+    waypoint is passed at its time."""
+    ref = WaypointsReference(points=COURSE, speed=0.5, closed=closed, degree=degree)
+    assert np.abs(pose_speed(ref) / 0.5 - 1.0).max() < tol
+    assert np.abs(ref.sample(np.linspace(0, ref.path.end, 5001))[:, 3] / 0.5 - 1).max() < tol
+    at = ref.sample(ref.waypoint_times)[:, :2]
+    assert np.allclose(at[:len(COURSE)], COURSE, atol=1e-9)
+
+
+def test_five_point_course_and_open_ends_at_the_asked_speed():
+    """The reported courses: five points at 0.4 m/s (before: up to 0.528 m/s, 32 % over) and a
+    zigzag's natural ends, within 0.1 % of the speed (measured: 3e-5)."""
+    five = ((0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (3.0, 1.0), (4.0, 0.0))
+    for ref in (WaypointsReference(points=five, speed=0.4, degree=3),
+                WaypointsReference(points=five, speed=0.4, degree=3, closed=True),
+                WaypointsReference(points=((0, 0), (1, 1), (2, 0), (3, 1), (4, 0), (5, 1)),
+                                   speed=0.4, degree=3)):
+        assert np.abs(pose_speed(ref) / 0.4 - 1.0).max() < 1e-3
+
+
+def test_a_spline_that_leaves_the_hull_of_its_points_warns():
+    """The tutorial's rectangle as a spline bulges 0.98 m outside it: one warning naming the
+    points and the excursion; the polyline of the same points stays inside and says nothing,
+    and a looser hull_tolerance silences the spline's warning."""
+    import warnings
+
+    with pytest.warns(ReferenceWarning) as caught:
+        WaypointsReference(points=RECT, speed=0.4, closed=True)
+    text = str(caught[0].message)
+    assert re.search(r"reference\.points: the waypoints spline leaves the convex hull of its "
+                     r"points by 0\.981 m \(19\.6 % of their 5 m extent, more than "
+                     r"hull_tolerance = 0\.05\) near t = .* \(between reference\.points\.\d and "
+                     r"reference\.points\.\d\)", text), text
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ReferenceWarning)
+        PolylineReference(points=RECT, speed=0.4, closed=True)
+        WaypointsReference(points=RECT, speed=0.4, closed=True, hull_tolerance=0.2)
+        etsmc.load_scenario("waypoints")  # the shipped course accepts its 6.8 %
+
+
+@pytest.mark.parametrize(("table", "pattern"), [
+    ({"points": [[0, 0], [1, 1], [2, 0], [3, 1], [4, 0]], "speed": 0.4, "closed": True},
+     r"reference\.points: the degree-5 spline through these points swings away between "
+     r"reference\.points\.4 and reference\.points\.0 \(an arc of .* m over a 4 m chord\).*"
+     r"try degree = 3"),
+    ({"points": [list(p) for p in COURSE], "times": [0, 1, 2, 3, 4, 1e300]},
+     r"reference\.points: no open degree-5 spline passes through these 6 points at the given "
+     r"times, t = \[0, 1, 2, 3, 4, 1e\+300\] s \(scipy: Colocation matrix is singular\.\)"),
+    ({"points": [list(p) for p in COURSE], "times": [0, 0.01, 0.02, 0.03, 0.04, 0.05]},
+     r"the waypoints spline's speed reaches .* m/s .* more than the 100 m/s a reference may"),
+    ({"points": [[0, 0], [1e7, 0], [2e7, 1], [3e7, 0], [4e7, 1], [5e7, 0]], "speed": 1.0},
+     r"less than or equal to 1000000"),
+])
+def test_spline_failures_in_terms_of_the_course(table, pattern):
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "waypoints", **table})
+    assert re.search(pattern, message(exc)), message(exc)
+
+
+@pytest.mark.parametrize(("kind", "table", "pattern"), [
+    ("unicycle", {"v": {"constant": 1e300}}, r"reference\.v: .*1e\+300 m/s, more than the 100"),
+    ("unicycle", {"omega": {"constant": 0.5, "sinusoids": [{"amplitude": 500.0,
+                                                             "frequency": 1.0}]}},
+     r"reference\.omega: .*500\.5 rad/s, more than the 100 rad/s"),
+    ("unicycle", {"omega": {"sinusoids": [{"amplitude": 0.1, "frequency": 1e4}]}},
+     r"reference\.omega\.sinusoids\.0\.frequency = 10000 rad/s, more than the 1000"),
+    ("unicycle", {"initial_pose": [0.0, 1e200, 0.0]}, r"less than or equal to 1000000"),
+    ("line", {"speed": 1e300}, r"less than or equal to 100"),
+    ("line", {"start": [1e200, 0.0]}, r"less than or equal to 1000000"),
+    ("figure_eight", {"half_height": 1e200}, r"less than or equal to 1000000"),
+    ("figure_eight", {"period": 0.01},
+     r"reference\.period = 0\.01 s makes the figure's peak speed 1777 m/s.*at least 0\.1777 s"),
+])
+def test_references_beyond_physical_sense_are_refused(kind, table, pattern):
+    """Before, these ran and "diverged" at t = 0 (with numpy overflow warnings)."""
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": kind, **table})
+    assert re.search(pattern, message(exc)), message(exc)
 
 
 def test_closed_course_repeats_with_a_continuous_heading():
@@ -445,6 +530,45 @@ def test_csv_refuses_a_longer_run():
         ref.check_horizon(61.0)
 
 
+def test_csv_out_of_range_and_too_many_rows_are_refused_quickly(tmp_path):
+    """A coordinate beyond 1000 km names its line; a recording longer than MAX_ROWS is refused
+    as the reader passes the limit (before: 20,000 rows took about a minute in the fit)."""
+    import time
+
+    from etsmc.references.recorded import MAX_ROWS
+
+    far = write(tmp_path, "\n".join([*rows()[:3], "0.3,2e9,0", *rows()[4:]]) + "\n")
+    with pytest.raises(ValidationError, match=r"line 4: x = 2e9 is beyond the 1e\+06 m"):
+        validate({"kind": "csv", "file": str(far)})
+    n = 4 * MAX_ROWS
+    t = np.arange(n) * 0.05
+    long = tmp_path / "long.csv"
+    np.savetxt(long, np.column_stack([t, np.cos(0.05 * t), np.sin(0.05 * t)]), delimiter=",",
+               fmt="%.6f")
+    t0 = time.perf_counter()
+    with pytest.raises(ValidationError) as exc:
+        validate({"kind": "csv", "file": str(long)})
+    assert time.perf_counter() - t0 < 10.0
+    assert re.search(rf"long\.csv: more than {MAX_ROWS:,} data rows \(line {MAX_ROWS + 1}\), "
+                     r"the most a recorded path may have", message(exc)), message(exc)
+
+
+def test_scenarios_copy_takes_the_recorded_path_along(tmp_path):
+    """etsmc scenarios --copy recorded: the CSV the scenario names is copied beside the copy,
+    where the copy looks for it (before: the copy failed to load), and never overwritten."""
+    from typer.testing import CliRunner
+
+    from etsmc.cli import app
+
+    r = CliRunner().invoke(app, ["scenarios", "--copy", "recorded", str(tmp_path / "mine.toml")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "paths" / "recorded_loop.csv").read_bytes() == LOOP_CSV.read_bytes()
+    assert etsmc.load_scenario(tmp_path / "mine.toml").reference.kind == "csv"
+    r = CliRunner().invoke(app, ["scenarios", "--copy", "recorded", str(tmp_path / "b.toml")])
+    assert r.exit_code == 2 and "recorded_loop.csv: already exists (not overwritten)" in r.output
+    assert not (tmp_path / "b.toml").exists()
+
+
 # --------------------------------------------------------------------------- staged scenarios
 
 @pytest.mark.parametrize("name", ["figure_eight", "waypoints", "line", "recorded"])
@@ -473,8 +597,6 @@ def test_a_relative_path_is_found_beside_the_scenario_file(tmp_path):
 
 
 # --------------------------------------------------------------------------- polyline
-
-RECT = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0))
 
 
 def joins(ref) -> np.ndarray:

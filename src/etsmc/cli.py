@@ -132,10 +132,21 @@ def _main(version: Annotated[bool, typer.Option("--version", callback=_version, 
 
 
 def _load(scenario: str):
+    from etsmc.references import ReferenceWarning
+
     try:
-        return load_scenario(scenario)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ReferenceWarning)
+            sc = load_scenario(scenario)
     except ScenarioError as exc:
         fail(str(exc))
+    for text in dict.fromkeys(str(w.message) for w in caught
+                              if issubclass(w.category, ReferenceWarning)):
+        warn(f"{scenario}: {text}")
+    for w in caught:  # any other warning as Python would have shown it
+        if not issubclass(w.category, ReferenceWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return sc
 
 
 def _guard(sc):
@@ -349,14 +360,21 @@ def scenarios(copy: Annotated[tuple[str, Path] | None, typer.Option(
         if name not in shipped_scenarios():
             fail(f"no shipped scenario {name!r}; shipped: {', '.join(shipped_scenarios())}")
         target = dest / f"{name}.toml" if dest.is_dir() else dest
-        if target.exists():
-            fail(f"{target}: already exists (not overwritten)")
-        try:
-            with shipped_path(name) as src:
+        with shipped_path(name) as src:
+            # the data files it names (a recorded path), at the same place beside the copy
+            data = [(Path(f), target.parent / Path(f).relative_to(src.parent))
+                    for f in load_scenario(name).reference.data_files()]
+            for path in (target, *(to for _, to in data)):
+                if path.exists():
+                    fail(f"{path}: already exists (not overwritten)")
+            try:
                 shutil.copyfile(src, target)
-        except OSError as exc:
-            fail(f"{target}: cannot write ({exc.strerror or exc})")
-        typer.echo(f"{name} -> {target}")
+                for f, to in data:
+                    to.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(f, to)
+            except OSError as exc:
+                fail(f"{target}: cannot write ({exc.strerror or exc})")
+        typer.echo(f"{name} -> {target}" + "".join(f", {to}" for _, to in data))
         return
     for name in shipped_scenarios():
         with shipped_path(name) as path:

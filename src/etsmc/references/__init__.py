@@ -19,6 +19,7 @@ from __future__ import annotations
 from etsmc.references.base import (
     ReferenceBounds,
     ReferenceInputError,
+    ReferenceWarning,
     check_limits,
     planar_kinematics,
     sampled_bounds,
@@ -45,6 +46,7 @@ __all__ = [
     "PolylineReference",
     "ReferenceBounds",
     "ReferenceInputError",
+    "ReferenceWarning",
     "SignalSpec",
     "Sinusoid",
     "UnicycleReference",

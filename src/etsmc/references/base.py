@@ -51,6 +51,10 @@ class ReferenceInputError(ValueError):
     """A reference that cannot be used; the message is one line naming the key, file or row."""
 
 
+class ReferenceWarning(UserWarning):
+    """A reference that runs but is likely not what was meant (one line naming the key)."""
+
+
 def refuse_repeats(points: np.ndarray, closed: bool) -> None:
     """Refuse a course (``reference.points``, shape ``(n, 2)``) with two consecutive equal
     points, or a closed one whose last point repeats its first: a ``ValueError`` naming them."""
@@ -200,6 +204,10 @@ class ReferenceKind:
     def bounds(self, duration: float, n: int) -> ReferenceBounds:
         """Assumption 1's bounds from ``n`` samples (:func:`sampled_bounds`)."""
         return sampled_bounds(self, duration, n)
+
+    def data_files(self) -> tuple[str, ...]:
+        """The files the reference reads (absolute paths); none for a reference in closed form."""
+        return ()
 
 
 def horizon_error(kind: str, end: float, duration: float, hint: str) -> ReferenceInputError:

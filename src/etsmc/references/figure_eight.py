@@ -21,13 +21,24 @@ Branch of the heading: the tangent never points along ``+pi/2`` relative to the 
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Literal
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
+from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass
 
-from etsmc.params import STRICT, Positive
-from etsmc.references.base import ReferenceKind, planar_kinematics
+from etsmc.params import STRICT
+from etsmc.references.base import (
+    MAX_SPEED,
+    Angle,
+    Coordinate,
+    Extent,
+    ReferenceKind,
+    planar_kinematics,
+)
+
+MAX_PERIOD = 1e9
+"""Longest period, s (32 years: a slower figure's speed underflows the turn rate's formula)."""
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -35,18 +46,34 @@ class FigureEightReference(ReferenceKind):
     """Gerono's lemniscate (module docstring) about ``centre``."""
 
     kind: Literal["figure_eight"] = "figure_eight"
-    centre: tuple[float, float] = (0.0, 0.0)
+    centre: tuple[Coordinate, Coordinate] = (0.0, 0.0)
     """Centre (the crossing point, where the path starts), ``[x, y]`` (m)."""
-    half_width: Positive = 2.0
+    half_width: Extent = 2.0
     """``a``: half the horizontal extent, m."""
-    half_height: Positive = 1.0
+    half_height: Extent = 1.0
     """``b``: half the vertical extent, m (``a / 2``: Gerono's lemniscate)."""
-    period: Positive = 40.0
+    period: Annotated[float, Field(gt=0.0, le=MAX_PERIOD)] = 40.0
     """Time for one full figure, s (``w = 2 pi / period``)."""
-    rotation: float = 0.0
+    rotation: Angle = 0.0
     """Angle of the figure's horizontal axis, rad."""
     name: ClassVar[str] = "figure_eight"
     end_time: ClassVar[float] = math.inf
+
+    @model_validator(mode="after")
+    def _check(self):
+        peak = self.peak_speed
+        if peak > MAX_SPEED:
+            least = self.period * peak / MAX_SPEED
+            raise ValueError(f"reference.period = {self.period:g} s makes the figure's peak speed "
+                             f"{peak:.4g} m/s, more than the {MAX_SPEED:g} m/s a reference may; "
+                             f"the period must be at least {least:.4g} s")
+        return self
+
+    @property
+    def peak_speed(self) -> float:
+        """``sup v_r = w sqrt(a^2 + 4 b^2)``, m/s (at the crossing, where both cosines are 1)."""
+        w = 2.0 * math.pi / self.period
+        return w * math.hypot(self.half_width, 2.0 * self.half_height)
 
     def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
         """``p, p', p'', p'''`` in the figure's own axes (before ``rotation`` and ``centre``),

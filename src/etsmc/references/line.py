@@ -13,8 +13,8 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic.dataclasses import dataclass
 
-from etsmc.params import STRICT, Positive
-from etsmc.references.base import ReferenceKind
+from etsmc.params import STRICT
+from etsmc.references.base import Angle, Coordinate, ReferenceKind, Speed
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -22,11 +22,11 @@ class LineReference(ReferenceKind):
     """``p(t) = start + speed t (cos heading, sin heading)``."""
 
     kind: Literal["line"] = "line"
-    start: tuple[float, float] = (0.0, 0.0)
+    start: tuple[Coordinate, Coordinate] = (0.0, 0.0)
     """Position at ``t = 0``, ``[x, y]`` (m)."""
-    heading: float = 0.0
+    heading: Angle = 0.0
     """Direction of travel ``theta_r``, rad."""
-    speed: Positive = 0.5
+    speed: Speed = 0.5
     """``v_r``, m/s."""
     name: ClassVar[str] = "line"
     end_time: ClassVar[float] = math.inf

@@ -36,6 +36,7 @@ from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT, NonNegative, Positive
 from etsmc.references.base import (
+    MAX_EXTENT,
     ReferenceInputError,
     ReferenceKind,
     horizon_error,
@@ -44,6 +45,11 @@ from etsmc.references.spline import SplinePath
 
 MAX_CSV_BYTES = 50_000_000
 """Largest recorded-path file, bytes."""
+MAX_ROWS = 5_000
+"""Most data rows of a recorded path (250 s at 20 Hz): FITPACK's smoothing spline places its knots
+in a time that grows with the square of the rows (1.5 s for 4,800 rows, 7.8 s for 9,600 on the
+shared 2-core machine), so a longer recording is refused as soon as its row count passes this,
+before any fitting, rather than fitted for minutes."""
 MIN_ROWS = 8
 """Fewest data rows of a recorded path."""
 HEADERS = (("t", "x", "y"), ("t", "x", "y", "theta"))
@@ -107,9 +113,18 @@ def read_recording(path: str | Path, max_gap: float = 5.0) -> Recording:
             if not math.isfinite(x):
                 raise ReferenceInputError(f"{at}: line {lineno}: {name} = {cell} is not a "
                                           "finite number")
+            if name != "t" and abs(x) > MAX_EXTENT:
+                raise ReferenceInputError(f"{at}: line {lineno}: {name} = {cell} is beyond the "
+                                          f"{MAX_EXTENT:g} {'rad' if name == 'theta' else 'm'} "
+                                          "a reference may reach")
             values.append(x)
         rows.append(values)
         lines.append(lineno)
+        if len(rows) > MAX_ROWS:
+            raise ReferenceInputError(
+                f"{at}: more than {MAX_ROWS:,} data rows (line {lineno}), the most a recorded "
+                "path may have (its smoothing spline's fit grows with the square of the rows); "
+                "resample it (every k-th row) or cut it to the stretch the run needs")
     if len(rows) < MIN_ROWS:
         raise ReferenceInputError(f"{at}: {len(rows)} data row(s), a recorded path needs at "
                                   f"least {MIN_ROWS}")
@@ -216,6 +231,10 @@ class CsvReference(ReferenceKind):
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Shape ``(len(t), 7)``, columns ``REF_COLUMNS``, from the smoothing spline."""
         return self.path.sample(t)
+
+    def data_files(self) -> tuple[str, ...]:
+        """The recording (``file``, absolute)."""
+        return (self.file,)
 
     def check_horizon(self, duration: float) -> None:
         """Refuse a simulation longer than the recording."""

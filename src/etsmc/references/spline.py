@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from scipy.interpolate import BSpline
 
 from etsmc.references.base import (
+    MAX_SPEED,
     ReferenceInputError,
     check_grid,
     heading_on_branch,
@@ -66,6 +67,12 @@ class SplinePath:
                 f"{at}: the {kind} spline's speed falls to {speed[i]:.3g} m/s at t = "
                 f"{t[i]:.4g} s{near}, below min_speed = {min_speed:.3g} m/s (the path stops or "
                 "turns back on itself there, and its heading is undefined)")
+        j = int(np.argmax(speed))
+        if speed[j] > MAX_SPEED:
+            near = f" ({where(float(t[j]))})" if where else ""
+            raise ReferenceInputError(
+                f"{at}: the {kind} spline's speed reaches {speed[j]:.3g} m/s at t = {t[j]:.4g} s"
+                f"{near}, more than the {MAX_SPEED:g} m/s a reference may")
         table = heading_table(t, d1, theta0)
         turn = 0.0
         if periodic:

@@ -14,11 +14,21 @@ from functools import cached_property
 from typing import ClassVar, Literal
 
 import numpy as np
+from pydantic import model_validator
 from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT
 from etsmc.reference import Reference
-from etsmc.references.base import ReferenceBounds, ReferenceKind, widened_bounds
+from etsmc.references.base import (
+    MAX_FREQUENCY,
+    MAX_SPEED,
+    MAX_TURN_RATE,
+    Angle,
+    Coordinate,
+    ReferenceBounds,
+    ReferenceKind,
+    widened_bounds,
+)
 from etsmc.references.signal_spec import SignalSpec
 from etsmc.signals import Signal
 
@@ -28,7 +38,7 @@ class UnicycleReference(ReferenceKind):
     """A unicycle driven by ``v_r(t)``, ``omega_r(t)`` from ``q_r(0)`` (the default kind)."""
 
     kind: Literal["unicycle"] = "unicycle"
-    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_pose: tuple[Coordinate, Coordinate, Angle] = (0.0, 0.0, 0.0)
     """``q_r(0) = [x_r, y_r, theta_r]`` (m, m, rad)."""
     v: SignalSpec = SignalSpec(constant=0.7)
     """``v_r(t)``, m/s (Section 4: 0.7)."""
@@ -36,6 +46,22 @@ class UnicycleReference(ReferenceKind):
     """``omega_r(t)``, rad/s (Section 4: 0.6)."""
     name: ClassVar[str] = "unicycle"
     end_time: ClassVar[float] = math.inf
+
+    @model_validator(mode="after")
+    def _check(self):
+        for key, spec, limit, unit in (("v", self.v, MAX_SPEED, "m/s"),
+                                       ("omega", self.omega, MAX_TURN_RATE, "rad/s")):
+            peak = abs(spec.constant) + sum(abs(s.amplitude) for s in spec.sinusoids)
+            if peak > limit:
+                raise ValueError(f"reference.{key}: |constant| + the sum of |amplitude| = "
+                                 f"{peak:.4g} {unit}, more than the {limit:g} {unit} a reference "
+                                 "may")
+            for i, s in enumerate(spec.sinusoids):
+                if s.frequency > MAX_FREQUENCY:
+                    raise ValueError(f"reference.{key}.sinusoids.{i}.frequency = "
+                                     f"{s.frequency:g} rad/s, more than the {MAX_FREQUENCY:g} "
+                                     "rad/s a reference signal may")
+        return self
 
     def generator(self) -> Reference:
         """The :class:`etsmc.reference.Reference` this record describes (built once)."""

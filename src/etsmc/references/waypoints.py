@@ -18,17 +18,21 @@ make ``v_r`` jump to zero, which no sliding surface of the article can follow).
 from __future__ import annotations
 
 import math
+import warnings
 from functools import cached_property
-from typing import ClassVar, Literal
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
-from pydantic import model_validator
+from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass
 
 from etsmc.params import STRICT, Positive
 from etsmc.references.base import (
+    Coordinate,
     ReferenceInputError,
     ReferenceKind,
+    ReferenceWarning,
+    Speed,
     horizon_error,
     refuse_repeats,
 )
@@ -38,6 +42,13 @@ SPEED_PASSES = 30
 """Most refinements of the times of a ``speed`` course against the fitted spline's arc length."""
 SPEED_TOL = 1e-9
 """The refinement stops when no segment's arc length changes by more than this fraction."""
+MAX_DETOUR = 3.0
+"""A ``speed`` course is refused when a segment's arc grows past this many times its chord while
+its times are refined (the refinement diverges: the spline swings away)."""
+ARC_SAMPLES = 64
+"""Points per segment of the arc-length reparametrised spline of a ``speed`` course."""
+NEWTON_PASSES = 20
+"""Most Newton steps inverting the arc length."""
 _GAUSS = np.polynomial.legendre.leggauss(16)
 
 
@@ -46,13 +57,13 @@ class WaypointsReference(ReferenceKind):
     """A spline through waypoints (module docstring)."""
 
     kind: Literal["waypoints"] = "waypoints"
-    points: tuple[tuple[float, float], ...]
+    points: tuple[tuple[Coordinate, Coordinate], ...]
     """Waypoints ``[[x, y], ...]``, m: at least ``degree + 1`` for an open course, 3 for a closed
     one; no two consecutive ones equal (nor the last and the first of a closed course)."""
     times: tuple[float, ...] | None = None
     """Time at each waypoint, s: strictly increasing from 0, one per point (a closed course: one
     more, the time back at the first point). Give ``times`` or ``speed``, not both."""
-    speed: Positive | None = None
+    speed: Speed | None = None
     """Speed along the course, m/s (times from the arc length)."""
     closed: bool = False
     """Return to the first point and repeat (periodic spline)."""
@@ -66,6 +77,9 @@ class WaypointsReference(ReferenceKind):
     default. A closed course is always ``"periodic"``."""
     min_speed: Positive = 1e-3
     """The spline's speed must stay above this, m/s (the heading is undefined where it stops)."""
+    hull_tolerance: Annotated[float, Field(gt=0.0)] = 0.05
+    """A warning when the spline leaves the convex hull of its points by more than this
+    fraction of the points' largest distance apart (a spline overshoots what was drawn)."""
     name: ClassVar[str] = "waypoints"
 
     @model_validator(mode="after")
@@ -108,17 +122,15 @@ class WaypointsReference(ReferenceKind):
 
     @cached_property
     def _fitted(self) -> tuple[np.ndarray, SplinePath]:
-        from scipy.interpolate import make_interp_spline  # scipy on first use
-
         pts = np.array(self.points, dtype=float)
         if self.closed:
             pts = np.vstack([pts, pts[:1]])
         bc = _end_conditions(self)
         if self.times is not None:
             t = np.array(self.times, dtype=float)
-            spline = make_interp_spline(t, pts, k=self.degree, bc_type=bc)
+            spline = self._interpolate(t, pts, bc)
         else:
-            lengths = np.hypot(*np.diff(pts, axis=0).T)
+            chords = lengths = np.hypot(*np.diff(pts, axis=0).T)
             for _ in range(SPEED_PASSES):
                 t = np.concatenate([[0.0], np.cumsum(lengths)]) / self.speed
                 if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0.0)):
@@ -127,20 +139,53 @@ class WaypointsReference(ReferenceKind):
                         "can be timed at a constant speed (the curve doubles back on itself or "
                         "a segment's arc length vanishes); give times = [...], more points, or "
                         "degree = 3")
-                spline = make_interp_spline(t, pts, k=self.degree, bc_type=bc)
+                spline = self._interpolate(t, pts, bc)
                 arcs = _arc_lengths(spline, t)
                 done = np.max(np.abs(arcs / lengths - 1.0)) < SPEED_TOL
                 lengths = arcs
                 if done:
                     break
+                i = int(np.argmax(arcs / chords))
+                if arcs[i] > MAX_DETOUR * chords[i]:
+                    j = (i + 1) % len(self.points)
+                    raise ReferenceInputError(
+                        f"reference.points: the degree-{self.degree} spline through these points "
+                        f"swings away between reference.points.{i} and reference.points.{j} "
+                        f"(an arc of {arcs[i]:.3g} m over a {chords[i]:.3g} m chord) when timed "
+                        f"at speed = {self.speed:g} m/s; try degree = {8 - self.degree}, more "
+                        "points on that stretch, times = [...], or kind = \"polyline\"")
 
         def where(tt: float) -> str:
             i = int(np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(self.points) - 1))
             j = (i + 1) % len(self.points)
             return f"between reference.points.{i} and reference.points.{j}"
 
-        return t, SplinePath.fit(spline, float(t[-1]), self.closed, "waypoints",
-                                 self.min_speed, where=where)
+        path = SplinePath.fit(spline, float(t[-1]), self.closed, "waypoints", self.min_speed,
+                              where=where)
+        if self.speed is not None:  # the same curve, driven at the asked speed
+            path = SplinePath.fit(_by_arc_length(spline, t, self.speed, self.closed),
+                                  float(t[-1]), self.closed, "waypoints", self.min_speed,
+                                  where=where)
+        _warn_outside_hull(self, path, where)
+        return t, path
+
+    def _interpolate(self, t: np.ndarray, pts: np.ndarray, bc):
+        """scipy's interpolating spline through ``pts`` at ``t``; its failure (a singular
+        collocation matrix) said in terms of the course."""
+        from scipy.interpolate import make_interp_spline  # scipy on first use
+
+        try:
+            return make_interp_spline(t, pts, k=self.degree, bc_type=bc)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            shape = "closed" if self.closed else "open"
+            times = ", ".join(f"{x:.4g}" for x in t)
+            how = "the given times" if self.times is not None else \
+                f"times from the arc length at speed = {self.speed:g} m/s"
+            raise ReferenceInputError(
+                f"reference.points: no {shape} degree-{self.degree} spline passes through these "
+                f"{len(self.points)} points at {how}, t = [{times}] s (scipy: "
+                f"{str(exc).splitlines()[0]}); try degree = {8 - self.degree}, more evenly "
+                "spaced points or times, more points, or kind = \"polyline\"") from None
 
     @property
     def end_time(self) -> float:
@@ -176,11 +221,99 @@ def _end_conditions(ref: WaypointsReference):
 def _arc_lengths(spline, t: np.ndarray) -> np.ndarray:
     """Arc length of the spline between consecutive times ``t`` (16-point Gauss-Legendre per
     segment: exact to rounding for the smooth speed of a spline segment)."""
+    return _arcs(spline, t[:-1], t[1:])
+
+
+def _arcs(spline, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Arc length of the spline from each ``a`` to each ``b`` (16-point Gauss-Legendre; ``a``
+    and ``b`` in one knot interval, or the spline's smooth speed over a few)."""
     x, w = _GAUSS
-    half = np.diff(t) / 2.0
-    nodes = (t[:-1] + half)[:, None] + half[:, None] * x[None]
+    half = (b - a) / 2.0
+    nodes = (a + half)[:, None] + half[:, None] * x[None]
     d1 = spline(nodes.ravel(), 1).reshape(*nodes.shape, 2)
     return half * np.sum(w[None] * np.hypot(d1[..., 0], d1[..., 1]), axis=1)
+
+
+def _by_arc_length(spline, t: np.ndarray, speed: float, periodic: bool):
+    """The curve of ``spline`` (waypoint times ``t``) driven at ``speed``: ``P(u(s))``, ``u(s)``
+    the inverse of its arc length (Newton's method on :func:`_arcs`), interpolated by a spline of
+    the same degree through :data:`ARC_SAMPLES` points per segment, evenly spaced in arc length.
+    Each segment keeps its times (its arc length is ``speed`` times its duration already, to
+    :data:`SPEED_TOL`), so the waypoints are passed at their times; the ends of an open course
+    keep the curve's direction and curvature (``p' = speed T``, ``p'' = speed^2 kappa N``)."""
+    from scipy.interpolate import make_interp_spline
+
+    arcs = _arc_lengths(spline, t)
+    frac = np.linspace(0.0, 1.0, ARC_SAMPLES + 1)[:-1]
+    i = np.append(np.repeat(np.arange(len(t) - 1), ARC_SAMPLES), len(t) - 2)
+    f = np.append(np.tile(frac, len(t) - 1), 1.0)
+    s = f * arcs[i]  # arc length into segment i
+    u = t[i] + f * (t[i + 1] - t[i])
+    for _ in range(NEWTON_PASSES):
+        miss = _arcs(spline, t[i], u) - s
+        d1 = spline(u, 1)
+        u = u - miss / np.hypot(d1[:, 0], d1[:, 1])
+        if np.max(np.abs(miss)) < 1e-13 * float(np.sum(arcs)):
+            break
+    u[::ARC_SAMPLES] = t  # the waypoints themselves, exactly
+    pts = spline(u)
+    k = spline.k
+    if periodic:
+        pts[-1] = pts[0]
+        bc = "periodic"
+    else:
+        ends = []
+        for x in (t[0], t[-1]):
+            d1, d2 = spline(x, 1), spline(x, 2)
+            v2 = float(d1 @ d1)
+            tangent = d1 / math.sqrt(v2)
+            normal_part = (d2 - (d1 @ d2) / v2 * d1) / v2  # kappa N
+            ends.append([(1, speed * tangent), (2, speed**2 * normal_part)][:(k - 1) // 2])
+        bc = tuple(ends)
+    return make_interp_spline(t[i] + f * (t[i + 1] - t[i]), pts, k=k, bc_type=bc)
+
+
+def _warn_outside_hull(ref: WaypointsReference, path: SplinePath, where) -> None:
+    """Warn (:class:`ReferenceWarning`) when the spline leaves the convex hull of its points by
+    more than ``hull_tolerance`` times their largest distance apart."""
+    pts = np.array(ref.points, dtype=float)
+    size = float(np.max(np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))))
+    t = path.table_t
+    xy = path.spline(t)
+    out = _outside(pts, xy)
+    i = int(np.argmax(out))
+    if out[i] > ref.hull_tolerance * size:
+        warnings.warn(
+            f"reference.points: the waypoints spline leaves the convex hull of its points by "
+            f"{out[i]:.3g} m ({100 * out[i] / size:.3g} % of their {size:.3g} m extent, more "
+            f"than hull_tolerance = {ref.hull_tolerance:g}) near t = {t[i]:.4g} s "
+            f"({where(float(t[i]))}); kind = \"polyline\" follows the straight segments between "
+            "the points", ReferenceWarning, stacklevel=2)
+
+
+def _outside(pts: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Distance of each row of ``xy`` outside the convex hull of ``pts`` (0 inside), m."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = pts[ConvexHull(pts).vertices]
+    except (QhullError, ValueError):  # collinear points: the hull is their segment
+        d = pts - pts[0]
+        axis = d[np.argmax(np.hypot(d[:, 0], d[:, 1]))]
+        proj = d @ axis / (axis @ axis)
+        hull = pts[[int(np.argmin(proj)), int(np.argmax(proj))]]
+    a, b = hull, np.roll(hull, -1, axis=0)
+    ab = b - a
+    w = np.clip(np.einsum("mij,ij->mi", xy[:, None] - a[None], ab)
+                / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+    near = a[None] + w[..., None] * ab[None]
+    dist = np.min(np.hypot(*(xy[:, None] - near).transpose(2, 0, 1)), axis=1)
+    if len(hull) < 3:
+        return dist
+    cross = ab[None, :, 0] * (xy[:, None, 1] - a[None, :, 1]) \
+        - ab[None, :, 1] * (xy[:, None, 0] - a[None, :, 0])
+    inside = np.all(cross >= 0.0, axis=1)  # qhull lists a 2-D hull counter-clockwise
+    return np.where(inside, 0.0, dist)
 
 
 __all__ = ["WaypointsReference"]
