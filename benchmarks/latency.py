@@ -8,11 +8,20 @@ under 50 us, so that a 1 kHz loop keeps most of its period) and for the event-tr
 Nath et al.'s combinations, then where the time of one step goes: each part of ``step`` timed
 alone over the same inputs, and the compiled loop's own cost per instant (``etsmc.engine.run``
 over the whole run, divided by its instants).
+
+Then a robot's timestamps: ``step`` at ``t > 30`` s on references whose ``omega_r`` varies in
+time (a unicycle with sinusoidal ``v_r``, ``omega_r``; the polyline and the waypoint course),
+on the grid ``t_k = k dt`` (a row of the scenario's table) and jittered,
+``t_k = k dt + U(-0.3 dt, 0.3 dt)`` (the reference evaluated at ``t_k``), the robot a kinematic
+unicycle driven by the commands (not timed). The machine is printed first.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import platform
 import statistics
 import time
 
@@ -26,6 +35,20 @@ from etsmc.simulate import build_loop
 
 TARGET_US = 50.0
 SCENARIOS = ("exp1_case1", "exp2_proposed_et", "exp2_nath")
+JITTER = 0.3
+"""Timestamp jitter, a fraction of dt."""
+START = 30.0
+"""First timed instant, s."""
+VARYING = {
+    "unicycle (sinusoidal v_r, omega_r)": {
+        "v": {"constant": 0.5, "sinusoids": [{"amplitude": 0.1, "frequency": 0.2}]},
+        "omega": {"constant": 0.4, "sinusoids": [{"amplitude": 0.2, "frequency": 0.3}]}},
+    "polyline (rectangle, clothoid corners)": {
+        "kind": "polyline", "points": [[0, 0], [4, 0], [4, 3], [0, 3]], "speed": 0.4,
+        "radius": 0.5, "transition": 0.4, "closed": True},
+    "waypoints (shipped course)": None,
+}
+"""References with a time-varying omega_r (``None``: the shipped ``waypoints`` scenario's)."""
 
 
 def quantiles(ns: list[int]) -> tuple[float, float]:
@@ -58,6 +81,47 @@ def step_latency(name: str, steps: int) -> tuple[float, float, int]:
                 break
     med, p99 = quantiles(times[200:])  # the first 200 calls are the warm-up
     return med, p99, len(times) - 200
+
+
+def machine() -> str:
+    """The machine, as the timings should be quoted with."""
+    cores = os.cpu_count()
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    return (f"{platform.processor() or platform.machine()}, {cores} cores (shared with other "
+            f"work: load average {load}; wall-clock times grow with it), "
+            f"{platform.python_implementation()} {platform.python_version()}, numpy "
+            f"{np.__version__}")
+
+
+def timestamp_latency(table, steps: int, jitter: float, seed: int = 0) -> tuple[float, float]:
+    """Median and 99th percentile of ``Tracker.step`` (us) over ``steps`` instants from
+    :data:`START` on the reference ``table`` (``None``: the shipped waypoint course), at
+    ``k dt + U(-jitter dt, jitter dt)``."""
+    base = etsmc.load_scenario("waypoints" if table is None else "exp1_case1")
+    dt = base.simulation.dt
+    duration = START + (steps + 300) * dt
+    changes = {"simulation.duration": duration}
+    if table is not None:
+        changes["reference"] = table
+    else:
+        changes["reference.closed"] = True
+    sc = base.replace(**changes)
+    tr = Tracker.from_scenario(sc)
+    rng = np.random.default_rng(seed)
+    k0 = int(round(START / dt))
+    q = tuple(sc.reference.sample(np.array([START]))[0, :3].tolist())
+    times: list[int] = []
+    clock = time.perf_counter_ns
+    t_prev, v, w = k0 * dt, 0.0, 0.0
+    for k in range(k0, k0 + steps + 200):
+        t = k * dt + (rng.uniform(-jitter, jitter) * dt if jitter else 0.0)
+        h = t - t_prev  # the robot drove the last command since t_prev
+        q = (q[0] + h * v * math.cos(q[2]), q[1] + h * v * math.sin(q[2]), q[2] + h * w)
+        t0 = clock()
+        command = tr.step(t, q)
+        times.append(clock() - t0)
+        t_prev, v, w = t, command.v, command.omega
+    return quantiles(times[200:])
 
 
 def parts(repeat: int) -> list[tuple[str, float]]:
@@ -111,6 +175,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="2,000 timed steps instead of 30,000")
     a = ap.parse_args()
     steps = 2_000 if a.quick else 30_000
+    print(f"machine: {machine()}\n")
     print(f"Tracker.step from Python, closed loop on the kinematic plant, {steps} timed steps "
           "after warm-up:")
     for name in SCENARIOS:
@@ -132,6 +197,16 @@ def main() -> None:
     print(f"  {'sum of the parts':60s} {total:6.2f} us")
     print(f"\nat 1 kHz the proposed controller's median step leaves {100 - budget / 10:.1f} % of "
           "the 1 ms period")
+    n = 2_000 if a.quick else 10_000
+    print(f"\nrobot timestamps: Tracker.step at t >= {START:g} s, {n} timed steps, on the grid and "
+          f"jittered by U(-{JITTER:g} dt, {JITTER:g} dt) (the reference evaluated there):")
+    for label, table in VARYING.items():
+        cells = []
+        for jitter in (0.0, JITTER):
+            med, p99 = timestamp_latency(table, n, jitter)
+            cells.append(f"{'jittered' if jitter else 'grid':8s} median {med:5.1f} us  p99 "
+                         f"{p99:6.1f} us")
+        print(f"  {label:40s} " + "   ".join(cells))
 
 
 if __name__ == "__main__":

@@ -109,6 +109,8 @@ class DensePose:
     ``x, y, x', y', x'', y''`` (``N`` = :data:`CHUNK_NODES`)."""
     starts: dict = field(default_factory=dict, compare=False, repr=False)
     """Chunk index -> ``(x, y)`` at the chunk's left end (``c >= 0``) or right end (``c < 0``)."""
+    _rows: dict = field(default_factory=dict, compare=False, repr=False)
+    """Chunk index -> its table as nested lists (for :meth:`pose_at`)."""
 
     @cached_property
     def h(self) -> float:
@@ -149,12 +151,12 @@ class DensePose:
         u = t / self.h
         j = math.floor(u)
         c = j // CHUNK_NODES
-        table = self.chunks.get(c)
-        if table is None:
-            table = self._chunk(c)
+        rows = self._rows.get(c)
+        if rows is None:  # the table as Python floats: no array indexing per call
+            rows = self._rows[c] = self._chunk(c).tolist()
         i = j - c * CHUNK_NODES
         s = u - j
-        p0, p1 = table[i].tolist(), table[i + 1].tolist()
+        p0, p1 = rows[i], rows[i + 1]
         b0, b1, b2, b3, b4, b5 = _basis(s)
         h = self.h
         x = b0 * p0[0] + b1 * h * p0[2] + b2 * h * h * p0[4] \

@@ -79,20 +79,23 @@ def planar_kinematics(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndar
     Returns
     -------
     numpy.ndarray
-        Shape ``(N, 4)``: ``v_r = |p'|``, ``omega_r = (x' y'' - y' x'') / v_r^2`` (the heading
-        ``atan2(y', x')`` differentiated, so that Section 4's unicycle model holds exactly),
-        ``v_r' = (x' x'' + y' y'') / v_r`` and
-        ``omega_r' = (x' y''' - y' x''') / v_r^2 - 2 omega_r v_r' / v_r``.
+        Shape ``(N, 4)``: the columns of :func:`kinematics`.
     """
-    v2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
-    v = np.sqrt(v2)
-    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    dot = d1[:, 0] * d2[:, 0] + d1[:, 1] * d2[:, 1]
-    cross_rate = d1[:, 0] * d3[:, 1] - d1[:, 1] * d3[:, 0]
-    omega = cross / v2
-    v_dot = dot / v
-    omega_dot = cross_rate / v2 - 2.0 * omega * dot / v2
-    return np.column_stack([v, omega, v_dot, omega_dot])
+    return np.column_stack(kinematics(d1[:, 0], d1[:, 1], d2[:, 0], d2[:, 1], d3[:, 0],
+                                      d3[:, 1]))
+
+
+def kinematics(x1, y1, x2, y2, x3, y3):
+    """``(v_r, omega_r, v_r', omega_r')`` from the derivatives of ``x_r``, ``y_r`` (floats, or
+    arrays of one shape): ``v_r = |p'|``, ``omega_r = (x' y'' - y' x'') / v_r^2`` (the heading
+    ``atan2(y', x')`` differentiated, so that Section 4's unicycle model holds exactly),
+    ``v_r' = (x' x'' + y' y'') / v_r`` and
+    ``omega_r' = (x' y''' - y' x''') / v_r^2 - 2 omega_r v_r' / v_r``."""
+    v2 = x1 * x1 + y1 * y1
+    v = v2**0.5
+    dot = x1 * x2 + y1 * y2
+    omega = (x1 * y2 - y1 * x2) / v2
+    return v, omega, dot / v, (x1 * y3 - y1 * x3) / v2 - 2.0 * omega * dot / v2
 
 
 def heading_table(t: np.ndarray, d1: np.ndarray, theta0: float | None = None) -> np.ndarray:

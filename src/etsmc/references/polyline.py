@@ -193,7 +193,8 @@ class PolylinePath:
             lap = math.floor(s / self.length)
             s -= lap * self.length
         else:
-            check_grid("polyline", self.end, np.array([t]))
+            if not 0.0 <= t <= self.end * (1.0 + 1e-12) + 1e-12:
+                check_grid("polyline", self.end, np.array([t]))  # raises, naming the span
             lap = 0
         s = min(max(s, 0.0), self.length)
         i = bisect.bisect_right(self._s0_list, s) - 1

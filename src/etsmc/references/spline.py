@@ -10,8 +10,10 @@ cubic one gives an ``omega_r'`` that jumps at the knots.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -25,6 +27,7 @@ from etsmc.references.base import (
     check_grid,
     heading_on_branch,
     heading_table,
+    kinematics,
     planar_kinematics,
 )
 
@@ -82,6 +85,8 @@ class SplinePath:
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Shape ``(len(t), 7)``, columns ``REF_COLUMNS``: the pose and rates of the spline."""
         t = np.asarray(t, dtype=float)
+        if t.shape == (1,):
+            return np.array([self.row(float(t[0]))])
         if self.periodic:
             lap = np.floor(t / self.end)
             tm = np.clip(t - lap * self.end, 0.0, self.end)
@@ -97,3 +102,52 @@ class SplinePath:
             + lap * self.turn
         out[:, 3:] = planar_kinematics(d1, d2, d3)
         return out
+
+    def row(self, t: float) -> tuple[float, ...]:
+        """The 7 columns at one time ``t`` (s) in plain floats, for the online tracker's one
+        time a step: the spline's polynomial on the knot interval of ``t`` (scipy's
+        :class:`~scipy.interpolate.PPoly` of each coordinate) by Horner's scheme with its first
+        three derivatives; :meth:`sample`'s numbers to rounding."""
+        if self.periodic:
+            lap = math.floor(t / self.end)
+            tm = min(max(t - lap * self.end, 0.0), self.end)
+        else:
+            if not 0.0 <= t <= self.end * (1.0 + 1e-12) + 1e-12:
+                check_grid(self.kind, self.end, np.array([t]))  # raises, naming the span
+            lap, tm = 0, min(max(t, 0.0), self.end)
+        breaks, cx, cy = self._pieces
+        i = min(max(bisect.bisect_right(breaks, tm) - 1, 0), len(breaks) - 2)
+        d = tm - breaks[i]
+        x = _horner(cx[i], d)
+        y = _horner(cy[i], d)
+        raw = math.atan2(y[1], x[1])
+        tt, th = self._table
+        j = min(max(bisect.bisect_right(tt, tm) - 1, 0), len(tt) - 2)
+        near = th[j] + (th[j + 1] - th[j]) * (tm - tt[j]) / (tt[j + 1] - tt[j])
+        theta = raw + 2.0 * math.pi * round((near - raw) / (2.0 * math.pi)) + lap * self.turn
+        return (x[0], y[0], theta, *kinematics(x[1], y[1], x[2], y[2], x[3], y[3]))
+
+    @cached_property
+    def _table(self) -> tuple[list[float], list[float]]:
+        return self.table_t.tolist(), self.table_theta.tolist()
+
+    @cached_property
+    def _pieces(self) -> tuple[list[float], list[list[float]], list[list[float]]]:
+        """Breakpoints and, per interval, the power-basis coefficients (highest first) of
+        ``x_r`` and ``y_r``."""
+        from scipy.interpolate import BSpline, PPoly
+
+        sp = self.spline
+        px, py = (PPoly.from_spline(BSpline(sp.t, sp.c[:, j], sp.k)) for j in (0, 1))
+        return px.x.tolist(), px.c.T.tolist(), py.c.T.tolist()
+
+
+def _horner(coef: list[float], d: float) -> tuple[float, float, float, float]:
+    """A polynomial (coefficients highest first) and its first three derivatives at ``d``."""
+    p = d1 = d2 = d3 = 0.0
+    for a in coef:
+        d3 = d3 * d + d2
+        d2 = d2 * d + d1
+        d1 = d1 * d + p
+        p = p * d + a
+    return p, d1, 2.0 * d2, 6.0 * d3
