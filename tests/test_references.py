@@ -737,3 +737,25 @@ def test_polyline_scenario_fails_assumption1_g_as_documented(tmp_path):
         "closed": True})
     rows = {r.key: r for r in check(sc).rows}
     assert rows["assumption1.g"].holds is False
+
+
+def test_the_tutorials_course_is_the_polyline_rectangle():
+    """docs/tutorials/own-path.md: its [reference] table is a valid scenario's, the rectangle
+    as a polyline, and the starting point it quotes is the path's."""
+    root = Path(__file__).parent.parent
+    text = (root / "docs" / "tutorials" / "own-path.md").read_text()
+    block = re.findall(r"```toml\n(.*?)```", text, re.S)[0]
+    sc = etsmc.parse_scenario(block, source="own-path.md")
+    assert sc.reference.kind == "polyline" and sc.reference.points == RECT
+    x0 = sc.reference.sample(np.array([0.0]))[0, 0]
+    assert f"x = {x0:.2f} m" in text
+
+
+@pytest.mark.parametrize("name", sorted(REFS))
+def test_one_time_is_the_batch_row(name):
+    """sample of one time (the online tracker's call) and of many agree, for every kind."""
+    ref = REFS[name]()
+    t = interior(ref, 200)
+    alone = np.array([ref.sample(np.array([x]))[0] for x in t])
+    batch = ref.sample(t)
+    assert np.abs(alone - batch).max() < 1e-9 * (1.0 + np.abs(batch).max())

@@ -152,36 +152,27 @@ class DensePose:
         j = math.floor(u)
         c = j // CHUNK_NODES
         rows = self._rows.get(c)
-        if rows is None:  # the table as Python floats: no array indexing per call
-            rows = self._rows[c] = self._chunk(c).tolist()
+        if rows is None:  # Python floats, derivatives scaled by h, h^2: no array work per call
+            h = self.h
+            rows = self._rows[c] = (self._chunk(c) * [1.0, 1.0, h, h, h * h, h * h]).tolist()
         i = j - c * CHUNK_NODES
-        s = u - j
         p0, p1 = rows[i], rows[i + 1]
-        b0, b1, b2, b3, b4, b5 = _basis(s)
-        h = self.h
-        x = b0 * p0[0] + b1 * h * p0[2] + b2 * h * h * p0[4] \
-            + b3 * p1[0] + b4 * h * p1[2] + b5 * h * h * p1[4]
-        y = b0 * p0[1] + b1 * h * p0[3] + b2 * h * h * p0[5] \
-            + b3 * p1[1] + b4 * h * p1[3] + b5 * h * h * p1[5]
-        th = self._theta0 + self._omega_c * t
-        for a, f, ph in self._omega_terms:
+        b0, b1, b2, b3, b4, b5 = _basis(u - j)
+        x = b0 * p0[0] + b1 * p0[2] + b2 * p0[4] + b3 * p1[0] + b4 * p1[2] + b5 * p1[4]
+        y = b0 * p0[1] + b1 * p0[3] + b2 * p0[5] + b3 * p1[1] + b4 * p1[3] + b5 * p1[5]
+        th0, rate, terms = self._heading_terms
+        th = th0 + rate * t
+        for a, f, ph in terms:
             th += a * (math.cos(ph) - math.cos(f * t + ph)) / f if f != 0.0 else \
                 a * math.sin(ph) * t
         return x, y, th
 
     @cached_property
-    def _omega_terms(self) -> tuple[tuple[float, float, float], ...]:
+    def _heading_terms(self) -> tuple[float, float, tuple[tuple[float, float, float], ...]]:
+        """``theta_r(0)``, ``omega_r``'s constant and its sinusoids, as floats."""
         w = self.omega
-        return tuple(zip(w.amp[0].tolist(), w.freq[0].tolist(), w.phase[0].tolist(),
-                         strict=True))
-
-    @property
-    def _theta0(self) -> float:
-        return float(self.q0[2])
-
-    @property
-    def _omega_c(self) -> float:
-        return float(self.omega.offset[0])
+        return float(self.q0[2]), float(w.offset[0]), tuple(zip(
+            w.amp[0].tolist(), w.freq[0].tolist(), w.phase[0].tolist(), strict=True))
 
     def _chunk(self, c: int) -> np.ndarray:
         """The node table of chunk ``c`` (built, with every chunk between it and 0 that is

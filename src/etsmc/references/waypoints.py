@@ -3,8 +3,12 @@
 ``points = [[x, y], ...]`` (m) with either ``times`` (s, one per point, starting at 0) or a
 ``speed`` (m/s): then the times make the spline's mean speed between consecutive waypoints equal
 ``speed`` (chord-length times, refined against the fitted spline's arc length until no segment's
-changes by more than :data:`SPEED_TOL`). Inside a segment the speed still varies (by 11 % on
-the shipped course, see ``docs/references.md``). The spline is scipy's
+changes by more than :data:`SPEED_TOL`), which fixes the curve, and the curve is then driven along
+its arc length (:func:`_by_arc_length`), so that its speed is ``speed`` everywhere, not only on
+average (before, it varied by 11 % on the shipped course). A spline overshoots its points; a
+:class:`~etsmc.references.base.ReferenceWarning` says so when it leaves their convex hull by
+more than ``hull_tolerance`` (``kind = "polyline"`` follows the straight segments). The spline is
+scipy's
 :func:`~scipy.interpolate.make_interp_spline` of ``degree`` 5 (default: ``omega_r'``
 continuous) or 3, with natural end conditions (``bc_type``) for an open course and periodic ones
 for a closed one (``closed = true``: the course returns to its first point, the last time in
