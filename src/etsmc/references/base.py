@@ -213,6 +213,30 @@ class ReferenceKind:
         return ()
 
 
+class CourseKind(ReferenceKind):
+    """A course through points (``closed``, a ``path`` with ``end`` and ``sample``): an open one
+    ends at its last point, a closed one repeats; a kind names itself in :attr:`name` and says
+    how to make a run fit in :meth:`horizon_hint`."""
+
+    @property
+    def end_time(self) -> float:
+        """Last time of the course, s (``inf`` for a closed one)."""
+        return math.inf if self.closed else self.path.end
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Shape ``(len(t), 7)``, columns :data:`etsmc.reference.REF_COLUMNS`, from the path."""
+        return self.path.sample(t)
+
+    def check_horizon(self, duration: float) -> None:
+        """Refuse a simulation longer than an open course."""
+        if duration > self.end_time * (1.0 + 1e-12):
+            raise horizon_error(self.name, self.end_time, duration, self.horizon_hint())
+
+    def horizon_hint(self) -> str:
+        """What to change when a run is longer than the course."""
+        return "shorten simulation.duration, lower reference.speed or set reference.closed = true"
+
+
 def horizon_error(kind: str, end: float, duration: float, hint: str) -> ReferenceInputError:
     """The one-line error for a simulation longer than a path that ends."""
     return ReferenceInputError(

@@ -46,13 +46,12 @@ from etsmc.references.base import (
     MAX_EXTENT,
     MAX_TURN_RATE,
     Coordinate,
+    CourseKind,
     Extent,
     ReferenceBounds,
     ReferenceInputError,
-    ReferenceKind,
     Speed,
     check_grid,
-    horizon_error,
     refuse_repeats,
 )
 
@@ -306,7 +305,7 @@ def _floor(x: float) -> str:
 
 
 @record(frozen=True, config=STRICT, kw_only=True)
-class PolylineReference(ReferenceKind):
+class PolylineReference(CourseKind):
     """Straight segments through points at one speed, corners rounded (module docstring)."""
 
     kind: Literal["polyline"] = "polyline"
@@ -346,21 +345,6 @@ class PolylineReference(ReferenceKind):
         return build_path(np.array(self.points, dtype=float), self.closed, self.radius,
                           self.transition, self.speed)
 
-    @property
-    def end_time(self) -> float:
-        """Last time of the course, s (``inf`` for a closed one)."""
-        return math.inf if self.closed else self.path.end
-
-    def sample(self, t: np.ndarray) -> np.ndarray:
-        """Shape ``(len(t), 7)``, columns ``REF_COLUMNS``, in closed form."""
-        return self.path.sample(t)
-
-    def check_horizon(self, duration: float) -> None:
-        """Refuse a simulation longer than an open course."""
-        if duration > self.end_time * (1.0 + 1e-12):
-            raise horizon_error("polyline", self.end_time, duration,
-                                "shorten simulation.duration, lower reference.speed or set "
-                                "reference.closed = true")
 
     def bounds(self, duration: float, n: int) -> ReferenceBounds:
         """Assumption 1's constants, exact: ``v_m = speed``, ``omega_m = speed / radius`` (if a

@@ -33,11 +33,10 @@ from pydantic.dataclasses import dataclass
 from etsmc.params import STRICT, Positive
 from etsmc.references.base import (
     Coordinate,
+    CourseKind,
     ReferenceInputError,
-    ReferenceKind,
     ReferenceWarning,
     Speed,
-    horizon_error,
     refuse_repeats,
 )
 from etsmc.references.spline import SplinePath
@@ -57,7 +56,7 @@ _GAUSS = np.polynomial.legendre.leggauss(16)
 
 
 @dataclass(frozen=True, config=STRICT, kw_only=True)
-class WaypointsReference(ReferenceKind):
+class WaypointsReference(CourseKind):
     """A spline through waypoints (module docstring)."""
 
     kind: Literal["waypoints"] = "waypoints"
@@ -191,22 +190,11 @@ class WaypointsReference(ReferenceKind):
                 f"{str(exc).splitlines()[0]}); try degree = {8 - self.degree}, more evenly "
                 "spaced points or times, more points, or kind = \"polyline\"") from None
 
-    @property
-    def end_time(self) -> float:
-        """Last time of the course, s (``inf`` for a closed one)."""
-        return math.inf if self.closed else self.path.end
-
-    def sample(self, t: np.ndarray) -> np.ndarray:
-        """Shape ``(len(t), 7)``, columns ``REF_COLUMNS``, from the spline's derivatives."""
-        return self.path.sample(t)
-
-    def check_horizon(self, duration: float) -> None:
-        """Refuse a simulation longer than an open course."""
-        if duration > self.end_time * (1.0 + 1e-12):
-            hint = ("shorten simulation.duration, lower reference.speed, add waypoints or set "
-                    "reference.closed = true") if self.speed is not None else \
-                "shorten simulation.duration, stretch reference.times or add waypoints"
-            raise horizon_error("waypoints", self.end_time, duration, hint)
+    def horizon_hint(self) -> str:
+        """What to change when a run is longer than the course."""
+        return ("shorten simulation.duration, lower reference.speed, add waypoints or set "
+                "reference.closed = true") if self.speed is not None else \
+            "shorten simulation.duration, stretch reference.times or add waypoints"
 
 
 
