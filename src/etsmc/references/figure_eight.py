@@ -34,6 +34,7 @@ from etsmc.references.base import (
     Coordinate,
     Extent,
     ReferenceKind,
+    kinematics,
     planar_kinematics,
 )
 
@@ -89,6 +90,9 @@ class FigureEightReference(ReferenceKind):
 
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Shape ``(len(t), 7)``, columns ``REF_COLUMNS``, all in closed form."""
+        t = np.asarray(t, dtype=float)
+        if t.shape == (1,):
+            return np.array([self.row(float(t[0]))])
         p, d1, d2, d3 = self.derivatives(t)
         c, s = math.cos(self.rotation), math.sin(self.rotation)
         out = np.empty((len(p), 7))
@@ -99,5 +103,17 @@ class FigureEightReference(ReferenceKind):
         out[:, 3:] = planar_kinematics(d1, d2, d3)  # rotation changes neither speed nor turn rate
         return out
 
-
-
+    def row(self, t: float) -> tuple[float, ...]:
+        """The 7 columns at one time ``t`` (s), plain floats: :meth:`sample`'s formulas without
+        array work, for the online tracker's one time a step."""
+        a, b, w = self.half_width, self.half_height, 2.0 * math.pi / self.period
+        s = w * t
+        sin1, cos1, sin2, cos2 = math.sin(s), math.cos(s), math.sin(2.0 * s), math.cos(2.0 * s)
+        px, py = a * sin1, b * sin2
+        x1, y1 = a * w * cos1, 2.0 * b * w * cos2
+        c, r = math.cos(self.rotation), math.sin(self.rotation)
+        raw = math.atan2(y1, x1)
+        theta = self.rotation + math.pi / 2.0 - (math.pi / 2.0 - raw) % (2.0 * math.pi)
+        return (self.centre[0] + c * px - r * py, self.centre[1] + r * px + c * py, theta,
+                *kinematics(x1, y1, -a * w**2 * sin1, -4.0 * b * w**2 * sin2,
+                            -a * w**3 * cos1, -8.0 * b * w**3 * cos2))
