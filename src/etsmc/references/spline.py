@@ -108,46 +108,42 @@ class SplinePath:
         time a step: the spline's polynomial on the knot interval of ``t`` (scipy's
         :class:`~scipy.interpolate.PPoly` of each coordinate) by Horner's scheme with its first
         three derivatives; :meth:`sample`'s numbers to rounding."""
+        end = self.end
         if self.periodic:
-            lap = math.floor(t / self.end)
-            tm = min(max(t - lap * self.end, 0.0), self.end)
+            lap = math.floor(t / end)
+            tm = t - lap * end
         else:
-            if not 0.0 <= t <= self.end * (1.0 + 1e-12) + 1e-12:
-                check_grid(self.kind, self.end, np.array([t]))  # raises, naming the span
-            lap, tm = 0, min(max(t, 0.0), self.end)
-        breaks, cx, cy = self._pieces
-        i = min(max(bisect.bisect_right(breaks, tm) - 1, 0), len(breaks) - 2)
+            if not 0.0 <= t <= end * (1.0 + 1e-12) + 1e-12:
+                check_grid(self.kind, end, np.array([t]))  # raises, naming the span
+            lap, tm = 0, t
+        tm = 0.0 if tm < 0.0 else end if tm > end else tm
+        breaks, coef = self._pieces
+        i = bisect.bisect_right(breaks, tm) - 1
+        i = 0 if i < 0 else len(coef) - 1 if i >= len(coef) else i
         d = tm - breaks[i]
-        x = _horner(cx[i], d)
-        y = _horner(cy[i], d)
-        raw = math.atan2(y[1], x[1])
+        x0 = x1 = x2 = x3 = y0 = y1 = y2 = y3 = 0.0
+        for ax, ay in coef[i]:  # Horner's scheme for the value and three derivatives
+            x3, x2, x1, x0 = x3 * d + x2, x2 * d + x1, x1 * d + x0, x0 * d + ax
+            y3, y2, y1, y0 = y3 * d + y2, y2 * d + y1, y1 * d + y0, y0 * d + ay
+        raw = math.atan2(y1, x1)
         tt, th = self._table
-        j = min(max(bisect.bisect_right(tt, tm) - 1, 0), len(tt) - 2)
+        j = bisect.bisect_right(tt, tm) - 1
+        j = 0 if j < 0 else len(tt) - 2 if j > len(tt) - 2 else j
         near = th[j] + (th[j + 1] - th[j]) * (tm - tt[j]) / (tt[j + 1] - tt[j])
         theta = raw + 2.0 * math.pi * round((near - raw) / (2.0 * math.pi)) + lap * self.turn
-        return (x[0], y[0], theta, *kinematics(x[1], y[1], x[2], y[2], x[3], y[3]))
+        return (x0, y0, theta, *kinematics(x1, y1, 2.0 * x2, 2.0 * y2, 6.0 * x3, 6.0 * y3))
 
     @cached_property
     def _table(self) -> tuple[list[float], list[float]]:
         return self.table_t.tolist(), self.table_theta.tolist()
 
     @cached_property
-    def _pieces(self) -> tuple[list[float], list[list[float]], list[list[float]]]:
-        """Breakpoints and, per interval, the power-basis coefficients (highest first) of
-        ``x_r`` and ``y_r``."""
+    def _pieces(self) -> tuple[list[float], list[list[tuple[float, float]]]]:
+        """Breakpoints and, per knot interval, the power-basis coefficients (highest first) of
+        ``x_r`` and ``y_r``, paired."""
         from scipy.interpolate import BSpline, PPoly
 
         sp = self.spline
         px, py = (PPoly.from_spline(BSpline(sp.t, sp.c[:, j], sp.k)) for j in (0, 1))
-        return px.x.tolist(), px.c.T.tolist(), py.c.T.tolist()
-
-
-def _horner(coef: list[float], d: float) -> tuple[float, float, float, float]:
-    """A polynomial (coefficients highest first) and its first three derivatives at ``d``."""
-    p = d1 = d2 = d3 = 0.0
-    for a in coef:
-        d3 = d3 * d + d2
-        d2 = d2 * d + d1
-        d1 = d1 * d + p
-        p = p * d + a
-    return p, d1, 2.0 * d2, 6.0 * d3
+        return px.x.tolist(), [list(zip(cx, cy, strict=True))
+                               for cx, cy in zip(px.c.T.tolist(), py.c.T.tolist(), strict=True)]
