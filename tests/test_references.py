@@ -148,7 +148,7 @@ def sinusoidal_by_solver(t: np.ndarray) -> np.ndarray:
 
 def test_time_varying_unicycle_against_an_independent_solver():
     """On the grid and off it, past the first chunk of the pose table (100 s): the pose within
-    1e-9 of the ODE solved here (measured: 3e-12), the velocity columns to rounding; one time
+    1e-9 of the ODE solved here (measured: 3.8e-13 m), the velocity columns to rounding; one time
     alone is the same row as in a batch."""
     ref = sinusoidal_unicycle()
     grid = np.arange(25001) * 0.01
