@@ -12,15 +12,60 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
+
+MAX_SPEED = 100.0
+"""Fastest reference, m/s: no ground robot drives faster, and a mistyped ``1e300`` would make the
+run "diverge" at its first step instead of being refused."""
+MAX_TURN_RATE = 100.0
+"""Fastest turn of a reference, rad/s (16 turns a second)."""
+MAX_EXTENT = 1e6
+"""Largest coordinate or size of a reference, m (1000 km)."""
+MAX_ANGLE = 1e3
+"""Largest heading or angle a reference is given, rad (159 turns)."""
+MAX_FREQUENCY = 1e3
+"""Largest angular frequency of a reference's velocity signal, rad/s (about 160 Hz: beyond any
+control rate the article's grid supports)."""
+
+Coordinate = Annotated[float, Field(ge=-MAX_EXTENT, le=MAX_EXTENT)]
+"""A position coordinate, m (within :data:`MAX_EXTENT`)."""
+Extent = Annotated[float, Field(gt=0.0, le=MAX_EXTENT)]
+"""A positive size, m (at most :data:`MAX_EXTENT`)."""
+Speed = Annotated[float, Field(gt=0.0, le=MAX_SPEED)]
+"""A positive speed, m/s (at most :data:`MAX_SPEED`)."""
+Angle = Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE)]
+"""An angle, rad (within :data:`MAX_ANGLE`)."""
 
 LIMIT_GRID = 20_001
 """Samples of ``[0, duration]`` on which :func:`check_limits` looks for ``v_max``, ``omega_max``."""
 
 
+REPEAT_TOL = 1e-9
+"""Two consecutive points of a course closer than this (m) are a repeated point."""
+
+
 class ReferenceInputError(ValueError):
     """A reference that cannot be used; the message is one line naming the key, file or row."""
+
+
+class ReferenceWarning(UserWarning):
+    """A reference that runs but is likely not what was meant (one line naming the key)."""
+
+
+def refuse_repeats(points: np.ndarray, closed: bool) -> None:
+    """Refuse a course (``reference.points``, shape ``(n, 2)``) with two consecutive equal
+    points, or a closed one whose last point repeats its first: a ``ValueError`` naming them."""
+    gaps = np.hypot(*np.diff(points, axis=0).T)
+    for i in np.flatnonzero(gaps < REPEAT_TOL):
+        raise ValueError(f"reference.points.{i + 1} = [{points[i + 1, 0]:g}, "
+                         f"{points[i + 1, 1]:g}] repeats reference.points.{i}; remove one of "
+                         "them")
+    if closed and math.dist(points[0], points[-1]) < REPEAT_TOL:
+        raise ValueError(f"reference.points.{len(points) - 1} repeats reference.points.0: a "
+                         "closed course returns to its first point by itself; drop the last point")
 
 
 def planar_kinematics(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndarray:
@@ -34,20 +79,23 @@ def planar_kinematics(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndar
     Returns
     -------
     numpy.ndarray
-        Shape ``(N, 4)``: ``v_r = |p'|``, ``omega_r = (x' y'' - y' x'') / v_r^2`` (the heading
-        ``atan2(y', x')`` differentiated, so that Section 4's unicycle model holds exactly),
-        ``v_r' = (x' x'' + y' y'') / v_r`` and
-        ``omega_r' = (x' y''' - y' x''') / v_r^2 - 2 omega_r v_r' / v_r``.
+        Shape ``(N, 4)``: the columns of :func:`kinematics`.
     """
-    v2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
-    v = np.sqrt(v2)
-    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    dot = d1[:, 0] * d2[:, 0] + d1[:, 1] * d2[:, 1]
-    cross_rate = d1[:, 0] * d3[:, 1] - d1[:, 1] * d3[:, 0]
-    omega = cross / v2
-    v_dot = dot / v
-    omega_dot = cross_rate / v2 - 2.0 * omega * dot / v2
-    return np.column_stack([v, omega, v_dot, omega_dot])
+    return np.column_stack(kinematics(d1[:, 0], d1[:, 1], d2[:, 0], d2[:, 1], d3[:, 0],
+                                      d3[:, 1]))
+
+
+def kinematics(x1, y1, x2, y2, x3, y3):
+    """``(v_r, omega_r, v_r', omega_r')`` from the derivatives of ``x_r``, ``y_r`` (floats, or
+    arrays of one shape): ``v_r = |p'|``, ``omega_r = (x' y'' - y' x'') / v_r^2`` (the heading
+    ``atan2(y', x')`` differentiated, so that Section 4's unicycle model holds exactly),
+    ``v_r' = (x' x'' + y' y'') / v_r`` and
+    ``omega_r' = (x' y''' - y' x''') / v_r^2 - 2 omega_r v_r' / v_r``."""
+    v2 = x1 * x1 + y1 * y1
+    v = v2**0.5
+    dot = x1 * x2 + y1 * y2
+    omega = (x1 * y2 - y1 * x2) / v2
+    return v, omega, dot / v, (x1 * y3 - y1 * x3) / v2 - 2.0 * omega * dot / v2
 
 
 def heading_table(t: np.ndarray, d1: np.ndarray, theta0: float | None = None) -> np.ndarray:
@@ -159,6 +207,34 @@ class ReferenceKind:
     def bounds(self, duration: float, n: int) -> ReferenceBounds:
         """Assumption 1's bounds from ``n`` samples (:func:`sampled_bounds`)."""
         return sampled_bounds(self, duration, n)
+
+    def data_files(self) -> tuple[str, ...]:
+        """The files the reference reads (absolute paths); none for a reference in closed form."""
+        return ()
+
+
+class CourseKind(ReferenceKind):
+    """A course through points (``closed``, a ``path`` with ``end`` and ``sample``): an open one
+    ends at its last point, a closed one repeats; a kind names itself in :attr:`name` and says
+    how to make a run fit in :meth:`horizon_hint`."""
+
+    @property
+    def end_time(self) -> float:
+        """Last time of the course, s (``inf`` for a closed one)."""
+        return math.inf if self.closed else self.path.end
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Shape ``(len(t), 7)``, columns :data:`etsmc.reference.REF_COLUMNS`, from the path."""
+        return self.path.sample(t)
+
+    def check_horizon(self, duration: float) -> None:
+        """Refuse a simulation longer than an open course."""
+        if duration > self.end_time * (1.0 + 1e-12):
+            raise horizon_error(self.name, self.end_time, duration, self.horizon_hint())
+
+    def horizon_hint(self) -> str:
+        """What to change when a run is longer than the course."""
+        return "shorten simulation.duration, lower reference.speed or set reference.closed = true"
 
 
 def horizon_error(kind: str, end: float, duration: float, hint: str) -> ReferenceInputError:

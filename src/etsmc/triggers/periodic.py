@@ -45,9 +45,14 @@ class Periodic:
     """It sends on a schedule, whatever the error (not a threshold rule)."""
     layout: ClassVar = L
 
+    def hold_steps(self, dt: float) -> int:
+        """Engine steps between two samples (the command is held that long): the period
+        rounded to whole steps, at least one."""
+        return max(1, round(self.period / dt))
+
     def pack(self, ctx: Context) -> np.ndarray:
         """Layout :data:`L`."""
-        return np.array([max(1.0, round(self.period / ctx.dt))], dtype=np.float64)
+        return np.array([float(self.hold_steps(ctx.dt))], dtype=np.float64)
 
     def initial_state(self, ctx: Context) -> np.ndarray:
         """Layout :data:`W`: no step yet."""
