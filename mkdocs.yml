@@ -2,6 +2,13 @@ site_name: etsmc
 site_description: Event-triggered sliding-mode trajectory tracking for differential-drive robots
 docs_dir: docs
 strict: true
+# With strict, each of these is an error: a page left out of the navigation, a link to a page or
+# an anchor that does not exist.
+validation:
+  omitted_files: warn
+  not_found: warn
+  unrecognized_links: warn
+  anchors: warn
 exclude_docs: |
   gen_pages.py
   README.md
@@ -48,8 +55,10 @@ nav:
       - Tune: tutorials/tune.md
       - Run the online controller: tutorials/online.md
   - Reproduction report: reproduction.md
+  - "Article notes: errata and open choices": article-notes.md
   - Robustness: robustness.md
   - Checks (theory calculator): checks.md
+  - "Tuning: which gains, at what cost": tuning.md
   - Your robot (sensors, actuators, plants): stages.md
   - Online controller, python-control, Gymnasium: online.md
   - Studies:

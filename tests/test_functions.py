@@ -46,7 +46,7 @@ def test_alpha_hand_values():
     assert a1 == pytest.approx(0.3001593, rel=1e-6)  # 1 / 3.331633
     assert a2 == pytest.approx(0.3937326, rel=1e-6)  # 1.311768 / 3.331633
     assert a3 == 1.0
-    # NOTES item 2: both negative for xi = 0.5, product positive.
+    # article notes, item 2: both negative for xi = 0.5, product positive.
     assert a4 < 0 and a5 < 0 and a4 * a5 > 0
     # (2.11)'s own approximations 0.30 alpha_3 and 0.39 alpha_3, and alpha_3 > alpha_2 > alpha_1.
     assert round(a1, 2) == 0.30 and round(a2, 2) == 0.39

@@ -2,8 +2,8 @@
 
 Each method is its Butcher tableau; one kernel, :func:`rk_step`, advances the pose over one step
 with the command held constant (zero-order hold) and the disturbance ``d(t)`` taken at each
-stage time. The article does not name its solver (NOTES item 10): forward Euler and the classic
-RK4 are offered.
+stage time. The article does not name its solver (article notes, item 10): forward Euler and the
+classic RK4 are offered.
 """
 
 from __future__ import annotations

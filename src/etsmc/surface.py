@@ -38,7 +38,8 @@ class SurfaceParams:
     """Free gain ``alpha_3`` of (2.9), ``> 0``."""
     k1: Annotated[float, Field(ge=0.0)] = 0.5
     """``k_1`` of Table 1. It appears in no equation of the proposed design and is unused
-    (NOTES item 7, deviation D6 in ``docs/reproduction.md``); kept so Table 1 can be written."""
+    (article notes, item 7, deviation D6 in ``docs/reproduction.md``); kept so Table 1 can be
+    written."""
 
     def pack(self) -> np.ndarray:
         """Packed array ``[lambda, xi, alpha_1..alpha_5]``."""

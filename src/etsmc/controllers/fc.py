@@ -8,8 +8,8 @@ the body-frame rate ``E'`` that makes the world-frame error obey ``e' = -k sig(e
 (``E' = R e' + R' e`` with ``R' e = -Phi_3 E``); ``Phi_1^+`` is the pseudo-inverse of the input
 matrix ``[[-1, 0], [0, 0], [0, -1]]`` of (2.3) and keeps the ``E_x`` and ``E_theta`` rows.
 
-**Algebraic loop (NOTES item 11, deviation D11).** ``Phi_2`` and ``Phi_3`` contain ``omega``.
-In the two rows that ``Phi_1^+`` keeps, the ``omega`` terms cancel exactly
+**Algebraic loop (article notes, item 11, deviation D11).** ``Phi_2`` and ``Phi_3`` contain
+``omega``. In the two rows that ``Phi_1^+`` keeps, the ``omega`` terms cancel exactly
 (``(Phi_3 E)_x = -omega E_y`` against ``(Phi_2)_x = omega E_y + ...``; row 3 has none), so (4.5)
 is explicit: ``v = v_r cos E_theta + k [R sig(e)^gamma]_x``, ``omega = omega_r + k sig(e_theta)^gamma``.
 A test checks this against (4.5) evaluated with ``omega`` inside.

@@ -4,8 +4,8 @@
 ``S = xi_1 + k_1 int sign(xi_1) dtau`` (4.1),
 ``V_c = (HG)^-1 (-k_2 sign(S) - Phi) - delta_hat`` (4.3), ``Phi = H F + k_1 sign(xi_1)``.
 
-**Algebraic loop (NOTES item 11, deviation D11).** ``F`` of (4.4) contains the angular velocity
-``omega`` that (4.3) computes. Writing the error dynamics (2.4) in input-affine form,
+**Algebraic loop (article notes, item 11, deviation D11).** ``F`` of (4.4) contains the angular
+velocity ``omega`` that (4.3) computes. Writing the error dynamics (2.4) in input-affine form,
 ``E' = F_0 + G'(E) (V + d)`` with ``F_0 = [v_r cos E_theta, v_r sin E_theta, omega_r]`` and
 ``G' = [[-1, E_y], [0, -E_x], [0, -1]]``, the loop is solved exactly:
 ``V = (H G')^-1 (-k_2 sign(S) - H F_0 - k_1 sign(xi_1)) - delta_hat``. This is the unique

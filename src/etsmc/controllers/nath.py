@@ -1,4 +1,4 @@
-"""Event-triggered SMC of Nath et al. [33], *reconstructed* (NOTES item 11, deviation D15).
+"""Event-triggered SMC of Nath et al. [33], *reconstructed* (article notes, item 11, deviation D15).
 
 The article gives no equations for it, only its parameter names and, in Remark 10, the
 determinant of its input matrix, ``Delta = lambda + v_r x_e / (1 + y_e^2)``. The article says

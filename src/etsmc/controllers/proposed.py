@@ -3,7 +3,7 @@
 ``V_c = -B^-1(E) (J H + beta sw(s) + k s + P + k_s^2 s / (k_s ||s|| + exp(-lambda_s t))) - d_hat``
 
 with ``sw`` the switching function: the article's literal ``sign`` or a continuous boundary layer
-(NOTES item 5, deviation D2 in ``docs/reproduction.md``).
+(article notes, item 5, deviation D2 in ``docs/reproduction.md``).
 """
 
 from __future__ import annotations

@@ -7,8 +7,8 @@ a row from a run's logs. A single run's ``metrics.json``, the Monte Carlo batch 
 the summaries, the tuning objectives and limits, the benchmark's columns and the axis names of the
 figures are all read from this list; nothing else defines a metric.
 
-Definitions (the article defines none of IAE, MAX or the settling time: NOTES item 8, written
-into ``docs/reproduction.md``; each parameter is a field of
+Definitions (the article defines none of IAE, MAX or the settling time: article notes, item 8,
+written into ``docs/reproduction.md``; each parameter is a field of
 :class:`etsmc.metrics.params.MetricsParams`):
 
 - the **steady-state window** is every logged ``t_k = k dt >= steady_start`` (to 1e-12 s);

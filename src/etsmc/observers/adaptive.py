@@ -8,7 +8,7 @@ with ``I = int_0^t kappa_1 phi_1 dtau`` the integral inside ``sigma`` of (3.6), 
 filtered equivalent control of (3.22), ``rho`` the adaptive part of ``r = r_0 + rho`` (3.23) and
 ``b`` (3.4) at the last estimate, kept for the input term of the step (observer contract).
 
-Initial conditions (not given by the article, NOTES item 9, deviation D5): by default
+Initial conditions (not given by the article, article notes, item 9, deviation D5): by default
 ``s_hat(0) = s(0)`` (so ``e(0) = 0``; ``s_hat0 = "zero"`` starts from ``e(0) = s(0)`` instead),
 ``I(0) = 0``, hence ``sigma(0) = e(0)``; ``u_eq(0)`` and ``rho(0)`` are parameters, zero by
 default, so ``r(0) = r_0``.
@@ -120,8 +120,8 @@ def adaptive_commit(p: np.ndarray, z_next: np.ndarray, V, dt: float) -> np.ndarr
 class AdaptiveObserver:
     """Adaptive sliding-mode disturbance observer; defaults from Table 1 (DO, adaptive mechanism).
 
-    ``sat_k`` and ``sat_iota`` are not given in the article (NOTES item 6); the defaults give a
-    slope ``k / (2 iota^2) = 5`` at the origin. The forward-Euler stability limit is
+    ``sat_k`` and ``sat_iota`` are not given in the article (article notes, item 6); the defaults
+    give a slope ``k / (2 iota^2) = 5`` at the origin. The forward-Euler stability limit is
     ``dt (kappa_2 + r) k / (2 iota^2) < 2``; with the largest ``r_i`` reached in Experiment 1 at
     ``dt = 0.01`` s (``max_t r_i(t)`` of the shipped runs: 3.93 / 4.44 in Case 1, 5.10 / 6.10 in
     Case 2) the margin ``2 / (dt (kappa_2 + r) k / (2 iota^2))`` is 6.7x / 6.2x in Case 1 and

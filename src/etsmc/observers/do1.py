@@ -1,7 +1,7 @@
 """Do1: finite-time (super-twisting) sliding-mode disturbance observer.
 
 The article cites it ([23], "finite-time disturbance observer", with chattering) without writing
-it out (NOTES item 11). We use the standard second-order sliding-mode (super-twisting)
+it out (article notes, item 11). We use the standard second-order sliding-mode (super-twisting)
 observer of A. Levant, "Higher-order sliding modes, differentiation and output-feedback
 control", Int. J. Control 76 (2003) 924-941, on the channels of :mod:`etsmc.observers.channels`:
 

@@ -1,6 +1,6 @@
 """Do2: fixed-time disturbance observer.
 
-The article cites it ([19]) without writing it out (NOTES item 11). We use the fixed-time
+The article cites it ([19]) without writing it out (article notes, item 11). We use the fixed-time
 observer of J. Zhou, K. Guo, X. Yu, L. Guo, L. Xie, "Fixed-time observer based safety control
 for a quadrotor UAV", IEEE Trans. Aerosp. Electron. Syst. 57 (2021), on the channels of
 :mod:`etsmc.observers.channels`:

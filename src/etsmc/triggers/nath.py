@@ -1,4 +1,4 @@
-"""Event-triggering rule of Nath et al. [33], *reconstructed* (NOTES item 11, deviation D15).
+"""Event-triggering rule of Nath et al. [33], *reconstructed* (article notes, item 11, D15).
 
 The article gives only the form of the rule (Remark 10): a threshold ``beta(t) <= alpha +
 gamma(x_e, y_e, v_r)`` that is enlarged near the singularity of Nath's input matrix, whose
