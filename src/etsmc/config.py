@@ -33,6 +33,7 @@ import json
 import math
 import tomllib
 import types
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from statistics import NormalDist
@@ -495,6 +496,8 @@ def _json_text(obj: Any) -> str:
         return json.dumps(obj, default=_plain, allow_nan=True)
     except RecursionError:
         raise ScenarioError("scenario data nested too deeply") from None
+    except (TypeError, ValueError) as exc:  # a key that is not a string, a table holding itself
+        raise ScenarioError(f"scenario data is not what a TOML file holds: {exc}") from None
 
 
 def _plain(obj: Any) -> Any:
@@ -547,24 +550,93 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return parse_scenario(raw, source=str(path), base_dir=str(path.resolve().parent))
 
 
-def parse_scenario(text: str | bytes, source: str = "<string>",
+def parse_scenario(text: str | bytes | Mapping[str, Any], source: str = "<string>",
                    base_dir: str | None = None) -> Scenario:
-    """Parse and validate TOML text (``bytes`` must be UTF-8); errors name ``source``; a
-    relative file in the scenario (a recorded path) is found in ``base_dir``."""
-    if isinstance(text, (bytes, bytearray)):
-        text = _decode(bytes(text), source)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: malformed TOML: {exc}") from None
-    except RecursionError:
-        raise ScenarioError(f"{source}: malformed TOML: nested too deeply") from None
+    """A validated scenario from TOML text or from the same data as Python values.
+
+    Parameters
+    ----------
+    text
+        TOML text (``bytes`` must be UTF-8), or plain data as a TOML file gives it: a mapping of
+        sections (tables as dicts, arrays as lists or tuples, ``{"surface": {"xi": 0.3}}``).
+        Either is validated in the same way (unknown keys, types, ranges, cross-checks).
+    source
+        The name that errors give the scenario (a file name).
+    base_dir
+        Folder in which a relative file of the scenario (a recorded path) is found.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming ``source``, the key and the problem; also for a ``text`` of any other
+        type.
+    """
+    if isinstance(text, Mapping):
+        data = dict(text)
+    elif isinstance(text, (str, bytes, bytearray)):
+        data = _toml(text, source)
+    else:
+        raise ScenarioError(f"{source}: expected TOML text (str or bytes) or a mapping of "
+                            f"sections (a dict), got {_show(text)}")
     try:
         return _validated(data, source, base_dir)
     except ScenarioError as exc:
         if str(exc).startswith(source):
             raise
         raise ScenarioError(f"{source}: {exc}") from None
+
+
+def parse_section(name: str, value: Any, source: str = "<string>") -> Any:
+    """Section ``name`` of a scenario (``"controller"``, ``"surface"``, ...) on its own.
+
+    Parameters
+    ----------
+    name
+        A top-level section of :class:`Scenario`.
+    value
+        A record of that section (``ProposedController(k=2.0)``), returned as it is, or its table
+        as plain data (``{"kind": "fsmc", "k1": 2.0}``, a file's ``[controller]`` table; without
+        ``kind``, the article's component), validated strictly as a file's section is. The
+        scenario-wide cross-checks, which involve other sections, do not run.
+    source
+        What errors name first (the caller).
+
+    Raises
+    ------
+    ScenarioError
+        One line: ``source: controller.k must satisfy k > 0, got -1``, or, for a value that is
+        neither a record of the section nor a dict, the records it takes.
+    """
+    adapter = _section_adapter(name)
+    table = isinstance(value, Mapping)
+    try:
+        if table:
+            return adapter.validate_json(_json_text(dict(value)), strict=True)
+        return adapter.validate_python(value, strict=True)
+    except ValidationError as exc:
+        error = exc
+    if table:  # the message of a file's section, its keys named from the top of the scenario
+        _validated({name: dict(value)}, source)
+        raise ScenarioError(f"{source}: {name}: {format_validation_error(error)}")
+    kinds = _section_kinds().get(name)
+    records = (", ".join(cls.__name__ for cls in kinds.values()) if kinds
+               else getattr(Scenario.model_fields[name].annotation, "__name__", name))
+    got = _show(value) if value is None or isinstance(value, (bool, int, float, str, list)) \
+        else f"an object of type {type(value).__name__}"
+    raise ScenarioError(f"{source}: {name} must be a record of [{name}] ({records}) or a dict of "
+                        f"its keys, got {got}")
+
+
+def _toml(text: str | bytes | bytearray, source: str) -> dict[str, Any]:
+    """The data of TOML ``text`` (``bytes`` must be UTF-8)."""
+    if isinstance(text, (bytes, bytearray)):
+        text = _decode(bytes(text), source)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: malformed TOML: nested too deeply") from None
 
 
 def _decode(raw: bytes, source: str) -> str:
@@ -878,5 +950,6 @@ __all__ = [
     "format_validation_error",
     "load_scenario",
     "parse_scenario",
+    "parse_section",
     "shipped_scenarios",
 ]

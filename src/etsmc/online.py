@@ -301,11 +301,32 @@ class Tracker:
     def from_components(cls, dt: float, controller=None, observer=None, trigger=None, surface=None,
                         sensor=None, actuator=None, reference=None,
                         max_error: float = math.inf) -> Tracker:
-        """A tracker from component records (the article's defaults for any left out: the
-        proposed controller, the adaptive observer, every-step triggering, the surface of
-        Table 1, the ideal sensor and actuator). Without ``reference`` (a record with
-        ``sample(t)``, any kind of :mod:`etsmc.references`), :meth:`step` needs ``ref``."""
+        """A tracker from components, each a record or the table of its scenario section.
+
+        Parameters
+        ----------
+        dt
+            The control period, s.
+        controller, observer, trigger, surface, sensor, actuator, reference
+            Each a record of its kind (``ProposedController(k=2.0)``, any kind of
+            :mod:`etsmc.references` for ``reference``) or, as plain data, the table that its
+            section of a scenario file takes (``controller={"kind": "fsmc", "k1": 2.0}``;
+            without ``kind``, the article's component), validated as a file's section is
+            (:func:`etsmc.config.parse_section`). Left out: the article's defaults, that is the
+            proposed controller, the adaptive observer, every-step triggering, the surface of
+            Table 1, the ideal sensor and actuator, and no reference: then :meth:`step` needs
+            ``ref``.
+        max_error
+            Bound on ``|E_x|`` and ``|E_y|`` beyond which a step warns, m.
+
+        Raises
+        ------
+        ArgumentError
+            One line naming the argument (``dt``, ``max_error``) or the key of a component
+            (``Tracker.from_components: controller.k must satisfy k > 0, got -1``).
+        """
         from etsmc.actuators import IdealActuator
+        from etsmc.config import ScenarioError, parse_section
         from etsmc.controllers import ProposedController
         from etsmc.observers import AdaptiveObserver
         from etsmc.sensors import IdealSensor
@@ -314,11 +335,20 @@ class Tracker:
 
         dt = arguments.number(dt, "dt", gt=0.0, unit="s")
         max_error = arguments.number(max_error, "max_error", gt=0.0, allow_inf=True, unit="m")
-        return cls(Parts._make(dt, None, surface or SurfaceParams(), controller or
-                               ProposedController(), observer or AdaptiveObserver(),
-                               trigger or EveryStep(), sensor or IdealSensor(),
-                               actuator or IdealActuator(), reference=reference,
-                               max_error=max_error))
+        given = {"surface": surface, "controller": controller, "observer": observer,
+                 "trigger": trigger, "sensor": sensor, "actuator": actuator,
+                 "reference": reference}
+        try:
+            c = {name: parse_section(name, value, "Tracker.from_components")
+                 for name, value in given.items() if value is not None}
+        except ScenarioError as exc:
+            raise ArgumentError(str(exc)) from None
+        return cls(Parts._make(dt, None, c.get("surface") or SurfaceParams(),
+                               c.get("controller") or ProposedController(),
+                               c.get("observer") or AdaptiveObserver(),
+                               c.get("trigger") or EveryStep(), c.get("sensor") or IdealSensor(),
+                               c.get("actuator") or IdealActuator(),
+                               reference=c.get("reference"), max_error=max_error))
 
     # -- the loop ----------------------------------------------------------------------------
 
