@@ -11,6 +11,7 @@ validation:
   anchors: warn
 exclude_docs: |
   gen_pages.py
+  api_refs.py
   README.md
   index.html
 hooks:
@@ -38,6 +39,9 @@ plugins:
         python:
           paths: [src]
           options:
+            # the docstrings' Sphinx roles as cross-references (docs/api_refs.py)
+            extensions:
+              - docs/api_refs.py:RolesExtension
             docstring_style: numpy
             show_source: false
             show_signature_annotations: true
@@ -69,5 +73,5 @@ nav:
   - References: references.md
   - MuJoCo plant: mujoco.md
   - Equation index: equations.md
-  - API reference: api.md
+  - API reference: api.md  # replaced by one page per module (docs/gen_pages.py, on_config)
   - Changelog: changelog.md

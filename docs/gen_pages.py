@@ -3,20 +3,39 @@
 
 - ``scenarios.md``: every key of a scenario file, from ``etsmc.config.Scenario``'s JSON Schema;
 - ``equations.md``: each article equation number -> the code that implements it, from the
-  docstrings (a docstring that cites ``(3.29)`` or ``Eqs. (3.1)-(3.4)`` implements them).
+  docstrings (a docstring that cites ``(3.29)`` or ``Eqs. (3.1)-(3.4)`` implements them);
+- the API reference: ``api.md`` (every module and its summary) and one page per module
+  (``api/etsmc.config.md``, ...), listed in the navigation
+  under "API reference" (:func:`on_config`). Its cross-references are made by ``api_refs.py``.
 
-``python docs/gen_pages.py DIR`` writes both pages into DIR (to read them without MkDocs).
+``python docs/gen_pages.py DIR`` writes every page into DIR (to read them without MkDocs).
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
+import importlib.util
 import inspect
 import json
 import pkgutil
 import re
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+
+def _sibling(name: str):
+    """The module ``docs/<name>.py``, loaded by path: MkDocs loads this hook by path too, with
+    ``docs/`` on ``sys.path`` only while it runs the file."""
+    spec = importlib.util.spec_from_file_location(f"etsmc_docs_{name}",
+                                                  Path(__file__).with_name(f"{name}.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+api_refs = _sibling("api_refs")
 
 EQUATION = re.compile(r"\((\d)\.(\d{1,2})\)(?:\s*[-\u2013]\s*\((\d)\.(\d{1,2})\))?")
 """``(3.29)`` or a range ``(3.1)-(3.4)``."""
@@ -173,7 +192,7 @@ def scenario_page() -> str:
             if len(refs) > 1:
                 lines += [f"### `kind = \"{kind}\"` ({name})" if kind else f"### {name}", ""]
             if model.get("description"):
-                lines += [_cell(model["description"]), ""]
+                lines += [_cell(api_refs.convert(model["description"], _module_identifier)), ""]
             lines += _table(model, defs)
             nested = [_type(p, defs) for p in model.get("properties", {}).values()
                       if "$ref" in p or ("items" in p and "$ref" in p.get("items", {}))]
@@ -183,40 +202,108 @@ def scenario_page() -> str:
     return "\n".join(lines) + "\n"
 
 
-def api_page() -> str:
-    """The API reference: every module of etsmc, rendered by mkdocstrings from its docstrings
-    (so that the equation index's links resolve)."""
+@functools.cache
+def api_modules() -> list[tuple[str, bool]]:
+    """``(name, is_package)`` of every module of etsmc that has a page in the API reference
+    (:func:`api_refs.has_page`), sorted by name."""
     import etsmc
 
-    modules = pkgutil.walk_packages(etsmc.__path__, "etsmc.")
-    names = ["etsmc", *sorted(m.name for m in modules
-                              if not m.name.rsplit(".", 1)[-1].startswith("_"))]
+    found = [("etsmc", True)] + [(m.name, m.ispkg)
+                                 for m in pkgutil.walk_packages(etsmc.__path__, "etsmc.")]
+    return sorted((name, pkg) for name, pkg in found if api_refs.has_page(name))
+
+
+def api_path(name: str) -> str:
+    """The page of module ``name``: ``api/etsmc.config.md`` (a flat folder: a package's page
+    cannot meet a module's, as ``etsmc/index.md`` would meet ``etsmc.index``'s)."""
+    return f"api/{name}.md"
+
+
+def module_page(name: str) -> str:
+    """The page of one module: mkdocstrings renders it from its docstrings."""
+    return "\n".join([f"::: {name}", "    options:", "      show_root_heading: true",
+                      "      show_root_full_path: true", "      heading_level: 1", ""])
+
+
+def _summary(name: str) -> str:
+    try:
+        doc = inspect.getdoc(importlib.import_module(name)) or ""
+    except Exception:  # an optional dependency missing: no summary (its page has the docstring)
+        return ""
+    first = doc.split("\n\n")[0].replace("\n", " ")
+    return _cell(api_refs.convert(first, _module_identifier))
+
+
+def _module_identifier(target: str) -> str | None:
+    """A cross-reference target outside the docstrings that griffe rewrites (the summaries
+    here, the schema's descriptions): the modules, which all have a page; anything else is
+    shown as code."""
+    return target if any(target == name for name, _ in api_modules()) else None
+
+
+def api_page() -> str:
+    """The API reference's first page: every module, its page and its summary."""
     lines = ["# API reference", "",
-             "Every module of etsmc, from its docstrings (generated when the site is built). "
-             "The [equation index](equations.md) links each article equation here.", ""]
-    for name in names:
-        lines += [f"::: {name}", "    options:", "      show_root_heading: true",
-                  "      show_root_full_path: true", "      heading_level: 2", ""]
+             "One page per module of etsmc, rendered from its docstrings when the site is built "
+             "(numpy style; the docstrings' cross-references become links). The "
+             "[equation index](equations.md) links each article equation to its code.", "",
+             "| Module | Summary |", "|---|---|"]
+    for name, _ in api_modules():
+        lines.append(f"| [`{name}`]({api_path(name)}) | {_summary(name)} |")
     return "\n".join(lines) + "\n"
 
 
-PAGES = {"scenarios.md": scenario_page, "equations.md": equation_page, "api.md": api_page}
+def api_nav() -> list:
+    """The "API reference" section of the navigation: the overview, then each module, a
+    package as a section whose first page is its own."""
+    nav: list = [{"Overview": "api.md"}]
+    sections = {"etsmc": nav}  # etsmc's own modules at the top; sorted: a package comes first
+    for name, is_package in api_modules():
+        entry = {name: api_path(name)}
+        if name == "etsmc":
+            nav.append(entry)
+        elif is_package:
+            sections[name] = [entry]
+            sections[name.rsplit(".", 1)[0]].append({name: sections[name]})
+        else:
+            sections[name.rsplit(".", 1)[0]].append(entry)
+    return nav
+
+
+def api_files() -> dict[str, Callable[[], str]]:
+    """Every page of the API reference: ``{path: render}``."""
+    pages: dict[str, Callable[[], str]] = {"api.md": api_page}
+    for name, _ in api_modules():
+        pages[api_path(name)] = functools.partial(module_page, name)
+    return pages
+
+
+PAGES = {"scenarios.md": scenario_page, "equations.md": equation_page}
+API_NAV_TITLE = "API reference"
+"""The navigation entry (``mkdocs.yml``) that the API reference's pages replace."""
+
+
+def on_config(config):
+    """MkDocs hook: the API reference's pages in the navigation, under "API reference"."""
+    for i, item in enumerate(config["nav"] or []):
+        if isinstance(item, dict) and API_NAV_TITLE in item:
+            config["nav"][i] = {API_NAV_TITLE: api_nav()}
+    return config
 
 
 def on_files(files, config):
     """MkDocs hook: add the generated pages to the site."""
     from mkdocs.structure.files import File
 
-    for name, render in PAGES.items():
+    for name, render in {**PAGES, **api_files()}.items():
         files.append(File.generated(config, name, content=render()))
     return files
 
 
 if __name__ == "__main__":
-    from pathlib import Path
-
     out = Path(sys.argv[1] if len(sys.argv) > 1 else ".")
     out.mkdir(parents=True, exist_ok=True)
-    for name, render in PAGES.items():
+    for name, render in {**PAGES, **api_files()}.items():
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
         (out / name).write_text(render())
         print(out / name)
