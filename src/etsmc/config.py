@@ -355,7 +355,8 @@ class Scenario(_Model):
     @classmethod
     def model_validate(cls, obj: Any, **kwargs: Any) -> Scenario:
         """Validate ``obj`` (plain data, as a TOML file gives it, or a scenario) strictly, as
-        files are; raises pydantic's ``ValidationError``."""
+        files are; raises pydantic's ``ValidationError``, or :class:`ScenarioError` for data
+        that no TOML file holds (a key that is not a string, a table that holds itself)."""
         return cls.model_validate_json(_json_text(obj), context=kwargs.get("context"))
 
     @classmethod
