@@ -2,8 +2,16 @@ site_name: etsmc
 site_description: Event-triggered sliding-mode trajectory tracking for differential-drive robots
 docs_dir: docs
 strict: true
+# With strict, each of these is an error: a page left out of the navigation, a link to a page or
+# an anchor that does not exist.
+validation:
+  omitted_files: warn
+  not_found: warn
+  unrecognized_links: warn
+  anchors: warn
 exclude_docs: |
   gen_pages.py
+  api_refs.py
   README.md
   index.html
 hooks:
@@ -31,6 +39,9 @@ plugins:
         python:
           paths: [src]
           options:
+            # the docstrings' Sphinx roles as cross-references (docs/api_refs.py)
+            extensions:
+              - docs/api_refs.py:RolesExtension
             docstring_style: numpy
             show_source: false
             show_signature_annotations: true
@@ -48,8 +59,10 @@ nav:
       - Tune: tutorials/tune.md
       - Run the online controller: tutorials/online.md
   - Reproduction report: reproduction.md
+  - "Article notes: errata and open choices": article-notes.md
   - Robustness: robustness.md
   - Checks (theory calculator): checks.md
+  - "Tuning: which gains, at what cost": tuning.md
   - Your robot (sensors, actuators, plants): stages.md
   - Online controller, python-control, Gymnasium: online.md
   - Studies:
@@ -60,5 +73,5 @@ nav:
   - References: references.md
   - MuJoCo plant: mujoco.md
   - Equation index: equations.md
-  - API reference: api.md
+  - API reference: api.md  # replaced by one page per module (docs/gen_pages.py, on_config)
   - Changelog: changelog.md
