@@ -298,3 +298,16 @@ def test_a_limit_on_an_undefined_metric_is_not_met():
     assert metric_margins(spec, out, 10.0)["limit.max_position_error"] > 0.0
     out[:, OUTCOMES.index("position_error")] = 0.001
     assert metric_margins(spec, out, 10.0)["limit.max_position_error"] == 0.0
+
+
+@pytest.mark.parametrize("args", [("tune", "tune_exp1", "--trials", "2", "--out"),
+                                  ("tune", "--show")])
+def test_without_optuna_tune_says_how_to_install_it(tmp_path, monkeypatch, args):
+    """optuna is the ``tune`` extra: without it, one line naming the extra and exit 2 (it was an
+    internal error)."""
+    monkeypatch.setitem(sys.modules, "optuna", None)  # ``import optuna`` raises ImportError
+    r = cli(*args, str(tmp_path / "out"))
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().splitlines() == [
+        "etsmc: error: etsmc tune needs optuna, which is not installed: pip install 'etsmc[tune]'"]
+    assert not (tmp_path / "out").exists()

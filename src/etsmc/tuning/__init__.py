@@ -20,6 +20,15 @@ EXIT_INFEASIBLE = 4
 """Exit status of ``etsmc tune`` when no trial meets every constraint."""
 
 
+def require_optuna() -> None:
+    """Refuse a tuning request when optuna (the ``tune`` extra) is missing, in one line."""
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise TuneError("etsmc tune needs optuna, which is not installed: "
+                        "pip install 'etsmc[tune]'") from None
+
+
 def _manifest(out: Path) -> dict | None:
     from etsmc.tuning.study import MANIFEST
 
@@ -39,6 +48,7 @@ def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = Fal
     """Run a tuning study of ``scenario`` into ``out``; return its outcome (``front``,
     ``feasible``, ``closest``, ``files``). Raises :class:`TuneError` on bad input, before any
     trial runs."""
+    require_optuna()
     from etsmc.result import write_text_atomic
     from etsmc.tuning.study import MANIFEST, load_tune_scenario, open_study, recover
 
@@ -133,6 +143,7 @@ def write_results(out: Path, ts, study, reference: dict) -> dict:
 
 def show(out: Path) -> dict:
     """The front of the study in ``out`` (nothing is run or written)."""
+    require_optuna()
     from etsmc.tuning import results as R
     from etsmc.tuning.study import TuneScenario, open_study, strip_tune
 
@@ -158,4 +169,4 @@ def show(out: Path) -> dict:
             "name": sc.name}
 
 
-__all__ = ["EXIT_INFEASIBLE", "TuneError", "TuneSpec", "run_tune", "show"]
+__all__ = ["EXIT_INFEASIBLE", "TuneError", "TuneSpec", "require_optuna", "run_tune", "show"]
