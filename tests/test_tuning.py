@@ -17,7 +17,7 @@ from helpers import cli
 pytest.importorskip("optuna")
 
 from etsmc.tuning import run_tune, show
-from etsmc.tuning.study import shipped_tuning, strip_tune
+from etsmc.tuning.scenario import shipped_tuning, strip_tune
 
 # A small study: Experiment 1 on a 6 s horizon, 3 runs per trial, generations of 4 trials.
 SMALL = (Path(__file__).parent.parent / "src/etsmc/scenarios/tune_exp1.toml").read_text()
@@ -170,7 +170,7 @@ def test_bad_storage_and_unmeetable_constraint(tmp_path):
 
 
 def test_shipped_tuning_scenarios_load_and_strip():
-    from etsmc.tuning.study import load_tune_scenario
+    from etsmc.tuning.scenario import load_tune_scenario
 
     names = shipped_tuning()
     assert {"tune_exp1", "tune_exp1_fsmc", "tune_exp2", "tune_exp2_periodic"} <= set(names)
@@ -202,7 +202,7 @@ def test_shipped_studies_reproduce_the_fronts_in_the_docs(tmp_path, name):
 def test_a_tuned_key_without_a_default_has_no_defaults_point(tmp_path):
     """A key the schema leaves unset (a velocity limit) has no "today's default": the study
     scores the scenario's own values only, instead of failing on the missing default."""
-    from etsmc.tuning.study import default_values, load_tune_scenario, nominal_values
+    from etsmc.tuning.scenario import default_values, load_tune_scenario, nominal_values
 
     text = SMALL.replace("[surface]", '[actuator]\nkind = "limited"\nv_max = 3.0\n\n[surface]', 1)
     text = text.replace('key = "controller.k"\nlow = 0.2', 'key = "actuator.v_max"\nlow = 2.0', 1)

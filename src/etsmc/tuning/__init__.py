@@ -50,7 +50,8 @@ def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = Fal
     trial runs."""
     require_optuna()
     from etsmc.result import write_text_atomic
-    from etsmc.tuning.study import MANIFEST, load_tune_scenario, open_study, recover
+    from etsmc.tuning.scenario import load_tune_scenario
+    from etsmc.tuning.study import MANIFEST, open_study, recover
 
     ts = load_tune_scenario(scenario)
     n = trials if trials is not None else ts.spec.trials
@@ -145,7 +146,8 @@ def show(out: Path) -> dict:
     """The front of the study in ``out`` (nothing is run or written)."""
     require_optuna()
     from etsmc.tuning import results as R
-    from etsmc.tuning.study import TuneScenario, open_study, strip_tune
+    from etsmc.tuning.scenario import TuneScenario, strip_tune
+    from etsmc.tuning.study import open_study
 
     old = _manifest(Path(out))
     if old is None:

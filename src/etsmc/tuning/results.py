@@ -171,7 +171,7 @@ def export_points(out: Path, ts, front: list[dict]) -> list[Path]:
     from etsmc.checks import check
     from etsmc.config import parse_scenario
     from etsmc.tuning.objectives import check_margins
-    from etsmc.tuning.study import base_data, trial_scenario
+    from etsmc.tuning.scenario import base_data, trial_scenario
 
     spec = ts.spec
     folder = out / "points"
