@@ -3,7 +3,9 @@ in one line before any trial runs."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import os
 import signal
 import sqlite3
 import subprocess
@@ -26,6 +28,9 @@ SMALL = (SMALL.replace("duration = 60.0", "duration = 6.0")
          .replace("runs = 50", "runs = 3").replace("population = 20", "population = 4")
          .replace("min_success = 1.0", "min_success = 0.0")
          .replace("max = 1.6e-4", "max = 1.0"))
+
+
+QUIET = {"workers": 1, "progress": False, "log": lambda _: None}
 
 
 def _write(tmp_path: Path, text: str = SMALL, name: str = "small.toml") -> Path:
@@ -83,6 +88,8 @@ def test_study_writes_front_trials_and_checked_points(tmp_path):
 
 @pytest.mark.slow
 def test_killed_study_resumes_without_losing_or_repeating_a_trial(tmp_path):
+    """A study killed from outside at whatever point it had reached resumes to the uninterrupted
+    study's trials."""
     scenario, out = _write(tmp_path), tmp_path / "study"
     db = out / "study.db"
     proc = subprocess.Popen([sys.executable, "-m", "etsmc.cli", "tune", str(scenario),
@@ -108,10 +115,10 @@ def test_killed_study_resumes_without_losing_or_repeating_a_trial(tmp_path):
     r = _cli("tune", str(scenario), "--trials", str(target), "--out", str(out), "--resume",
              "--no-progress")
     assert r.returncode == 0, r.stderr
-    after = _complete(db)
-    assert len(after) == target  # nothing lost, nothing run twice
-    assert after[:len(before)] == before or set(before) <= set(after)
     assert "resuming" in r.stdout
+    assert set(before) <= set(_complete(db))  # nothing lost
+    run_tune(str(scenario), target, tmp_path / "whole", **QUIET)
+    assert _complete_rows(out) == _complete_rows(tmp_path / "whole")  # nothing run twice
     # without --resume the folder is refused
     r = _cli("tune", str(scenario), "--trials", "2", "--out", str(out))
     assert r.returncode == 2 and "--resume" in r.stderr and len(r.stderr.splitlines()) == 1
@@ -222,32 +229,30 @@ def _complete_rows(out: Path) -> list[tuple]:
     return sorted(tuple(r[i] for i in keep) for r in rows[1:] if r[head.index("state")] == "COMPLETE")
 
 
-@pytest.mark.parametrize("stop_at", [5, 11])  # scoring generation 0, then 2 (4 trials each)
+@pytest.mark.parametrize("stop_at", [3, 9])  # scoring generation 0, then 2 (4 trials each)
 def test_stopped_and_resumed_studies_are_the_uninterrupted_study(tmp_path, monkeypatch, stop_at):
     """A study stopped at a trial count inside a generation, or interrupted while a generation is
     being scored, and then resumed, holds the same trials (parameters, objectives, margins) as
-    one that never stopped: the sampler's random states are saved with the study, and the
-    parents of an interrupted generation are chosen again."""
+    one that never stopped: the draws are made again from the stored results."""
     import etsmc.tuning.study as study_mod
 
     path = _write(tmp_path)
-    quiet = {"workers": 1, "progress": False, "log": lambda _: None}
-    run_tune(str(path), 12, tmp_path / "whole", **quiet)
-    run_tune(str(path), 6, tmp_path / "counted", **quiet)  # half-way through generation 2
-    run_tune(str(path), 12, tmp_path / "counted", resume=True, **quiet)
-    real, calls = study_mod.score, []
+    run_tune(str(path), 12, tmp_path / "whole", **QUIET)
+    run_tune(str(path), 6, tmp_path / "counted", **QUIET)  # half-way through generation 2
+    run_tune(str(path), 12, tmp_path / "counted", resume=True, **QUIET)
+    real, calls = study_mod.score_trial, []
 
     def interrupted(*args):
         calls.append(1)
-        if len(calls) == stop_at:  # after the two reference points, the trials in order
+        if len(calls) == stop_at:
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(study_mod, "score", interrupted)
+    monkeypatch.setattr(study_mod, "score_trial", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        run_tune(str(path), 12, tmp_path / "stopped", **quiet)
-    monkeypatch.setattr(study_mod, "score", real)
-    run_tune(str(path), 12, tmp_path / "stopped", resume=True, **quiet)
+        run_tune(str(path), 12, tmp_path / "stopped", **QUIET)
+    monkeypatch.setattr(study_mod, "score_trial", real)
+    run_tune(str(path), 12, tmp_path / "stopped", resume=True, **QUIET)
     whole = _complete_rows(tmp_path / "whole")
     assert len(whole) == 12
     assert _complete_rows(tmp_path / "counted") == whole
@@ -311,3 +316,232 @@ def test_without_optuna_tune_says_how_to_install_it(tmp_path, monkeypatch, args)
     assert r.stderr.strip().splitlines() == [
         "etsmc: error: etsmc tune needs optuna, which is not installed: pip install 'etsmc[tune]'"]
     assert not (tmp_path / "out").exists()
+
+
+# --------------------------------------------------------------------------- storage
+
+def _open(tmp_path: Path, text: str = SMALL):
+    """A tuning scenario and its study in a new SQLite storage."""
+    from etsmc.tuning.scenario import fingerprint, load_tune_scenario
+    from etsmc.tuning.storage import open_study
+
+    ts = load_tune_scenario(str(_write(tmp_path, text)))
+    url = f"sqlite:///{tmp_path / 'unit.db'}"
+    return ts, open_study(ts.scenario.name, ts.source, fingerprint(ts), ts.spec, url, url)
+
+
+def _first_draws(ts, study, n: int = 4):
+    from etsmc.tuning.planner import Planner
+
+    planner = Planner(ts, study.directions)
+    planner.advance(n, lambda d: None)
+    return planner.wanted(n)
+
+
+def test_two_claims_of_one_slot_the_first_wins(tmp_path):
+    """Two processes claiming one draw at once (each read the study before the other's claim):
+    the first claim is the slot's, the second withdraws without running anything, and the
+    study's tables show one trial."""
+    from etsmc.tuning.storage import Owner
+
+    ts, study = _open(tmp_path)
+    d = _first_draws(ts, study)[0]
+    view_a, view_b = study.view(), study.view()
+    a = study.claim(d, Owner("host-a", 1, "a"), view_a)
+    b = study.claim(d, Owner("host-b", 2, "b"), view_b)
+    assert a is not None and b is None
+    fresh = study.view()
+    assert fresh.winner(d.slot).number == a.number
+    lost = [t for t in fresh.of_slot(d.slot) if t.number != a.number]
+    assert [(t.state.name, t.user_attrs["lost"]) for t in lost] == [("FAIL", a.number)]
+    assert [t.number for t in fresh.reported()] == [a.number]
+
+
+def test_a_trial_left_running_by_a_killed_process_is_claimed_again(tmp_path):
+    """A trial whose owner died (on this machine: its process is gone; elsewhere: its lease
+    expired) is failed by the next process, and its draw is free again; a live owner's is
+    not."""
+    import socket
+
+    from etsmc.tuning.storage import GRACE, Owner, stale
+
+    ts, study = _open(tmp_path)
+    d0, d1, d2 = _first_draws(ts, study)[:3]
+    gone = int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                              capture_output=True, text=True, check=True).stdout)
+    here = socket.gethostname()
+    study.claim(d0, Owner(here, gone, "dead"), study.view())
+    study.claim(d1, Owner(here, os.getpid(), "alive"), study.view())
+    remote = study.claim(d2, Owner("elsewhere", 1, "remote"), study.view())
+    view = study.view()
+    assert not any(view.free(d.slot) for d in (d0, d1, d2))
+    me = Owner.here()
+    assert study.recover(view, me) == 1
+    assert view.free(d0.slot) and not view.free(d1.slot) and not view.free(d2.slot)
+    # another machine's owner: alive while its lease is renewed, stale once it expires
+    at = remote.user_attrs["owner"]["at"]
+    assert not stale(remote, {}, at + GRACE - 1, here)
+    assert stale(remote, {}, at + GRACE + 1, here)
+    assert not stale(remote, {"remote": at + GRACE}, at + GRACE + 1, here)
+
+
+def test_a_repeated_parameter_set_is_not_scored_again(tmp_path, monkeypatch):
+    """NSGA-II draws a parent's parameters again now and then: that trial takes the complete
+    trial's results (scoring is a function of the parameters) instead of running again."""
+    import etsmc.tuning.study as study_mod
+
+    real, calls = study_mod.score_trial, []
+
+    def counted(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(study_mod, "score_trial", counted)
+    res = run_tune(str(_write(tmp_path)), 12, tmp_path / "s", **QUIET)
+    params = [tuple(r[p] for p in ("controller.beta", "controller.k", "controller.k_s",
+                                   "surface.lam", "controller.switching_width"))
+              for r in res["rows"]]
+    assert res["complete"] == 12 and len(set(params)) < 12  # this seed repeats a set
+    assert len(calls) == len(set(params))
+    for i, p in enumerate(params):
+        first = res["rows"][params.index(p)]
+        assert {k: v for k, v in res["rows"][i].items() if k != "number"} == \
+            {k: v for k, v in first.items() if k != "number"}
+
+
+def test_resume_or_storage_of_another_study_is_refused_in_one_line(tmp_path):
+    """A folder or a storage holding the study of another scenario or [tune] section under the
+    same name is refused before anything runs, and nothing is written into it; a change of
+    comments only is the same study."""
+    import optuna
+
+    path = _write(tmp_path)
+    run_tune(str(path), 4, tmp_path / "a", **QUIET)
+    db = tmp_path / "a" / "study.db"
+    before = _complete(db)
+    other = _write(tmp_path, SMALL.replace("seed = 0", "seed = 1"), "other.toml")
+    for args in (("--out", str(tmp_path / "a"), "--resume"),
+                 ("--out", str(tmp_path / "b"), "--storage", f"sqlite:///{db}"),
+                 ("--out", str(tmp_path / "c"), "--storage", f"sqlite:///{db}", "--resume")):
+        r = cli("tune", str(other), "--trials", "8", "--no-progress", *args)
+        assert r.returncode == 2, r.stdout + r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert "another scenario or [tune] section" in r.stderr, r.stderr
+    assert _complete(db) == before
+    commented = _write(tmp_path, "# the same study, commented\n" + SMALL, "commented.toml")
+    r = cli("tune", str(commented), "--trials", "8", "--no-progress", "--out",
+            str(tmp_path / "a"), "--resume")
+    assert r.returncode == 0, r.stderr
+    assert len(_complete(db)) == 8
+    # a study of an etsmc from before fingerprints: refused, not continued
+    legacy = tmp_path / "legacy.db"
+    optuna.create_study(storage=f"sqlite:///{legacy}", study_name="etsmc-tune-tune_exp1",
+                        directions=["minimize", "minimize"])
+    r = cli("tune", str(path), "--trials", "4", "--out", str(tmp_path / "d"), "--storage",
+            f"sqlite:///{legacy}", "--resume")
+    assert r.returncode == 2 and "an earlier etsmc" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+KILLS = [("drawn:2", "1"), ("claimed:1", "1"), ("claimed:6", "2"), ("scored:5", "1"),
+         ("telling:3", "2"), ("told:7", "1")]
+
+
+@pytest.fixture(scope="module")
+def whole_study(tmp_path_factory) -> list[tuple]:
+    """The complete trials of SMALL's uninterrupted 12-trial study."""
+    tmp = tmp_path_factory.mktemp("whole")
+    run_tune(str(_write(tmp)), 12, tmp / "study", **QUIET)
+    return _complete_rows(tmp / "study")
+
+
+def _states(db: Path) -> dict[str, int]:
+    con = sqlite3.connect(db)
+    try:
+        return dict(con.execute("SELECT state, count(*) FROM trials GROUP BY state").fetchall())
+    finally:
+        con.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("point", "workers"), KILLS)
+def test_a_kill_at_any_point_resumes_to_the_uninterrupted_study(tmp_path, whole_study, point,
+                                                                workers):
+    """``kill -9`` (the ``ETSMC_TUNE_KILL_AT`` hook) after a batch is drawn, between a claim and
+    anything else, after a score arrives, half-way through telling it, after a trial is
+    complete, with one worker or two: ``--resume`` fails the trials the kill left running and
+    ends with the uninterrupted study's trials."""
+    from etsmc.tuning.study import KILL_AT
+
+    scenario, out = _write(tmp_path), tmp_path / "study"
+    args = ["tune", str(scenario), "--trials", "12", "--out", str(out), "--workers", workers,
+            "--no-progress"]
+    r = subprocess.run([sys.executable, "-m", "etsmc.cli", *args], capture_output=True,
+                       text=True, timeout=300, env={**os.environ, KILL_AT: point})
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    left = _states(out / "study.db").get("RUNNING", 0)
+    assert left >= (point.split(":")[0] in ("claimed", "scored", "telling"))
+    r = _cli("tune", *args[1:], "--resume", timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert _states(out / "study.db").get("RUNNING", 0) == 0
+    assert _complete_rows(out) == whole_study
+
+
+def _scored(url: str) -> list[tuple]:
+    """(slot, owner's pid) of every complete trial that was scored (not a copy)."""
+    from etsmc.tuning.storage import COPY_OF, View, open_storage, slot_of
+
+    storage = open_storage(url)
+    (study,) = storage.get_all_studies()
+    view = View(storage, storage.get_study_id_from_name(study.study_name))
+    return [(slot_of(t), t.user_attrs["owner"]["pid"]) for t in view.trials.values()
+            if t.state.name == "COMPLETE" and COPY_OF not in t.user_attrs]
+
+
+@pytest.mark.slow
+def test_processes_joining_one_storage_run_each_trial_once(tmp_path):
+    """A second process joining a running study (``--resume`` on its storage) takes its share
+    of the trials; no parameter set is scored twice, and both end with the study one process
+    would have run alone."""
+    scenario, url = _write(tmp_path), f"sqlite:///{tmp_path / 'shared.db'}"
+
+    def command(out: str, *extra: str) -> list[str]:
+        return [sys.executable, "-m", "etsmc.cli", "tune", str(scenario), "--trials", "60",
+                "--out", str(tmp_path / out), "--storage", url, "--no-progress", *extra]
+
+    first = subprocess.Popen(command("a"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        with contextlib.suppress(sqlite3.Error):  # the tables are being created
+            if _complete(tmp_path / "shared.db"):  # the first is under way
+                break
+        time.sleep(0.1)
+    second = _cli(*command("b", "--resume")[3:], timeout=300)
+    _, err = first.communicate(timeout=300)
+    assert first.returncode == 0 and second.returncode == 0, err + second.stderr
+    run_tune(str(scenario), 60, tmp_path / "alone", **QUIET)
+    alone = _complete_rows(tmp_path / "alone")
+    assert _complete_rows(tmp_path / "a") == _complete_rows(tmp_path / "b") == alone
+    scored = _scored(url)
+    slots = [slot for slot, _ in scored]
+    assert len(slots) == len(set(slots))  # no parameter set scored twice
+    assert len({pid for _, pid in scored}) == 2  # both processes scored trials
+
+
+@pytest.mark.slow
+def test_a_shared_start_opens_one_new_storage_from_several_processes(tmp_path):
+    """Three processes started at once on one new storage (the documented shared start, each
+    with --resume) create its tables and the study once between them and run it together."""
+    scenario, url = _write(tmp_path), f"sqlite:///{tmp_path / 'new.db'}"
+    procs = [subprocess.Popen([sys.executable, "-m", "etsmc.cli", "tune", str(scenario),
+                               "--trials", "12", "--out", str(tmp_path / f"p{i}"), "--storage",
+                               url, "--resume", "--no-progress"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for i in range(3)]
+    errors = [p.communicate(timeout=300)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0, 0], errors
+    run_tune(str(scenario), 12, tmp_path / "alone", **QUIET)
+    for i in range(3):
+        assert _complete_rows(tmp_path / f"p{i}") == _complete_rows(tmp_path / "alone")
+    slots = [slot for slot, _ in _scored(url)]
+    assert len(slots) == len(set(slots))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -42,16 +43,22 @@ def _manifest(out: Path) -> dict | None:
             from None
 
 
+def _warn(message: str) -> None:
+    print(f"warning: {message}", file=sys.stderr)
+
+
 def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = False,
              workers: int = 1, storage: str | None = None, scheduler: str | None = None,
-             log: Callable[[str], None] = print, progress: bool = True) -> dict:
-    """Run a tuning study of ``scenario`` into ``out``; return its outcome (``front``,
-    ``feasible``, ``closest``, ``files``). Raises :class:`TuneError` on bad input, before any
-    trial runs."""
+             log: Callable[[str], None] = print, warn: Callable[[str], None] = _warn,
+             progress: bool = True) -> dict:
+    """Run a tuning study of ``scenario`` into ``out`` (or resume it, or join the processes
+    running it in the same storage); return its outcome (``front``, ``feasible``, ``closest``,
+    ``files``). Raises :class:`TuneError` on bad input, before any trial runs."""
     require_optuna()
     from etsmc.result import write_text_atomic
-    from etsmc.tuning.scenario import load_tune_scenario
-    from etsmc.tuning.study import MANIFEST, open_study, recover
+    from etsmc.tuning.scenario import fingerprint, load_tune_scenario
+    from etsmc.tuning.storage import open_study
+    from etsmc.tuning.study import MANIFEST, optimize
 
     ts = load_tune_scenario(scenario)
     n = trials if trials is not None else ts.spec.trials
@@ -61,40 +68,49 @@ def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = Fal
         raise TuneError(f"--workers must be >= 1, got {workers}")
     out = Path(out)
     url = storage or f"sqlite:///{(out / 'study.db').resolve()}"
+    fp = fingerprint(ts)
     old = _manifest(out)
-    manifest = {"scenario": ts.source, "text": ts.text, "storage": url}
-    if old is not None and not resume:
-        raise TuneError(f"{out}: holds a tuning study already; pass --resume to continue it, or "
-                        "choose another --out")
-    if old is not None and (old.get("text"), old.get("storage")) != (ts.text, url):
-        raise TuneError(f"{out}: --resume with another scenario or storage than the study there "
-                        f"({old.get('scenario')}, {old.get('storage')})")
+    if old is not None:
+        if not resume:
+            raise TuneError(f"{out}: holds a tuning study already; pass --resume to continue it, "
+                            "or choose another --out")
+        if old.get("fingerprint") is None:
+            raise TuneError(f"{out}: holds a study of an earlier etsmc (before studies had "
+                            "fingerprints), which this one cannot continue; choose another --out")
+        if old["fingerprint"] != fp:
+            raise TuneError(f"{out}: holds the study of another scenario or [tune] section "
+                            f"({old.get('scenario')}, fingerprint {old['fingerprint'][:12]}), not "
+                            f"{ts.source}'s ({fp[:12]}); choose another --out")
+        if old.get("storage") != url:
+            raise TuneError(f"{out}: --resume with another storage than the study there "
+                            f"({old.get('storage')})")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise TuneError(f"{out}: cannot create the study folder ({exc.strerror or exc})") from None
-    study = open_study(ts, url)
-    if old is None and study.get_trials(deepcopy=False) and not resume:
-        raise TuneError(f"--storage {url!r}: holds trials of this study already; pass --resume "
-                        "to continue or join it")
+    where = f"--storage {url!r}" if storage else str(out / "study.db")
+    study = open_study(ts.scenario.name, ts.source, fp, ts.spec, url, where)
+    if old is None and not resume and not study.empty():
+        raise TuneError(f"{where}: holds trials of this study already; pass --resume to "
+                        "continue or join it")
     if old is None:
+        manifest = {"scenario": ts.source, "text": ts.text, "storage": url, "study": study.name,
+                    "fingerprint": fp}
         try:
             write_text_atomic(out / MANIFEST, json.dumps(manifest, indent=2) + "\n")
         except OSError as exc:
             raise TuneError(f"{out}: cannot write the study there ({exc.strerror or exc})") \
                 from None
-    recover(study, log)
     reference = _reference(out, ts)
-    from etsmc.tuning.study import optimize
-
-    optimize(ts, study, n, workers=workers, scheduler=scheduler, log=log, progress=progress)
-    return write_results(out, ts, study, reference)
+    view = optimize(ts, study, n, workers=workers, scheduler=scheduler, log=log,
+                    progress=progress)
+    return write_results(out, ts, view, reference)
 
 
 def _reference(out: Path, ts) -> dict:
     """The article's and the default point, scored once per study folder."""
     from etsmc.result import write_text_atomic
-    from etsmc.tuning.study import reference_points
+    from etsmc.tuning.evaluate import reference_points
 
     path = out / "reference.json"
     if path.exists():
@@ -117,12 +133,13 @@ def _jsonable(obj):
     return obj
 
 
-def write_results(out: Path, ts, study, reference: dict) -> dict:
-    """trials.csv, front.csv/.md, front.png and the exported scenarios."""
+def write_results(out: Path, ts, view, reference: dict) -> dict:
+    """trials.csv, front.csv/.md, front.png and the exported scenarios, from the study's trials
+    as last read (a :class:`etsmc.tuning.storage.View`)."""
     from etsmc.result import write_text_atomic
     from etsmc.tuning import results as R
 
-    rows = R.trial_rows(study, ts.spec)
+    rows = R.trial_rows(view.reported(), ts.spec)
     front = R.pareto(rows, ts.spec)
     R.write_csv(out / "trials.csv", rows)
     R.write_csv(out / "front.csv", front)
@@ -145,23 +162,23 @@ def write_results(out: Path, ts, study, reference: dict) -> dict:
 def show(out: Path) -> dict:
     """The front of the study in ``out`` (nothing is run or written)."""
     require_optuna()
+    import tomllib
+
+    from etsmc.config import parse_scenario
     from etsmc.tuning import results as R
     from etsmc.tuning.scenario import TuneScenario, strip_tune
-    from etsmc.tuning.study import open_study
+    from etsmc.tuning.storage import STUDY_PREFIX, View, find_study, open_storage
 
     old = _manifest(Path(out))
     if old is None:
         raise TuneError(f"{out}: no tuning study here (no tune.json); run 'etsmc tune SCENARIO "
                         f"--out {out}' first")
-    import tomllib
-
-    from etsmc.config import parse_scenario
-
     spec = parse_tune(tomllib.loads(old["text"])["tune"], old["scenario"])
     sc = parse_scenario(strip_tune(old["text"]), source=old["scenario"])
     ts = TuneScenario(sc, spec, old["text"], old["scenario"])
-    study = open_study(ts, old["storage"])
-    rows = R.trial_rows(study, spec)
+    storage = open_storage(old["storage"])
+    view = View(storage, find_study(storage, old.get("study", f"{STUDY_PREFIX}-{sc.name}")))
+    rows = R.trial_rows(view.reported(), ts.spec)
     front = R.pareto(rows, spec)
     ref_path = Path(out) / "reference.json"
     reference = json.loads(ref_path.read_text()) if ref_path.exists() else {}

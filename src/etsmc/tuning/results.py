@@ -27,10 +27,11 @@ from etsmc.result import write_text_atomic
 from etsmc.tuning.spec import METRICS, TuneSpec
 
 
-def trial_rows(study, spec: TuneSpec) -> list[dict]:
-    """One record per trial of the study."""
+def trial_rows(trials: list, spec: TuneSpec) -> list[dict]:
+    """One record per trial (optuna's ``FrozenTrial``; the ones a study's tables show,
+    :meth:`etsmc.tuning.storage.View.reported`)."""
     rows = []
-    for t in study.get_trials(deepcopy=False):
+    for t in trials:
         margins = t.user_attrs.get("margins", {})
         violation = float(sum(max(v, 0.0) for v in margins.values())) if margins else math.nan
         row = {"number": t.number, "state": t.state.name,
