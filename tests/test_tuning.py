@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import json
 import os
 import signal
 import sqlite3
@@ -545,3 +546,41 @@ def test_a_shared_start_opens_one_new_storage_from_several_processes(tmp_path):
         assert _complete_rows(tmp_path / f"p{i}") == _complete_rows(tmp_path / "alone")
     slots = [slot for slot, _ in _scored(url)]
     assert len(slots) == len(set(slots))
+
+
+EXP2 = (Path(__file__).parent.parent / "src/etsmc/scenarios/tune_exp2.toml").read_text()
+EXP2 = EXP2.replace("duration = 60.0", "duration = 6.0").replace("steady_start = 30.0",
+                                                                  "steady_start = 3.0")
+FRONT_62 = {"controller.beta2": 8.702, "controller.beta3": 15.37, "controller.k": 1.654,
+            "controller.k_s": 1.373, "controller.switching_width": 0.2268,
+            "trigger.delta": 0.008882}
+"""Trial 62 of the front docs/tuning.md printed for tune_exp2 when (3.45) was checked on the
+nominal scenario only."""
+
+
+def test_check_rows_must_hold_on_every_draw_of_the_robustness_set(tmp_path):
+    """(3.45) holds for trial 62's gains in the nominal scenario but not in the region of some
+    draws (their initial poses lie farther out): the trial misses the constraint, by the worst
+    draw, and its summary counts the draws that fail, each found again here from the draw's own
+    scenario made independently (Monte Carlo's sampling, validated in full)."""
+    from etsmc import check
+    from etsmc.config import Scenario
+    from etsmc.montecarlo import sample
+    from etsmc.tuning.evaluate import score_trial
+    from etsmc.tuning.objectives import check_margins
+    from etsmc.tuning.scenario import base_data, load_tune_scenario, trial_scenario
+
+    ts = load_tune_scenario(str(_write(tmp_path, EXP2, "exp2.toml")))
+    sc = trial_scenario(base_data(ts.scenario), ts.spec, FRONT_62)
+    nominal = check_margins(ts.spec, check(sc))
+    assert nominal and all(m == 0.0 for m in nominal.values())
+    data = json.loads(sc.model_dump_json())
+    draws = [check(Scenario.model_validate(sample(sc, data, run, ts.spec.seed)[0]))
+             for run in range(ts.spec.runs)]
+    failing = {k: sum(check_margins(ts.spec, r)[k] > 0.0 for r in draws) for k in nominal}
+    worst = {k: max(check_margins(ts.spec, r)[k] for r in draws) for k in nominal}
+    assert sum(failing.values()) > 0
+    res = score_trial(sc.model_dump_json(), ts.spec)
+    for key in nominal:
+        assert res["margins"][key] == worst[key]
+        assert res["summary"][f"fails:{key}"] == failing[key]

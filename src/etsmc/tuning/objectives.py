@@ -5,7 +5,8 @@ A trial is scored on its robustness set: the outcome rows of :func:`etsmc.montec
 metric of :data:`etsmc.tuning.spec.METRICS` is read per run over the runs that finished (status
 ok), and reduced by its statistic. A constraint is a margin ``c``: ``c <= 0`` holds, ``c > 0`` is
 violated by ``c`` (NSGA-II's constrained domination ranks infeasible trials by their total
-violation, so the margins are scaled to be comparable: relative shortfalls).
+violation, so the margins are scaled to be comparable: relative shortfalls). A check row's margin
+is its largest over the trial's nominal scenario and the runs of its robustness set.
 """
 
 from __future__ import annotations
@@ -113,6 +114,26 @@ def check_margins(spec: TuneSpec, report) -> dict[str, float]:
     return margins
 
 
+def draws_margins(spec: TuneSpec, reports: list) -> dict[str, float]:
+    """The margin of each constrained check row over several reports (the nominal scenario and
+    every run of the robustness set, :func:`etsmc.tuning.evaluate.check_reports`): the largest,
+    so that a trial meets a row only if the row holds in every one."""
+    margins: dict[str, float] = {}
+    for report in reports:
+        for key, margin in check_margins(spec, report).items():
+            margins[key] = max(margins.get(key, margin), margin)
+    return margins
+
+
+def draws_failing(spec: TuneSpec, reports: list) -> dict[str, int]:
+    """For each constrained check row, in how many of the ``reports`` it is violated."""
+    counts: dict[str, int] = {}
+    for report in reports:
+        for key, margin in check_margins(spec, report).items():
+            counts[key] = counts.get(key, 0) + (margin > 0.0)
+    return counts
+
+
 def _relative(excess: float, bound: float) -> float:
     return excess / max(abs(bound), 1e-12)
 
@@ -123,5 +144,5 @@ def matched_checks(spec: TuneSpec, report) -> list[str]:
             if any(fnmatch.fnmatchcase(row.key, p) for p in spec.checks)]
 
 
-__all__ = ["COLUMNS", "check_margins", "matched_checks", "metric_margins", "objective_values",
-           "per_run", "summary"]
+__all__ = ["COLUMNS", "check_margins", "draws_failing", "draws_margins", "matched_checks",
+           "metric_margins", "objective_values", "per_run", "summary"]
