@@ -584,3 +584,43 @@ def test_check_rows_must_hold_on_every_draw_of_the_robustness_set(tmp_path):
     for key in nominal:
         assert res["margins"][key] == worst[key]
         assert res["summary"][f"fails:{key}"] == failing[key]
+
+
+INVARIANT = [
+    # the actuator applies every command: no time saturated in any trial
+    ([('[[tune.objective]]\nmetric = "energy"', '[[tune.objective]]\nmetric = "time_saturated"')],
+     2, "tune.objective.0: time_saturated is 0 in every trial"),
+    ([("[[tune.limit]]", '[[tune.limit]]\nmetric = "time_saturated"\nmin = 0.5\n[[tune.limit]]')],
+     2, "tune.limit.0: min = 0.5 is never met: time_saturated is 0 in every trial"),
+    ([("[[tune.limit]]", '[[tune.limit]]\nmetric = "time_saturated"\nmax = 0.5\n[[tune.limit]]')],
+     0, "warning: small.toml: tune.limit.0 constrains nothing: time_saturated is 0"),
+    # with the surface's lambda not tuned (lambda_s instead), nothing tuned enters Theorem 1's
+    # kappa_1 > 76 (the region would, through lambda), which fails whatever the gains
+    ([('key = "surface.lam"\nlow = 0.3\nhigh = 3.0', 'key = "controller.lambda_s"\nlow = 0.01\nhigh = 0.1'),
+      ('checks = ["discrete.*", "theorem3.beta"]',
+       'checks = ["discrete.*", "theorem3.beta", "theorem1.kappa1"]')],
+     2, "selects 'theorem1.kappa1', which no tuned key changes and which fails"),
+    # nor does Assumption 1 (the reference's) depend on the gains
+    ([('checks = ["discrete.*", "theorem3.beta"]',
+       'checks = ["discrete.*", "theorem3.beta", "assumption1.*"]')],
+     0, "tune.checks.2 = 'assumption1.*' constrains nothing: assumption1.g hold(s) whatever"),
+]
+
+
+@pytest.mark.parametrize(("changes", "code", "message"), INVARIANT)
+def test_constraints_and_objectives_no_tuned_key_changes(tmp_path, monkeypatch, changes, code,
+                                                        message):
+    """An objective or a constraint that is the same in every trial is refused (exit 2, before
+    any trial) when no trial could meet it or it ranks nothing, and warned about (one line on
+    stderr) when it holds in every trial."""
+    text = SMALL
+    for old, new in changes:
+        assert old in text
+        text = text.replace(old, new, 1)
+    monkeypatch.chdir(tmp_path)
+    _write(tmp_path, text)
+    r = cli("tune", "small.toml", "--trials", "4", "--out", "out", "--no-progress")
+    assert r.returncode == code, r.stdout + r.stderr
+    lines = [line for line in r.stderr.splitlines() if message in line]
+    assert len(lines) == 1, r.stderr
+    assert (tmp_path / "out" / "trials.csv").exists() == (code == 0)

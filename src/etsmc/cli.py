@@ -431,7 +431,7 @@ def tune(scenario: Annotated[str | None, typer.Argument(
             fail("tune: give a SCENARIO, or --show DIR")
         t0 = time.perf_counter()
         res = run_tune(scenario, trials, out, resume=resume, workers=workers, storage=storage,
-                       scheduler=scheduler, log=typer.echo, progress=progress)
+                       scheduler=scheduler, log=typer.echo, warn=warn, progress=progress)
     except TuneError as exc:
         fail(str(exc))
     except OSError as exc:

@@ -56,11 +56,13 @@ def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = Fal
     ``files``). Raises :class:`TuneError` on bad input, before any trial runs."""
     require_optuna()
     from etsmc.result import write_text_atomic
+    from etsmc.tuning.invariant import check_invariants
     from etsmc.tuning.scenario import fingerprint, load_tune_scenario
     from etsmc.tuning.storage import open_study
     from etsmc.tuning.study import MANIFEST, optimize
 
     ts = load_tune_scenario(scenario)
+    check_invariants(ts, warn)
     n = trials if trials is not None else ts.spec.trials
     if n < 1:
         raise TuneError(f"--trials must be >= 1, got {n}")
