@@ -9,7 +9,8 @@ Files in the study's folder:
   objective, with the scenario's own values ("article") and today's defaults beside them;
 - ``front.png``: the objectives of every trial, the front, the article's and the default point;
 - ``points/front_NN.toml``: the scenario of each exported point (``[tune] export`` of them,
-  spread along the front), whose checked rows hold;
+  spread along the front), whose checked rows hold (on it and on each run of the robustness
+  set);
 - ``reference.json``: the article's and the default point, scored on the same set.
 """
 
@@ -192,8 +193,9 @@ def export_points(out: Path, ts, front: list[dict]) -> list[Path]:
                   + "".join(f"{p.key} = {values[p.key]!r}\n" for p in spec.param)
                   + "".join(f"{o.name} = {r[o.name]:.6g} over {spec.runs} run(s)\n"
                             for o in spec.objective)
-                  + ("Rows of 'etsmc check' that hold here (the study's constraints): "
-                     + ", ".join(spec.checks) + "\n" if spec.checks else ""))
+                  + ("Rows of 'etsmc check' that hold here and on each run of the robustness "
+                     f"set (the study's constraints): {', '.join(spec.checks)}\n"
+                     if spec.checks else ""))
         path = folder / f"front_{i:02d}.toml"
         text = toml_text(plain, header)
         again = parse_scenario(text, source=str(path))
