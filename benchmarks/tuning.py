@@ -2,7 +2,9 @@
 
 Prints the wall time of ``etsmc tune tune_exp1`` (200 trials, each scored on 50 runs of
 Experiment 1, 60 s at 0.01 s) on every core, after one warm-up study of a few trials (numba's
-cache and the imports warm), beside the target (under 2 minutes); and, with ``--profile``, where
+cache and the imports warm), beside the target (under 2 minutes); with ``--checks`` instead,
+what a trial's constrained check rows cost beside its robustness set, for each shipped tuning
+study; and, with ``--profile``, where
 one Monte Carlo chunk's time goes: the compiled batch against the per-run work in Python
 (sampling, validation, packing), under ``cProfile`` and, without the profiler's own cost per
 call, by wall clocks around each step of the chunk (median of 5 chunks).
@@ -102,13 +104,57 @@ def time_chunk(runs: int = 1000, repeat: int = 5) -> None:
         print(f"  {name:32s} {1e6 * t / runs:8.1f} us per run")
 
 
+def check_cost(repeat: int = 5) -> None:
+    """Per trial of each shipped tuning study (at the scenario's own gains): the robustness set
+    in the compiled batch, ``etsmc check`` of the nominal scenario alone, and of the nominal
+    scenario and every run (what a trial's constrained rows cost); median and range of
+    ``repeat`` repeats, after one call of each."""
+    import statistics
+
+    from etsmc.checks import check
+    from etsmc.tuning.evaluate import check_reports, score
+    from etsmc.tuning.scenario import (
+        base_data,
+        load_tune_scenario,
+        nominal_values,
+        shipped_tuning,
+        trial_scenario,
+    )
+
+    def clock(fn) -> str:
+        fn()
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        return (f"{1e3 * statistics.median(times):7.1f} ms ({1e3 * min(times):.1f}-"
+                f"{1e3 * max(times):.1f})")
+
+    print(f"\nper trial, median (range) of {repeat}: robustness set | check, nominal | "
+          "check, nominal and every run")
+    for name in shipped_tuning():
+        ts = load_tune_scenario(name)
+        sc = trial_scenario(base_data(ts.scenario), ts.spec, nominal_values(ts.scenario, ts.spec))
+        spec, js = ts.spec, sc.model_dump_json()
+        batch = clock(lambda js=js, spec=spec: score(js, spec.runs, spec.seed))
+        nominal = clock(lambda sc=sc: check(sc))
+        every = clock(lambda sc=sc, spec=spec: check_reports(spec, sc))
+        print(f"  {name:20s} {spec.runs:3d} runs: {batch} | {nominal} | {every}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=200)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--profile", action="store_true", help="profile one Monte Carlo chunk")
+    ap.add_argument("--checks", action="store_true", help="only the cost of a trial's check "
+                    "rows, nominal against every run of the robustness set")
     a = ap.parse_args()
     warnings.simplefilter("ignore")
+    if a.checks:
+        check_cost()
+        return
     wall = study(a.trials, a.workers)
     print(f"etsmc tune tune_exp1: {a.trials} trials x 50 runs of Experiment 1 on {a.workers} "
           f"worker process(es) in {wall:.1f} s  target < 120 s: "
