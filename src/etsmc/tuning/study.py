@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable
 
 from etsmc.tuning.evaluate import score_trial
-from etsmc.tuning.planner import Planner
+from etsmc.tuning.planner import Planner, params_key
 from etsmc.tuning.scenario import TuneScenario
 from etsmc.tuning.spec import TuneError
 from etsmc.tuning.storage import LOST, OWNER, Owner, TuneStudy
@@ -209,11 +209,17 @@ def optimize(ts: TuneScenario, study: TuneStudy, trials: int, *, workers: int = 
             bar.update(min(done, trials) - bar.n)
             if len(members) == trials and done == trials:
                 break
+            pending: set[str] = set()  # parameter sets of the draws not complete so far
             for d in wanted:
                 if d.member is None:
                     if not view.of_slot(d.slot):
                         study.record_invalid(d, view)
                     continue
+                key = params_key(d.params)
+                if key in pending:  # an earlier draw of the same set: its results will do
+                    continue
+                if view.complete(d.slot) is None:
+                    pending.add(key)
                 if len(flights) >= pool.capacity:
                     break
                 if not view.free(d.slot):
