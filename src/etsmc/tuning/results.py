@@ -9,7 +9,8 @@ Files in the study's folder:
   objective, with the scenario's own values ("article") and today's defaults beside them;
 - ``front.png``: the objectives of every trial, the front, the article's and the default point;
 - ``points/front_NN.toml``: the scenario of each exported point (``[tune] export`` of them,
-  spread along the front), whose checked rows hold;
+  spread along the front), whose checked rows hold (on it and on each run of the robustness
+  set);
 - ``reference.json``: the article's and the default point, scored on the same set.
 """
 
@@ -27,10 +28,11 @@ from etsmc.result import write_text_atomic
 from etsmc.tuning.spec import METRICS, TuneSpec
 
 
-def trial_rows(study, spec: TuneSpec) -> list[dict]:
-    """One record per trial of the study."""
+def trial_rows(trials: list, spec: TuneSpec) -> list[dict]:
+    """One record per trial (optuna's ``FrozenTrial``; the ones a study's tables show,
+    :meth:`etsmc.tuning.storage.View.reported`)."""
     rows = []
-    for t in study.get_trials(deepcopy=False):
+    for t in trials:
         margins = t.user_attrs.get("margins", {})
         violation = float(sum(max(v, 0.0) for v in margins.values())) if margins else math.nan
         row = {"number": t.number, "state": t.state.name,
@@ -171,7 +173,7 @@ def export_points(out: Path, ts, front: list[dict]) -> list[Path]:
     from etsmc.checks import check
     from etsmc.config import parse_scenario
     from etsmc.tuning.objectives import check_margins
-    from etsmc.tuning.study import base_data, trial_scenario
+    from etsmc.tuning.scenario import base_data, trial_scenario
 
     spec = ts.spec
     folder = out / "points"
@@ -191,8 +193,9 @@ def export_points(out: Path, ts, front: list[dict]) -> list[Path]:
                   + "".join(f"{p.key} = {values[p.key]!r}\n" for p in spec.param)
                   + "".join(f"{o.name} = {r[o.name]:.6g} over {spec.runs} run(s)\n"
                             for o in spec.objective)
-                  + ("Rows of 'etsmc check' that hold here (the study's constraints): "
-                     + ", ".join(spec.checks) + "\n" if spec.checks else ""))
+                  + ("Rows of 'etsmc check' that hold here and on each run of the robustness "
+                     f"set (the study's constraints): {', '.join(spec.checks)}\n"
+                     if spec.checks else ""))
         path = folder / f"front_{i:02d}.toml"
         text = toml_text(plain, header)
         again = parse_scenario(text, source=str(path))
