@@ -139,7 +139,7 @@ def test_guard_warns_and_errors():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         guard(sc)
-    assert any("Assumption 1" in str(w.message) for w in caught
+    assert any("assumption1.g" in str(w.message) for w in caught
                if issubclass(w.category, CheckWarning))
     with pytest.raises(CheckError, match="Assumption 1"):
         guard(sc.replace(**{"simulation.on_violation": "error"}))

@@ -114,7 +114,8 @@ def warning_lines(output: str, name: str) -> list[str]:
 
 
 def warns_about_assumption1(output: str, name: str) -> bool:
-    return any(re.search(r"Assumption 1|omega|E_y", line) for line in warning_lines(output, name))
+    return any(re.search(r"Assumption 1|assumption1|omega|E_y", line)
+               for line in warning_lines(output, name))
 
 
 def run_cli(data: dict[str, Any], out: Path, figures: bool) -> tuple[Any, str]:

@@ -4,7 +4,7 @@ evaluated from a priori bounds of the scenario, never from a simulated run.
 :func:`check` returns a :class:`Report` whose rows read ``condition | equation | required |
 actual | holds``. ``holds`` is ``True``, ``False`` (violated) or ``None`` (a bound, a premise or a
 statement that says nothing here, with the reason in ``actual``). The same report guards every
-run (:func:`guard`: one warning line per violated condition, or an error under
+run (:func:`guard`: one warning summarising the violated conditions, or an error under
 ``simulation.on_violation = "error"``), and :func:`diagnose` judges a finished run (status
 ``degraded`` when its tracking or observer visibly broke down).
 
@@ -452,21 +452,49 @@ def _actuator_rows(sc: Scenario, b: Bounds, rows: list[Row]) -> None:
 
 
 def guard(sc: Scenario, log: Callable[[str], None] | None = None) -> Report:
-    """Evaluate :func:`check` before a run: one warning per violated condition (through ``log``,
-    or :class:`CheckWarning` when ``log`` is None); :class:`CheckError` under
-    ``simulation.on_violation = "error"``."""
+    """Evaluate :func:`check` before a run: through ``log``, one line per violated condition;
+    without ``log``, one :class:`CheckWarning` summarising them (:func:`summary_warning`);
+    :class:`CheckError` under ``simulation.on_violation = "error"``."""
     report = check(sc)
     bad = report.violated
     if bad and sc.simulation.on_violation == "error":
         raise CheckError(f"{sc.name}: {len(bad)} condition(s) violated and "
                          f"simulation.on_violation = 'error': " + "; ".join(r.warning()
                                                                             for r in bad))
-    for row in bad:
-        if log is None:
-            warnings.warn(f"{sc.name}: {row.warning()}", CheckWarning, stacklevel=3)
-        else:
-            log(f"warning: {sc.name}: {row.warning()}")
+    if bad and log is None:
+        # attributed to the caller's line outside etsmc, so that Python's registry shows each
+        # distinct summary once there (a loop of runs of one scenario warns once)
+        warnings.warn(summary_warning(report), stacklevel=_outside_stacklevel())
+    for row in bad if log is not None else ():
+        log(f"warning: {sc.name}: {row.warning()}")
     return report
+
+
+def summary_warning(report: Report) -> CheckWarning:
+    """One :class:`CheckWarning` for all of ``report``'s violated conditions: a line naming
+    their keys and where every row is (``result.diagnostics``, :func:`check`); the report itself
+    is its ``report`` attribute."""
+    keys = ", ".join(r.key for r in report.violated)
+    n = len(report.violated)
+    w = CheckWarning(f"{report.scenario}: {n} of the article's conditions violated ({keys}): "
+                     "their guarantees do not apply, the run goes on; every row in "
+                     "result.diagnostics['violated'] or etsmc.check(scenario) ('etsmc check "
+                     "SCENARIO' in a shell)")
+    w.report = report
+    return w
+
+
+def _outside_stacklevel() -> int:
+    """The ``stacklevel`` of :func:`warnings.warn`, called by its caller, that names the first
+    frame outside the etsmc package."""
+    import os
+    import sys
+
+    package = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    frame, level = sys._getframe(2), 2  # 1: the function that calls warnings.warn
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 @dataclass(frozen=True)
