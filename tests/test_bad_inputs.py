@@ -746,3 +746,86 @@ def test_the_result_and_api_corpus_is_large():
     assert len(RUN_CASES) + len(API_CASES) >= 35
     assert {c.command for c in RUN_CASES.values()} == {"export", "animate"}
     assert {c.needs for c in API_CASES.values()} == {"", "gymnasium", "control"}
+
+
+# -- Refusals of scenarios whose theory checks fail ----------------------------------------------
+#
+# The corpus above runs a scenario whose checks pass. These cases take the article's own gains
+# (conditions of Theorems 1 and 3 violated): a refusal is still its one line, with none of the
+# theory warnings of a run that never starts before it.
+
+VIOLATED = """\
+name = "violated"
+[simulation]
+duration = 1.0
+[metrics]
+steady_start = 0.5
+"""
+
+
+VARY_K = "[montecarlo]\n[[montecarlo.vary]]\nkey = 'controller.k'\nlow = 0.5\nhigh = 2.0\n"
+
+
+def _lock_held_by_parent(folder: Path) -> None:
+    """A lock in ``folder`` held by a live process (this one's parent)."""
+    import socket
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / ".etsmc.lock").write_text(json.dumps(
+        {"pid": os.getppid(), "host": socket.gethostname(), "command": "etsmc run other"}))
+
+
+LOUD_CASES = {
+    "mc_no_vary": (VIOLATED + "[montecarlo]\nmax_position_error = 0.01\n",
+                   ["montecarlo", "--runs", "2"], ["[montecarlo] has no 'vary' entries"]),
+    "run_out_under_a_file": (VIOLATED, ["run", "--out", "{file}/o"],
+                             ["cannot create output directory"]),
+    "mc_out_under_a_file": (VIOLATED + VARY_K, ["montecarlo", "--out", "{file}/o"],
+                            ["cannot create output directory"]),
+    "run_locked_folder": (VIOLATED, ["run", "--out", "{locked}"],
+                          ["locked by another etsmc command", "etsmc run other"]),
+    "mc_resume_locked_folder": (VIOLATED + VARY_K,
+                                ["montecarlo", "--resume", "--out", "{locked}"],
+                                ["locked by another etsmc command", "pid "]),
+    "run_missing_model": (VIOLATED + '[plant]\nkind = "mujoco"\nmodel = "nope.xml"\n', ["run"],
+                          ["plant: ", "nope.xml: MJCF file not found"]),
+    "check_missing_model": (VIOLATED + '[plant]\nkind = "mujoco"\nmodel = "nope.xml"\n',
+                            ["check"], ["plant: ", "nope.xml: MJCF file not found"]),
+    "check_bad_csv": (VIOLATED.replace("duration = 1.0", "duration = 1.0\n[reference]\n"
+                                       'kind = "csv"\nfile = "path.csv"'), ["check"],
+                      ["path.csv"]),
+    "quiet_and_verbose": (VIOLATED, ["run", "-q", "--verbose"], ["exclude each other"]),
+}
+
+
+@pytest.mark.parametrize("name", list(LOUD_CASES))
+def test_refusal_comes_alone_before_any_theory_warning(name, tmp_path):
+    text, args, expect = LOUD_CASES[name]
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    (tmp_path / "path.csv").write_text("t,x,y\n0,0,0\n0.1,nan,0\n")
+    (tmp_path / "file").write_text("x")
+    _lock_held_by_parent(tmp_path / "locked")
+    command, *rest = args
+    rest = [a.format(file=tmp_path / "file", locked=tmp_path / "locked") for a in rest]
+    if command != "check" and "--out" not in rest:
+        rest += ["--out", str(tmp_path / "out")]
+    if command == "montecarlo":
+        rest += ["--workers", "1", "--no-progress"]
+    if command == "run":
+        rest += ["--no-figures"]
+    result = CliRunner().invoke(app, [command, str(path), *rest], catch_exceptions=True)
+    err = result.stderr
+    assert result.exit_code == 2, (result.exit_code, result.output)
+    assert err.count("\n") == 1 and err.startswith("etsmc: error: "), err
+    assert all(fragment in err for fragment in expect), err
+    assert (tmp_path / "locked" / ".etsmc.lock").exists()  # another's lock is left alone
+    assert not (tmp_path / "out").exists()  # nothing written
+
+
+def test_the_refused_cases_do_violate_conditions():
+    """The cases above are meaningful: their scenario violates some of the article's conditions
+    (so the old order printed warnings before the refusal)."""
+    import etsmc
+
+    assert etsmc.check(etsmc.parse_scenario(VIOLATED)).violated

@@ -162,7 +162,8 @@ def test_straight_line_run_is_degraded_not_ok():
 
 def test_cli_check_and_guarded_run(tmp_path):
     p = etsmc_cli("check", "exp2_proposed_et", "--json")
-    assert p.returncode == 4
+    assert p.returncode == 0  # violated conditions are a finding, not a failure
+    assert etsmc_cli("check", "exp2_proposed_et", "--strict").returncode == 4
     report = json.loads(p.stdout)
     assert "theorem4.beta3" in report["violated"]
     p = etsmc_cli("check", "exp2_proposed_et")
@@ -171,8 +172,8 @@ def test_cli_check_and_guarded_run(tmp_path):
     line.write_text('name = "line"\n[simulation]\nduration = 40.0\n[robot]\n'
                     'initial_pose = [0.0, -1.0, 0.0]\n[reference]\nomega = { constant = 0.0 }\n')
     p = etsmc_cli("check", str(line))
-    assert p.returncode == 4 and "Assumption 1" in p.stdout
-    p = etsmc_cli("run", str(line), "--out", str(tmp_path / "o"), "--no-figures")
+    assert p.returncode == 0 and "Assumption 1" in p.stdout
+    p = etsmc_cli("run", str(line), "--out", str(tmp_path / "o"), "--no-figures", "--verbose")
     assert p.returncode == 0, p.stderr
     assert "E_y is not controlled while omega_r = 0" in p.stderr
     assert "degraded" in p.stdout and "run degraded" in p.stderr

@@ -3,14 +3,18 @@
 Exit status: 0 success (a ``degraded`` run too, with a warning line); 2 bad input or usage (one
 line naming file, key and allowed values), or a violated condition under
 ``simulation.on_violation = "error"``; 3 a run diverged or its controller became singular (what
-it computed up to then is still written); 4 ``etsmc check`` found a violated condition; 130
-interrupted; 1 an internal error (a bug; ``ETSMC_DEBUG=1`` shows its traceback).
+it computed up to then is still written); 4 ``etsmc check --strict`` found a violated condition;
+130 interrupted; 1 an internal error (a bug; ``ETSMC_DEBUG=1`` shows its traceback).
+
+What a command says besides its result (:class:`Output`): each distinct warning once, at the
+end of the command, the violated conditions of the theory checks as one summary line;
+``--quiet`` / ``-q`` only errors, ``--verbose`` every violated condition too. A refusal for bad
+input is its one line alone.
 """
 
 from __future__ import annotations
 
 import os
-import shutil
 import sys
 import tempfile
 import time
@@ -24,6 +28,7 @@ from typer.core import TyperGroup
 
 from etsmc import __version__
 from etsmc.config import ScenarioError, load_scenario, shipped_scenarios
+from etsmc.verbosity import QUIET, VERBOSE, Output, with_verbosity
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
@@ -34,8 +39,10 @@ EXIT_INTERRUPTED = 130
 
 try:  # typer >= 0.2x carries its own copy of click
     from typer._click import exceptions as _click
+    from typer._click.globals import get_current_context
 except ImportError:  # pragma: no cover - older typer on the installed click
     from click import exceptions as _click
+    from click import get_current_context
 
 _NO_ARGS = getattr(_click, "NoArgsIsHelpError", ())
 _ABORT = tuple(x for x in (getattr(_click, "Abort", None), typer.Abort, KeyboardInterrupt) if x)
@@ -58,19 +65,42 @@ class _OneLineErrors(TyperGroup):
 
     def invoke(self, ctx):
         """A Ctrl-C in a command as an abort (which :meth:`main` reports), not as typer's silent
-        exit 130."""
-        try:
-            return super().invoke(ctx)
-        except (typer.Exit, _click.ClickException):  # a command's own ending (it said why)
-            raise
-        except Exception as exc:
-            if _interrupted(exc):
+        exit 130. Python's warnings go to :data:`_out` (every theory check's, to be counted),
+        said at the end of the command."""
+        from etsmc.checks import CheckWarning
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", CheckWarning)
+            warnings.showwarning = _out.python_warning
+            try:
+                return super().invoke(ctx)
+            except (typer.Exit, _click.ClickException):  # a command's own ending (it said why)
+                raise
+            except Exception as exc:
+                if _interrupted(exc):
+                    raise typer.Abort() from exc
+                raise
+            except KeyboardInterrupt as exc:
                 raise typer.Abort() from exc
-            raise
-        except KeyboardInterrupt as exc:
-            raise typer.Abort() from exc
+            finally:
+                _out.flush()
+
+    def get_command(self, ctx, name):
+        """The command ``name``; ``study``'s help names every study (read from its registry only
+        when a help text is shown or the command runs)."""
+        cmd = super().get_command(ctx, name)
+        if name == "study" and cmd is not None:
+            from etsmc.experiments.studies import STUDIES
+
+            names = ", ".join(STUDIES)
+            cmd.short_help = f"Run a study beyond the article: {names}."
+            if "NAME is one of" not in (cmd.help or ""):
+                cmd.help = f"{cmd.help}\n\nNAME is one of: {names}."
+        return cmd
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        global _out
+        _out = Output()
         try:
             rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except _NO_ARGS as exc:  # "etsmc" alone: the help text, as with --help
@@ -110,12 +140,35 @@ def shipped_path(name: str):
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
+    """End the command with ``etsmc: error: MESSAGE`` and exit status ``code``: a refusal for bad
+    input (2) alone, any other after the warnings collected so far."""
+    if code == EXIT_BAD_INPUT:
+        _out.drop()
+    else:
+        _out.flush()
     typer.echo(f"etsmc: error: {message}", err=True)
     raise typer.Exit(code)
 
 
 def warn(message: str) -> None:
-    typer.echo(f"warning: {message}", err=True)
+    """A warning line, said once at the end of the command (:class:`Output`)."""
+    _out.warn(message)
+
+
+def info(message: str) -> None:
+    """A progress line on standard output, except under ``--quiet``."""
+    if _out.level > QUIET:
+        typer.echo(message)
+
+
+_out = Output()
+"""The current command's :class:`Output` (a new one per command line)."""
+
+
+def _set_level(quiet: bool, verbose: bool) -> None:
+    if quiet and verbose:
+        fail("--quiet and --verbose exclude each other")
+    _out.level = QUIET if quiet else VERBOSE if verbose else _out.level
 
 
 def _version(value: bool) -> None:
@@ -132,14 +185,51 @@ def _main(version: Annotated[bool, typer.Option("--version", callback=_version, 
 
 
 def _load(scenario: str):
+    _out.source = scenario
     try:
         return load_scenario(scenario)
     except ScenarioError as exc:
         fail(str(exc))
 
 
+def _open_model(sc, scenario: str):
+    """The MuJoCo model of a ``[plant] kind = "mujoco"`` scenario, loaded and checked against the
+    actuator's geometry as ``etsmc run`` does (None for a compiled plant); exit 2 with its line."""
+    if sc.plant.kind != "mujoco":
+        return None
+    from etsmc.plants.mujoco import MujocoPlant, PlantError
+    from etsmc.simulate import check_geometry
+
+    try:
+        plant = MujocoPlant.from_spec(sc.plant, sc.simulation.dt)
+        check_geometry(sc, plant)
+    except PlantError as exc:
+        fail(f"{scenario}: plant: {exc}")
+    return plant
+
+
+def _command_line() -> str:
+    import shlex
+
+    return " ".join(["etsmc", *map(shlex.quote, sys.argv[1:])])
+
+
+def _lock(out: Path) -> None:
+    """Hold the lock of the output folder ``out`` (:mod:`etsmc.lock`) until the command ends
+    (also on an error or a Ctrl-C); exit 2 in one line while another live command holds it."""
+    from etsmc.lock import FolderLocked, locked
+
+    try:
+        get_current_context().with_resource(locked(out, _command_line(), warn=warn))
+    except FolderLocked as exc:
+        fail(str(exc))
+    except OSError as exc:
+        fail(f"{out}: cannot create its lock file ({exc.strerror or exc})")
+
+
 def _guard(sc):
-    """The theory checks before a run: warnings on stderr, exit 2 under on_violation = error."""
+    """The theory checks before a run: one summary warning at the end of the command
+    (:class:`Output`), exit 2 under on_violation = error."""
     from etsmc.checks import CheckError, guard
 
     start, end = sc.metrics.steady_start, sc.simulation.n_steps * sc.simulation.dt
@@ -148,7 +238,7 @@ def _guard(sc):
              f"({end:g} s): the steady-state errors (MAX, a Monte Carlo run's position error "
              "and so its success) are undefined; set metrics.steady_start below the duration")
     try:
-        return guard(sc, log=lambda line: typer.echo(line, err=True))
+        return guard(sc)
     except CheckError as exc:
         fail(str(exc))
 
@@ -156,48 +246,59 @@ def _guard(sc):
 @app.command()
 def check(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or shipped name.")],
           json_out: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")]
-          = False) -> None:
+          = False,
+          strict: Annotated[bool, typer.Option("--strict", help="Exit 4 when a condition is "
+                                               "violated.")] = False) -> None:
     """Evaluate every condition the article states for SCENARIO from a priori bounds (no
-    simulation): condition | equation | required | actual | holds. Exit 4 if one is violated."""
+    simulation): condition | equation | required | actual | holds. Loads what 'etsmc run'
+    loads (data files, the MuJoCo model) and refuses what it refuses. Exit 0 with violated
+    conditions (the article's own gains violate some), 4 with --strict, 2 for bad input."""
     from etsmc.checks import check as run_check
     from etsmc.result import dumps_json
 
     sc = _load(scenario)
+    _open_model(sc, scenario)
     report = run_check(sc)
     typer.echo(dumps_json(report.to_dict()) if json_out else report.to_text())
-    if report.violated:
+    if report.violated and strict:
         raise typer.Exit(EXIT_VIOLATED)
 
 
 @app.command()
 def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or shipped name.")],
-        out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out"),
+        out: Annotated[Path | None, typer.Option("--out", "-o", help="Output directory (default: "
+                                                 "runs/NAME, NAME the scenario's name made safe "
+                                                 "for a path; never the folder of 'etsmc "
+                                                 "reproduce').")] = None,
         figures: Annotated[bool, typer.Option(help="Write figures.")] = True,
         fmt: Annotated[str, typer.Option("--format", help=FORMAT_HELP)] = "png",
         dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None) -> None:
     """Simulate one scenario; write result.npz/.json, result_events.csv, metrics.json,
     figures and an index (index.html, README.md) to OUT. The theory checks run first (see
     'etsmc check')."""
-    from etsmc.checks import CheckWarning
+    from etsmc.lock import LOCK_FILE
     from etsmc.metrics import metrics_json
     from etsmc.plants.mujoco import PlantError
     from etsmc.result import write_json_atomic
     from etsmc.simulate import attach_diagnostics, simulate
 
     sc = _load(scenario)
+    out = Path("runs") / path_name(sc.name) if out is None else out
     formats = _formats(fmt, dpi)
     _probe_output(out)
+    _open_model(sc, scenario)  # a refused model writes nothing
     report = _guard(sc)  # before the output folder exists: a refused run writes nothing
     created = _check_writable(out)
+    _lock(out)
+    _out.recorded.append(out / "metrics.json")
     t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", CheckWarning)  # printed by _guard already
-        try:
-            res = simulate(sc, checks=False)
-        except PlantError as exc:
-            if created and not any(out.iterdir()):
-                out.rmdir()
-            fail(f"{scenario}: plant: {exc}")
+    try:
+        res = simulate(sc, checks=False)
+    except PlantError as exc:
+        if created and all(p.name == LOCK_FILE for p in out.iterdir()):
+            (out / LOCK_FILE).unlink()
+            out.rmdir()
+        fail(f"{scenario}: plant: {exc}")
     attach_diagnostics(sc, res, report)
     elapsed = time.perf_counter() - t0
     metrics = metrics_json(res, sc.metrics)
@@ -245,6 +346,16 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
              EXIT_DIVERGED)
 
 
+def path_name(name: str) -> str:
+    """``name`` (a scenario's) as one safe path component: letters, digits, ``.``, ``_``, ``-``
+    kept, every other run of characters one ``_``, at most 100 characters; never empty, never
+    starting with a dot."""
+    import re
+
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_").lstrip(".")[:100]
+    return safe or "scenario"
+
+
 def _num(x, spec: str) -> str:
     return "-" if x is None else format(x, spec)
 
@@ -266,9 +377,7 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
               dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None) -> None:
     """Reproduce the article's experiments: metrics.json, tables and figures under OUT/<exp>/;
     the theory checks of every run go to OUT/<exp>/diagnostics.json."""
-    from etsmc.checks import CheckWarning
     from etsmc.experiments import EXPERIMENTS
-    from etsmc.result import write_json_atomic
 
     names = experiments or list(EXPERIMENTS)
     unknown = [n for n in names if n not in EXPERIMENTS]
@@ -276,21 +385,28 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
         fail(f"unknown experiment {unknown[0]!r}; allowed: {', '.join(EXPERIMENTS)}")
     formats = _formats(fmt, dpi)
     _check_writable(out)
+    _lock(out)
     for name in names:
         t0 = time.perf_counter()
         module = __import__(f"etsmc.experiments.{name}", fromlist=["reproduce"])
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", CheckWarning)
-            with _plot_options(formats, dpi):
-                module.reproduce(out, log=typer.echo)
-        lines = sorted({str(w.message) for w in caught if issubclass(w.category, CheckWarning)})
-        write_json_atomic(out / name / "diagnostics.json", {"violated": lines})
-        if lines:
-            typer.echo(f"{name}: {len(lines)} violated condition(s) across its runs "
-                       f"(the article's gains do not meet some of its own conditions): "
-                       f"{out / name / 'diagnostics.json'}")
+        seen = len(_out.reports)
+        with _plot_options(formats, dpi):
+            module.reproduce(out, log=info)
+        _record_violations(out / name / "diagnostics.json", seen)
         typer.echo(f"{name}: done in {time.perf_counter() - t0:.1f} s")
     _index(out)
+
+
+def _record_violations(path: Path, since: int) -> None:
+    """Write every distinct violated condition of the runs since the ``since``-th report to
+    ``path`` (``{"violated": [line, ...]}``), which the summary line then names."""
+    from etsmc.result import write_json_atomic
+
+    lines = sorted({f"{rep.scenario}: {r.warning()}" for rep in _out.reports[since:]
+                    for r in rep.violated})
+    write_json_atomic(path, {"violated": lines})
+    if lines:
+        _out.recorded.append(path)
 
 
 @app.command()
@@ -311,17 +427,28 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
                progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True) -> None:
     """Monte Carlo study: RUNS runs of SCENARIO with the inputs its [montecarlo] section varies.
     The theory checks of the nominal scenario run first."""
-    from etsmc.montecarlo import MonteCarloError, MonteCarloInterrupted, run_montecarlo
+    from etsmc.montecarlo import (
+        MonteCarloError,
+        MonteCarloInterrupted,
+        check_variations,
+        run_montecarlo,
+    )
 
     sc = _load(scenario)
+    try:
+        check_variations(sc, scenario)  # a study that cannot start, before the theory checks
+    except MonteCarloError as exc:
+        fail(str(exc))
     _probe_output(out)
     _guard(sc)
     _check_writable(out)
+    _lock(out)  # --resume too: one command writes a study at a time
     t0 = time.perf_counter()
     try:
         summary = run_montecarlo(sc, runs, seed, out, workers=workers, scheduler=scheduler,
-                                 resume=resume, chunk_size=chunk_size, progress=progress,
-                                 log=typer.echo, source=scenario)
+                                 resume=resume, chunk_size=chunk_size,
+                                 progress=progress and _out.level > QUIET, log=info,
+                                 source=scenario)
     except MonteCarloInterrupted as exc:
         fail(str(exc), EXIT_INTERRUPTED)
     except MonteCarloError as exc:
@@ -353,16 +480,39 @@ def scenarios(copy: Annotated[tuple[str, Path] | None, typer.Option(
         target = dest / f"{name}.toml" if dest.is_dir() else dest
         if target.exists():
             fail(f"{target}: already exists (not overwritten)")
+        if not target.parent.is_dir():
+            fail(f"{target}: no such directory {target.parent}")
+        from etsmc.result import write_text_atomic
+
+        with shipped_path(name) as src:
+            text = renamed(src.read_text(encoding="utf-8"), target.stem, name)
         try:
-            with shipped_path(name) as src:
-                shutil.copyfile(src, target)
+            write_text_atomic(target, text)
         except OSError as exc:
             fail(f"{target}: cannot write ({exc.strerror or exc})")
-        typer.echo(f"{name} -> {target}")
+        typer.echo(f"{name} -> {target} (name = {target.stem!r})")
         return
     for name in shipped_scenarios():
         with shipped_path(name) as path:
             typer.echo(f"{name:20s} {load_scenario(name).description}\n{'':20s} {path}")
+
+
+def renamed(text: str, name: str, origin: str) -> str:
+    """The TOML scenario ``text`` with its top-level ``name`` set to ``name`` (that line replaced,
+    or one added before the first table) and a first comment line saying it was copied from the
+    shipped scenario ``origin``: figures and messages then label the copy with its own name."""
+    import json
+    import re
+
+    line = f"name = {json.dumps(name)}"  # a JSON string is a TOML basic string
+    table = re.search(r"(?m)^[ \t]*\[", text)
+    head, rest = (text[:table.start()], text[table.start():]) if table else (text, "")
+    key = re.compile(r"(?m)^[ \t]*name[ \t]*=.*$")
+    if key.search(head):
+        head = key.sub(lambda _: line, head, count=1)
+    else:
+        head += ("" if not head or head.endswith("\n") else "\n") + line + "\n\n"
+    return f"# copied from etsmc's shipped scenario {origin!r} and renamed {name!r}\n{head}{rest}"
 
 
 @app.command()
@@ -388,16 +538,21 @@ def schema(out: Annotated[Path | None, typer.Option("--out", "-o", help="Write t
 
 
 @app.command()
-def study(name: Annotated[str, typer.Argument(help="Study to run: exp1-sensitivity.")],
+def study(name: Annotated[str, typer.Argument(help="Study to run (listed above).",
+                                              metavar="NAME")],
           out: Annotated[Path, typer.Option("--out", "-o")] = Path("out")) -> None:
-    """Run a study beyond the article (its Markdown report goes to OUT/studies/)."""
+    """Run a study beyond the article: its Markdown report REPORT.md goes to OUT/studies/, the
+    violated conditions of its runs beside it, to REPORT.diagnostics.json."""
     from etsmc.experiments import studies
 
     if name not in studies.STUDIES:
         fail(f"unknown study {name!r}; allowed: {', '.join(studies.STUDIES)}")
     _check_writable(out)
-    path = studies.STUDIES[name](out, log=typer.echo)
-    _index(Path(path).parent)  # the study's own folder (OUT may be a documentation folder)
+    _lock(out)
+    seen = len(_out.reports)
+    path = Path(studies.STUDIES[name](out, log=info))
+    _record_violations(path.with_name(f"{path.stem}.diagnostics.json"), seen)
+    _index(path.parent)  # the study's own folder (OUT may be a documentation folder)
     typer.echo(f"{name}: wrote {path}")
 
 
@@ -433,7 +588,7 @@ def tune(scenario: Annotated[str | None, typer.Argument(
             fail("tune: give a SCENARIO, or --show DIR")
         t0 = time.perf_counter()
         res = run_tune(scenario, trials, out, resume=resume, workers=workers, storage=storage,
-                       scheduler=scheduler, log=typer.echo, progress=progress)
+                       scheduler=scheduler, log=info, progress=progress and _out.level > QUIET)
     except TuneError as exc:
         fail(str(exc))
     except OSError as exc:
@@ -475,11 +630,9 @@ def _plot_options(formats: tuple[str, ...], dpi: float | None):
 
 def _index(out: Path) -> None:
     """index.html and README.md of OUT (:func:`etsmc.index.write_index`)."""
-    import shlex
-
     from etsmc.index import write_index
 
-    write_index(out, command=" ".join(["etsmc", *map(shlex.quote, sys.argv[1:])]))
+    write_index(out, command=_command_line())
 
 
 @app.command()
@@ -581,6 +734,15 @@ def _check_writable(out: Path) -> bool:
     except OSError as exc:
         fail(f"{out}: output directory not writable ({exc.strerror or exc})")
     return created
+
+
+def _verbosity_everywhere() -> None:
+    """Give every registered command ``--quiet`` / ``-q`` and ``--verbose``."""
+    for command in app.registered_commands:
+        command.callback = with_verbosity(command.callback, _set_level)
+
+
+_verbosity_everywhere()
 
 
 def main() -> None:
