@@ -359,15 +359,27 @@ def test_two_processes_take_one_lock_at_once(tmp_path):
     assert not (folder / ".etsmc.lock").exists()
 
 
-def test_the_lock_goes_with_an_error_and_a_refusal(tmp_path):
-    """Exit 3 (a diverged run) and exit 2 (``on_violation = "error"``) remove the lock; the
-    refused run leaves no folder behind."""
+def test_the_lock_goes_with_an_error_a_ctrl_c_and_a_refusal(tmp_path, monkeypatch):
+    """Exit 3 (a diverged run), a Ctrl-C (exit 130) and exit 2 (``on_violation = "error"``)
+    remove the lock; the refused run leaves no folder behind."""
     sc = tmp_path / "div.toml"
     sc.write_text("[robot]\ninitial_pose = [-1.0, -1.0, 0.0]\n"
                   "[simulation]\nmax_error = 10.0\ndt = 0.1\nduration = 30.0\n")
     p = etsmc("run", sc, "--out", tmp_path / "o", "--no-figures")
     assert p.returncode == 3 and not (tmp_path / "o" / ".etsmc.lock").exists()
     assert p.stderr.splitlines()[-1].startswith("etsmc: error: ")  # the warnings before it
+    seen = []
+
+    def interrupted(*args, **kwargs):
+        seen.append((tmp_path / "c" / ".etsmc.lock").exists())
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(sys.modules["etsmc.simulate"], "simulate", interrupted)
+        p = etsmc("run", sc, "--out", tmp_path / "c", "--no-figures")
+    assert p.returncode == 130 and seen == [True], (p.returncode, p.stderr)
+    assert p.stderr.splitlines()[-1] == "etsmc: interrupted"
+    assert not (tmp_path / "c" / ".etsmc.lock").exists()
     strict = _short(tmp_path, "strict", "")
     strict.write_text(strict.read_text().replace("duration = 2.0",
                                                  'duration = 2.0\non_violation = "error"'))
