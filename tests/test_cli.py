@@ -397,3 +397,21 @@ def test_study_names_are_in_the_help():
         assert p.returncode == 0
         text = " ".join(p.stdout.split())
         assert all(name in text for name in STUDIES), (args, p.stdout)
+
+
+def test_python_warnings_once_and_on_one_line(monkeypatch):
+    """Any Python warning during a command is one line, said once however often it is issued,
+    without Python's source line; --verbose adds its category and place."""
+    import warnings
+
+    from etsmc import cli
+
+    def noisy(*args, **kwargs):
+        for _ in range(3):
+            warnings.warn("two\nlines", RuntimeWarning, stacklevel=1)
+
+    monkeypatch.setitem(cli.__dict__, "shipped_scenarios", lambda: noisy() or [])
+    p = etsmc("scenarios")
+    assert p.returncode == 0 and p.stderr == "warning: two lines\n", p.stderr
+    p = etsmc("scenarios", "--verbose")
+    assert p.stderr.startswith("warning: two lines (RuntimeWarning, ") and p.stderr.count("\n") == 1

@@ -45,7 +45,7 @@ class Output:
             self.reports.append(report)
             return
         where = f" ({category.__name__}, {filename}:{lineno})" if self.level >= VERBOSE else ""
-        self.warn(f"{message}{where}")
+        self.warn(" ".join(str(message).split()) + where)  # one line, whatever the message
 
     def drop(self) -> None:
         self.lines.clear()
