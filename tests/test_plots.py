@@ -111,12 +111,13 @@ def test_zoom_window_follows_the_run():
 
 def test_inset_inside_short_runs_and_none_when_too_short():
     fig = plots.figure_sliding({"p": synthetic(1001)}, "10 s")
-    assert len(fig.axes) == 4  # two panels, one inset each
-    lo, hi = fig.axes[2].get_xlim()
+    insets = [sub for ax in fig.axes for sub in ax.child_axes]
+    assert len(fig.axes) == 2 and len(insets) == 2  # two panels, one inset each
+    lo, hi = insets[0].get_xlim()
     assert 0.0 < lo < hi <= 10.0
     plots.plt.close(fig)
     fig = plots.figure_sliding({"p": synthetic(50)}, "0.5 s")  # 4 samples in the window
-    assert len(fig.axes) == 2
+    assert not any(ax.child_axes for ax in fig.axes)
     plots.plt.close(fig)
 
 
@@ -195,7 +196,7 @@ def test_escape():
     assert plots.escape("a\nb") == "a?b"
     assert len(plots.escape("x" * 1000)) == plots.TEXT_CHARS
     fig = plots.figure_errors({"_p": synthetic(20)}, "$a$")
-    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    legend = [t.get_text() for t in plots.figure_legend(fig).get_texts()]
     assert legend == [" _p"]
     plots.plt.close(fig)
 
@@ -279,7 +280,7 @@ def test_schemes_keep_name_and_colour_in_every_figure():
     for fn in (plots.figure_position, plots.figure_errors, plots.figure_inputs,
                plots.figure_event_count, plots.figure_intervals):
         fig = fn(res, "t")
-        legend = fig.axes[0].get_legend()
+        legend = plots.figure_legend(fig)
         for text, handle in zip(legend.get_texts(), legend.legend_handles, strict=True):
             name = text.get_text().split(":")[0]
             if name in want:
@@ -301,7 +302,7 @@ def test_chattering_is_drawn_under_and_faint():
     assert fsmc.get_zorder() < prop.get_zorder()
     assert fsmc.get_alpha() is not None and fsmc.get_alpha() < 1.0 and prop.get_alpha() is None
     # the legend shows each scheme in its own style, not as one panel happened to draw it
-    assert all(h.get_alpha() is None for h in fig.axes[0].get_legend().legend_handles)
+    assert all(h.get_alpha() is None for h in plots.figure_legend(fig).legend_handles)
     plots.plt.close(fig)
 
 
@@ -309,7 +310,7 @@ def test_gains_legend_lists_only_runs_with_gains():
     without = synthetic(500)
     without.r[:] = np.nan
     fig = plots.figure_gains({"proposed": synthetic(500), "fsmc_do1": without}, "t")
-    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    legend = [t.get_text() for t in plots.figure_legend(fig).get_texts()]
     assert legend == [plots.SCHEMES["proposed"].name]
     assert any("not drawn" in t.get_text() and "FSMC" in t.get_text() for t in fig.axes[-1].texts)
     plots.plt.close(fig)
@@ -377,3 +378,224 @@ def test_every_figure_in_every_format(tmp_path, kind):
     assert len(out) == 7 * len(plots.FORMATS)
     for path, _ in out:
         assert path.stat().st_size > 500
+
+
+# --------------------------------------------------------------------------- journal figures
+
+def _all_figures(n: int = 1200) -> dict:
+    """Every figure of a run and the article's own (Psi, trade-off), drawn now."""
+    events = np.zeros(n, bool)
+    events[::7] = True
+    res = {"proposed_et": synthetic(n, events=events), "nath_et": synthetic(n, events=events)}
+    figs = {fn.__name__: fn(res, "Figure 99. $x$ cost 5$") for fn in RUN_FIGURES}
+    figs["figure_psi"] = plots.figure_psi()
+    figs["figure_tradeoff"] = plots.figure_tradeoff(_sweep(), "trade-off", duration=60.0)
+    return figs
+
+
+def _sweep() -> list[dict]:
+    """A trade-off sweep whose periodic points lie next to the proposed ones (as they do in
+    Experiment 2): their labels would overlap if drawn at a fixed offset."""
+    rows = []
+    for i, d in enumerate(np.geomspace(0.002, 0.2, 11)):
+        events = 7500 * (0.002 / d) ** 0.35
+        rows.append({"scheme": "proposed_et", "threshold": d, "events": events,
+                     "position_error": 0.4 * d ** 0.9, "status": "ok"})
+        rows.append({"scheme": "periodic", "threshold": 60 / events, "events": events * 1.03,
+                     "position_error": 0.4 * d ** 0.9 * (1.1 if i % 2 else 0.92), "status": "ok"})
+        rows.append({"scheme": "nath_et", "threshold": d, "events": 1100 * (0.002 / d) ** 0.2,
+                     "position_error": 0.02 + 0.5 * d, "status": "ok"})
+    return rows
+
+
+def test_figures_are_drawn_at_journal_widths_and_saved_at_that_size(tmp_path):
+    figs = _all_figures()
+    own = {name: fig.get_size_inches() for name, fig in figs.items()}
+    for name, fig in figs.items():
+        path = plots.save(fig, tmp_path / f"{name}.png", dpi=100)
+        w, h = own[name]
+        assert w in (plots.SINGLE_COLUMN, plots.DOUBLE_COLUMN), (name, w)  # old: 11.5 in
+        # the file has the size drawn: no tight bounding box cropping or growing it
+        assert mpimg.imread(path).shape[:2] == (round(h * 100), round(w * 100)), name
+    for width, inches in (("single", plots.SINGLE_COLUMN), ("double", plots.DOUBLE_COLUMN)):
+        with plots.output_options(width=width):
+            figs = _all_figures(300)
+        assert {float(f.get_figwidth()) for f in figs.values()} == {inches}, width
+        for fig in figs.values():
+            plots.plt.close(fig)
+    with pytest.raises(ValueError, match="allowed: auto, single, double"):
+        plots.check_width("wide")
+
+
+def test_no_title_is_drawn_unless_asked(tmp_path):
+    for name, fig in _all_figures().items():
+        drawn = [t.get_text() for ax in fig.axes for t in (ax.title, ax._left_title,
+                                                           ax._right_title)]
+        assert not fig.get_suptitle() and not any(drawn), (name, drawn)  # old: axes titles
+        assert fig.get_label(), name  # the title is kept for the metadata
+        plots.plt.close(fig)
+    with plots.output_options(titles=True):
+        fig = plots.figure_errors({"proposed": synthetic(300)}, "Figure 6. errors")
+    assert fig.get_suptitle() == "Figure 6. errors"
+    plots.plt.close(fig)
+    fig = plots.figure_psi()
+    path = plots.save(fig, tmp_path / "psi.png")
+    from PIL import Image
+
+    with Image.open(path) as img:  # plain text: no mathtext in the metadata
+        assert img.text["Title"] == "Figure 1. Transition function Ψ(x) (2.5), ξ = 0.5, \u03b1_3 = 1"
+    # a figure made elsewhere with a suptitle: drawn only when asked, in the metadata always
+    fig, ax = plots.plt.subplots(figsize=(3, 2))
+    ax.plot([0, 1])
+    fig.suptitle("made elsewhere")
+    plots.save(fig, tmp_path / "elsewhere.png")
+    with Image.open(tmp_path / "elsewhere.png") as img:
+        assert img.text["Title"] == "made elsewhere"
+    assert not fig.get_suptitle()
+
+
+def test_pdf_fonts_are_truetype_and_svg_text_is_text(tmp_path):
+    fig = plots.figure_errors({"proposed": synthetic(300)}, "Figure 6. $E$")
+    plots.save(fig, tmp_path / "f.png", formats="pdf,svg")
+    pdf = (tmp_path / "f.pdf").read_bytes()
+    assert b"/FontFile2" in pdf and b"/Type3" not in pdf  # old: Type 3 fonts only
+    svg = (tmp_path / "f.svg").read_text()
+    assert "<text" in svg and "font-family" in svg  # old: every glyph a path
+
+
+def _inset_boxes(fig):
+    """``[(panel, inset box in display coordinates with its tick labels)]`` after drawing."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    return [(ax, sub.get_tightbbox(renderer)) for ax in fig.axes for sub in ax.child_axes]
+
+
+def _crosses(ax, box) -> list[str]:
+    from matplotlib.path import Path
+
+    hits = []
+    for line in ax.get_lines():
+        xy = line.get_transform().transform(np.asarray(line.get_xydata(), float))
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        if len(xy) > 1 and Path(xy).intersects_bbox(box, filled=False):
+            hits.append(line.get_label())
+    return hits
+
+
+@pytest.mark.parametrize("fn", [plots.figure_inputs, plots.figure_sliding,
+                                plots.figure_estimation_error])
+def test_insets_cover_no_data_and_have_readable_text(fn):
+    res = synthetic(3001)
+    # an omega oscillating over its whole range at every time: no corner of that panel is free
+    res.V[:, 1] = np.sin(2.0 * res.t)
+    res.s[:, 1] = np.sin(1.3 * res.t) * np.exp(-0.02 * res.t)
+    fig = fn({"proposed": res, "fc_do2": synthetic(3001)}, "t")
+    boxes = _inset_boxes(fig)
+    assert len(boxes) == 2
+    for ax, box in boxes:
+        assert not _crosses(ax, box), (fn.__name__, _crosses(ax, box))  # old: centre right
+        sub = ax.child_axes[0]
+        sizes = [t.get_fontsize() for t in sub.get_xticklabels() + sub.get_yticklabels()]
+        assert min(sizes) >= plots.INSET_TEXT >= 7.0  # old: 6 pt
+    plots.plt.close(fig)
+
+
+def test_tradeoff_labels_overlap_nothing():
+    fig = plots.figure_tradeoff(_sweep(), "t", duration=60.0,
+                                article={"proposed_et": (362, 0.0177, "article")})
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    notes = [t for t in ax.texts if t.get_text().startswith(("$", "T"))]
+    assert len(notes) >= 12  # most of the 18 chosen points found a place
+    # the text's own box (an annotation's extent includes its leader line)
+    boxes = [matplotlib.text.Text.get_window_extent(t, renderer) for t in notes]
+    frame = ax.get_window_extent(renderer)
+    for i, a in enumerate(boxes):
+        assert frame.x0 <= a.x0 and a.x1 <= frame.x1 and frame.y0 <= a.y0 and a.y1 <= frame.y1
+        assert not any(a.overlaps(b) for b in boxes[i + 1:]), notes[i].get_text()  # old: overlap
+        assert not _crosses(ax, a), notes[i].get_text()
+    plots.plt.close(fig)
+
+
+def test_the_proposed_scheme_is_drawn_on_top_even_when_it_chatters():
+    smooth, rough = synthetic(2000), synthetic(2000)
+    rough.V[:, 0] = 1.0 + 0.5 * np.sign(np.sin(900 * rough.t))
+    fig = plots.figure_inputs({"proposed": rough, "fc_do2": smooth, "fsmc_do1": rough}, "t")
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    prop = lines[plots.SCHEMES["proposed"].name]
+    others = [lines[plots.SCHEMES[k].name] for k in ("fc_do2", "fsmc_do1")]
+    assert all(prop.get_zorder() > o.get_zorder() for o in others)  # old: under both
+    assert prop.get_alpha() is None and prop.get_linewidth() >= 1.0  # old: faint
+    assert others[1].get_alpha() is not None  # FSMC's chattering is still drawn faint
+    plots.plt.close(fig)
+    fig = plots.figure_position({"proposed": synthetic(500), "nath_et": synthetic(500)}, "t")
+    z = {line.get_color(): line.get_zorder() for line in fig.axes[0].get_lines()
+         if line.get_linestyle() == "-"}
+    assert z[plots.SCHEMES["proposed"].color] > z[plots.SCHEMES["nath_et"].color]
+    plots.plt.close(fig)
+
+
+def test_applied_command_is_drawn_dashed_where_it_differs():
+    res = synthetic(1000)
+    res.V_applied = res.V.copy()
+    res.V_applied[:200, 0] = 0.5  # a limit during the first 2 s
+    fig = plots.figure_inputs({"proposed": res}, "t")
+    texts = [t.get_text() for t in plots.figure_legend(fig).get_texts()]
+    assert texts == [plots.SCHEMES["proposed"].name, f"{plots.SCHEMES['proposed'].name}, applied"]
+    dashed = [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() != "-"]
+    assert len(dashed) == 1 and dashed[0].get_ydata()[0] == 0.5
+    plots.plt.close(fig)
+
+
+def test_plain_text_of_mathtext():
+    from etsmc.layout import plain
+
+    assert plain(r"Figure 1. Transition function $\Psi(x)$ (2.5)") == \
+        "Figure 1. Transition function Ψ(x) (2.5)"
+    assert plain(r"$d_1 - \hat{d}_1$ (m/s)") == "d_1 - d̂_1 (m/s)"
+    assert plain(r"$t_{k+1} - t_k$ (s)") == "t_(k+1) - t_k (s)"
+    assert plain(r"$\max\,\sqrt{E_x^2 + E_y^2}$") == "max √(E_x^2 + E_y^2)"
+    assert plain(r"cost 5\$ and \$x\$") == "cost 5$ and $x$"  # escaped: drawn literally
+    assert plain("a\nb") == "a; b" and plain("one $ dollar") == "one $ dollar"
+
+
+
+def test_pareto_front_figure_labels_its_points_and_marks_the_article(tmp_path):
+    from etsmc.tuning import results as R
+    from etsmc.tuning.spec import parse_tune
+
+    spec = parse_tune({"param": [{"key": "trigger.delta", "low": 0.001, "high": 0.1}],
+                       "objective": [{"metric": "transmissions"},
+                                     {"metric": "position_error", "stat": "max"}]}, "t")
+    rng = np.random.default_rng(3)
+    rows = []
+    for n in range(60):
+        x = float(10 ** rng.uniform(2.5, 4.5))
+        rows.append({"number": n, "state": "COMPLETE", "trigger.delta": 0.01,
+                     "mean_transmissions": x, "max_position_error": float(3.0 / x * 10 **
+                                                                         rng.uniform(0, 1.5)),
+                     "feasible": bool(n % 3)})
+    front = R.pareto(rows, spec)
+    reference = {name: {"params": {"trigger.delta": 0.02}, "values": [2359.0, 0.0159],
+                        "margins": {"limit.max_max_theta": 0.09}, "summary": {}}
+                 for name in ("article", "defaults")}
+    from etsmc import plots
+
+    with plots.plt.rc_context(plots.RC):
+        fig = R._front(plots, rows, front, spec, reference, "tune: front")
+    ax = fig.axes[0]
+    texts = [t.get_text() for t in ax.texts]
+    assert {str(r["number"]) for r in front} <= set(texts)  # old: no point labelled
+    assert "article = defaults" in texts  # one mark for the two equal reference points
+    legend = [t.get_text() for t in plots.figure_legend(fig).get_texts()]
+    assert "article = defaults (infeasible)" in legend
+    assert ax.get_xlabel() == "transmissions, mean over the set"
+    assert ax.get_ylabel() == "steady-state position error, max over the set (m)"
+    assert fig.get_figwidth() == plots.DOUBLE_COLUMN and not fig.get_suptitle()
+    fig.canvas.draw()
+    boxes = [matplotlib.text.Text.get_window_extent(t) for t in ax.texts]
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    plots.plt.close(fig)
+    R.front_figure(tmp_path / "front.png", rows, front, spec, reference, "tune: front")
+    assert mpimg.imread(tmp_path / "front.png").shape[1] == plots.DOUBLE_COLUMN * plots.DEFAULT_DPI

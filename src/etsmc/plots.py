@@ -5,17 +5,27 @@ A label that names a scheme of :data:`SCHEMES` (its key, such as ``"proposed_et"
 is drawn under that scheme's name, colour and line style in every figure; any other label is
 drawn literally in a colour no scheme uses.
 
-Style (every figure):
+Style (every figure), for a journal's page:
 
+- drawn at a journal's column width, :data:`SINGLE_COLUMN` (3.5 in) or :data:`DOUBLE_COLUMN`
+  (7 in), with matplotlib's constrained layout: the saved file has exactly the size drawn (no
+  tight bounding box); each figure has its own width (``width="auto"``) unless
+  :func:`output_options` asks every figure for one (``"single"``, ``"double"``);
+- text of 7-8 pt at that size (:data:`RC`), TrueType fonts in PDF files (Type 42, not Type 3)
+  and text kept as text in SVG files;
+- no title drawn: a figure's title goes into each file's metadata (in plain text,
+  :func:`etsmc.layout.plain`), and is drawn only with ``output_options(titles=True)``
+  (``--titles``); legends sit above the panels, outside the data;
 - axis labels are mathematics (mathtext) with their units: ``$E_\\theta$ (rad)``,
   ``$t_{k+1} - t_k$ (s)``, ``$d_1 - \\hat{d}_1$ (m/s)``;
 - the posture error figure has, beside each error, a logarithmic ``|E|`` panel, so that the
   steady-state error (about 1e-4 m in Experiment 1) is visible next to the 1 m transient;
-- curves are drawn smoothest on top; a chattering curve (far larger total variation than the
-  smoothest one) is drawn underneath, thinner and translucent, so it hides nothing;
+- the proposed scheme (:attr:`Scheme.lead`) is drawn on top of every other curve, at full
+  width; the others are drawn smoothest on top, and a chattering curve (far larger total
+  variation than the smoothest one) underneath, thinner and translucent, so it hides nothing;
 - files are written in every format of :data:`FORMATS` asked for (``png``, ``pdf``, ``svg``) at
   the chosen dpi (:func:`save`, :func:`save_all`, or :func:`output_options` around code that
-  saves figures), with the figure's title in the file's metadata.
+  saves figures).
 
 Every figure draws any run: of any length, diverged or not, with any name.
 
@@ -23,6 +33,8 @@ Every figure draws any run: of any length, diverged or not, with any name.
   ``[2T/3, 2T/3 + min(T/12, 5 s)]`` for the sliding variable and the estimation error,
   ``[2T/3, 2T/3 + min(T/30, 2 s)]`` for the command (for the article's 60 s runs: 40-45 s and
   40-42 s); a run too short to hold ``MIN_INSET_SAMPLES`` samples in its window gets no inset.
+  An inset sits in a corner that no curve crosses, or above the curves
+  (:func:`etsmc.layout.inset_rect`): it covers no data.
 - Titles and run names are escaped (:func:`escape`): a ``$`` is drawn as a dollar sign, never as
   mathtext, a label starting with ``_`` is still shown, non-printable characters become ``?``
   and long texts are shortened.
@@ -38,8 +50,9 @@ Every figure draws any run: of any length, diverged or not, with any name.
 from __future__ import annotations
 
 import contextlib
+import functools
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,12 +63,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.lines import Line2D
-from mpl_toolkits.axes_grid1.inset_locator import inset_axes, mark_inset
 
 from etsmc.functions import pi_, psi, psi_coefficients
+from etsmc.layout import PointLabel, inset_rect, label_points, plain
 from etsmc.result import Result, atomic_path
 
-STYLE = {"linewidth": 1.2}
+STYLE = {"linewidth": 1.0}
 CLIP = 1e30
 """Finite values beyond ``+-CLIP`` are drawn at ``+-CLIP``."""
 LOG_FLOOR = 1e-12
@@ -66,16 +79,44 @@ MIN_INSET_SAMPLES = 10
 """Fewest samples in the zoom window for an inset to be drawn."""
 TEXT_CHARS = 160
 """Longest title or label drawn; longer ones are shortened."""
+SINGLE_COLUMN = 3.5
+"""Width of a single-column figure (in)."""
+DOUBLE_COLUMN = 7.0
+"""Width of a double-column figure (in)."""
+WIDTHS = {"single": SINGLE_COLUMN, "double": DOUBLE_COLUMN}
+"""The journal widths (in) a figure is drawn at."""
+WIDTH_CHOICES = ("auto", *WIDTHS)
+"""``auto``: each figure at its own width; ``single``, ``double``: every figure at that one."""
 MAX_INCHES = 40.0
-"""Largest side of a saved figure; a tight bounding box beyond it is not used."""
+"""Largest side of a figure :func:`save` writes (no figure of this module comes near it: their
+sizes are fixed, the widest is :data:`DOUBLE_COLUMN`)."""
 FORMATS = ("png", "pdf", "svg")
 """File formats :func:`save` writes."""
 DEFAULT_DPI = 150
 """Resolution of PNG files unless told otherwise (vector formats ignore it except for images)."""
 CHATTER_RATIO = 5.0
 """A curve whose total variation exceeds this many times the smoothest one's is chattering."""
+RC = {
+    # TrueType in PDF and PostScript (Type 3 fonts are refused by journals' checks), text as
+    # text in SVG (editable, searchable)
+    "pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none",
+    "font.size": 8.0, "axes.labelsize": 8.0, "axes.titlesize": 8.0, "figure.titlesize": 9.0,
+    "xtick.labelsize": 7.0, "ytick.labelsize": 7.0, "legend.fontsize": 7.0,
+    "axes.linewidth": 0.6, "grid.linewidth": 0.4, "xtick.major.width": 0.6,
+    "ytick.major.width": 0.6, "xtick.major.size": 2.5, "ytick.major.size": 2.5,
+    "xtick.minor.size": 1.5, "ytick.minor.size": 1.5, "lines.markersize": 4.0,
+    "legend.handlelength": 1.8, "legend.columnspacing": 1.2, "legend.borderaxespad": 0.2,
+    "figure.constrained_layout.h_pad": 0.02, "figure.constrained_layout.w_pad": 0.02,
+    "savefig.pad_inches": 0.0,
+}
+"""matplotlib settings every figure of this module is drawn and saved with (at the sizes of
+:data:`WIDTHS`: 7-8 pt text)."""
+NOTE_SIZE = 7.0
+"""Size of the notes a figure writes beside its data (non-finite samples, runs not drawn)."""
+INSET_TEXT = 7.0
+"""Size of an inset's tick labels (pt): the size of the panels' own."""
 
-_OPTIONS: dict = {"formats": ("png",), "dpi": DEFAULT_DPI}
+_OPTIONS: dict = {"formats": ("png",), "dpi": DEFAULT_DPI, "titles": False, "width": "auto"}
 
 
 @dataclass(frozen=True)
@@ -87,14 +128,16 @@ class Scheme:
     color: str
     linestyle: str = "-"
     marker: str = "o"
+    lead: bool = False
+    """The article's proposed scheme: drawn on top of the others and never faint."""
 
 
 SCHEMES: dict[str, Scheme] = {
     # Okabe-Ito colours: distinguishable with every common colour-vision deficiency
-    "proposed": Scheme("Proposed (3.29) + observer (3.22)", "#0072B2", "-", "o"),
+    "proposed": Scheme("Proposed (3.29) + observer (3.22)", "#0072B2", "-", "o", lead=True),
     "fsmc_do1": Scheme("FSMC (4.1)-(4.4) + Do1", "#D55E00", "-", "s"),
     "fc_do2": Scheme("FC (4.5)-(4.6) + Do2", "#009E73", "--", "^"),
-    "proposed_et": Scheme("Proposed ET (3.42)-(3.44)", "#0072B2", "-", "o"),
+    "proposed_et": Scheme("Proposed ET (3.42)-(3.44)", "#0072B2", "-", "o", lead=True),
     "nath_et": Scheme("Nath et al. ET (reconstructed)", "#E69F00", "-", "^"),
     "periodic": Scheme("Periodic sampling, controller (3.42)", "#CC79A7", "--", "s"),
     "continuous": Scheme("Continuous (every step)", "#000000", ":", "D"),
@@ -106,7 +149,7 @@ ALIASES = {"proposed controller": "proposed", "fsmc+do1": "fsmc_do1", "fc+do2": 
 """Other spellings of a scheme (older labels, controller kinds) mapped to its key."""
 OTHER_COLORS = ("#56B4E9", "#F0E442", "#882255", "#44AA99", "#999933", "#AA4499", "#332288")
 """Colours of runs that are not one of :data:`SCHEMES`, in turn."""
-REFERENCE_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0}
+REFERENCE_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 0.9}
 
 
 def scheme_of(label: object) -> Scheme | None:
@@ -135,6 +178,11 @@ def styles(labels: Iterable[object]) -> dict:
     return out
 
 
+def _leads(labels: Iterable[object]) -> list:
+    """The labels that name a lead scheme (:attr:`Scheme.lead`)."""
+    return [k for k in labels if (s := scheme_of(k)) is not None and s.lead]
+
+
 def parse_formats(text: str | Iterable[str]) -> tuple[str, ...]:
     """``"png,pdf"`` (or a sequence) as a tuple of formats of :data:`FORMATS`; ``ValueError``
     naming the bad value and the allowed ones."""
@@ -154,16 +202,30 @@ def check_dpi(dpi: float) -> float:
     return float(dpi)
 
 
+def check_width(width: str) -> str:
+    """``width`` if it is one of :data:`WIDTH_CHOICES`, else ``ValueError`` naming them."""
+    if width not in WIDTH_CHOICES:
+        raise ValueError(f"width {width!r} not supported; allowed: {', '.join(WIDTH_CHOICES)} "
+                         f"(single: {SINGLE_COLUMN:g} in, double: {DOUBLE_COLUMN:g} in)")
+    return width
+
+
 @contextlib.contextmanager
-def output_options(formats: str | Iterable[str] | None = None,
-                   dpi: float | None = None) -> Iterator[None]:
-    """Within the block, :func:`save` writes ``formats`` at ``dpi`` unless told otherwise (so
-    that the experiments' figures follow the command line's ``--format`` and ``--dpi``)."""
+def output_options(formats: str | Iterable[str] | None = None, dpi: float | None = None,
+                   titles: bool | None = None, width: str | None = None) -> Iterator[None]:
+    """Within the block, figures are drawn and saved with these options unless told otherwise
+    (so that the experiments' figures follow the command line's ``--format``, ``--dpi``,
+    ``--titles`` and ``--width``): :func:`save` writes ``formats`` at ``dpi``; ``titles`` draws
+    each figure's title; ``width`` (:data:`WIDTH_CHOICES`) sets every figure's width."""
     before = dict(_OPTIONS)
     if formats is not None:
         _OPTIONS["formats"] = parse_formats(formats)
     if dpi is not None:
         _OPTIONS["dpi"] = check_dpi(dpi)
+    if titles is not None:
+        _OPTIONS["titles"] = bool(titles)
+    if width is not None:
+        _OPTIONS["width"] = check_width(width)
     try:
         yield
     finally:
@@ -174,6 +236,51 @@ def output_options(formats: str | Iterable[str] | None = None,
 def current_formats() -> tuple[str, ...]:
     """The formats :func:`save` writes by default now."""
     return tuple(_OPTIONS["formats"])
+
+
+def journal(fn: Callable) -> Callable:
+    """Draw the figure ``fn`` returns with :data:`RC` (text sizes are fixed when text is
+    made): the decorator of every figure function."""
+    @functools.wraps(fn)
+    def drawn(*args, **kwargs):
+        with plt.rc_context(RC):
+            return fn(*args, **kwargs)
+    return drawn
+
+
+def new_figure(width: str, heights: tuple[float, float], nrows: int = 1, ncols: int = 1,
+               **kwargs):
+    """``plt.subplots`` at a journal width with constrained layout: ``width`` is the figure's
+    own (``"single"`` or ``"double"``) unless :func:`output_options` sets one; ``heights`` are
+    its heights (in) at the single and the double width."""
+    chosen = _OPTIONS["width"] if _OPTIONS["width"] != "auto" else width
+    size = (WIDTHS[chosen], heights[0] if chosen == "single" else heights[1])
+    return plt.subplots(nrows, ncols, figsize=size, layout="constrained", **kwargs)
+
+
+def panel_row(n: int, heights: tuple[float, float], **kwargs):
+    """``n`` panels side by side at the double width, or one above the other when every
+    figure is drawn at the single width (:func:`output_options`); ``heights`` as for
+    :func:`new_figure`. Returns ``(fig, axes)``, ``axes`` a flat array."""
+    if _OPTIONS["width"] == "single":
+        fig, axes = new_figure("single", heights, n, 1, squeeze=False, **kwargs)
+    else:
+        fig, axes = new_figure("double", heights, 1, n, squeeze=False, **kwargs)
+    return fig, axes.ravel()
+
+
+def is_single(fig) -> bool:
+    """Whether ``fig`` is drawn at the single-column width."""
+    return bool(fig.get_figwidth() < 0.5 * (SINGLE_COLUMN + DOUBLE_COLUMN))
+
+
+def set_title(fig, text: str) -> None:
+    """``text`` is ``fig``'s title: kept for the files' metadata (:func:`save`) and drawn
+    above the figure only with ``output_options(titles=True)``. ``text`` is drawn as given
+    (mathtext allowed): escape a run's name with :func:`escape`."""
+    fig.set_label(text)
+    if _OPTIONS["titles"]:
+        fig.suptitle(text)
 
 
 def escape(text: object) -> str:
@@ -239,13 +346,15 @@ def _results(results) -> dict:
 
 
 def _note(ax, nonfinite: int, clipped: int) -> None:
+    """Say above the panel (outside the data) how many samples are not drawn as they are."""
     parts = []
     if nonfinite:
         parts.append(f"{nonfinite} non-finite samples not drawn")
     if clipped:
         parts.append(f"{clipped} samples beyond +-{CLIP:.0e} drawn at the limit")
     if parts:
-        ax.text(0.01, 0.02, "; ".join(parts), transform=ax.transAxes, fontsize=6, color="0.3")
+        ax.text(1.0, 1.02, "; ".join(parts), transform=ax.transAxes, ha="right", va="bottom",
+                fontsize=NOTE_SIZE - 0.5, color="0.3")
 
 
 def _end_time(results: dict) -> float:
@@ -262,9 +371,9 @@ def zoom_window(t_end: float, fraction: float, longest: float,
 
 
 def figure_title(fig) -> str:
-    """The title a figure shows (its suptitle, else its first axes' title), unescaped."""
-    sup = getattr(fig, "_suptitle", None)
-    text = sup.get_text() if sup is not None else (fig.axes[0].get_title() if fig.axes else "")
+    """The title of a figure (the one :func:`set_title` gave it, else its suptitle, else its
+    first axes' title), with escaped dollars unescaped."""
+    text = fig.get_label() or fig.get_suptitle() or (fig.axes[0].get_title() if fig.axes else "")
     return text.replace(r"\$", "$")
 
 
@@ -274,30 +383,33 @@ def save(fig, path: str | Path, formats: str | Iterable[str] | None = None,
 
     ``path``'s suffix is replaced by each format's (``figure06.png`` -> ``figure06.pdf``, ...);
     ``formats`` and ``dpi`` default to those of :func:`output_options` (PNG at
-    :data:`DEFAULT_DPI`). The figure's title goes into each file's metadata. The bounding box is
-    the tight one unless that would exceed :data:`MAX_INCHES` on a side (an artist placed far
-    outside the axes), in which case the figure's own size is kept. A character the font lacks
-    (in a run's name) is drawn as a box, without a warning.
+    :data:`DEFAULT_DPI`). The file has the figure's own size (no tight bounding box: a figure
+    without a layout engine gets the constrained one) and :data:`RC`'s fonts (TrueType in
+    PDF). The figure's title (:func:`figure_title`) goes into each file's metadata in plain text
+    (:func:`etsmc.layout.plain`); a suptitle is drawn only with ``output_options(titles=True)``.
+    A character the font lacks (in a run's name) is drawn as a box, without a warning.
     """
     path = Path(path)
     formats = parse_formats(formats) if formats is not None else current_formats()
     dpi = check_dpi(dpi) if dpi is not None else _OPTIONS["dpi"]
     written = []
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), plt.rc_context(RC):
             warnings.filterwarnings("ignore", message="Glyph .* missing from font")
-            bbox = fig.get_tightbbox(fig.canvas.get_renderer())
-            sane = (bbox is not None and np.all(np.isfinite(bbox.extents))
-                    and bbox.width <= MAX_INCHES and bbox.height <= MAX_INCHES)
-            title = figure_title(fig)
+            # an artist placed far outside the axes cannot be laid out: drawn where it is
+            warnings.filterwarnings("ignore", message="constrained_layout not applied")
+            if fig.get_layout_engine() is None:
+                fig.set_layout_engine("constrained")
+            title = plain(figure_title(fig))
+            if fig.get_suptitle() and not _OPTIONS["titles"]:
+                fig.suptitle("").set_in_layout(False)
             for fmt in formats:
                 target = path.with_suffix(f".{fmt}")
                 meta = {"Title": title} if title else {}
                 if fmt == "svg":
                     meta["Date"] = None  # the same figure gives the same file
                 with atomic_path(target) as tmp:
-                    fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta,
-                                bbox_inches=bbox.padded(0.1) if sane else None)
+                    fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)
                 written.append(target)
     finally:
         plt.close(fig)
@@ -312,34 +424,78 @@ def _finish_axes(ax, xlabel: str | None = None, ylabel: str | None = None) -> No
     ax.grid(alpha=0.3)
 
 
+def legend(fig, handles: list, labels: list[str], ncol: int | None = None) -> None:
+    """One legend above the panels, outside the data (constrained layout makes room), in as
+    many columns as fit the figure's width."""
+    if not handles:
+        return
+    if ncol is None:
+        ncol = _columns(labels, fig.get_figwidth())
+    fig.legend(handles, labels, loc="outside upper center", ncol=ncol, frameon=False)
+
+
+def _columns(labels: list[str], width: float) -> int:
+    """Most legend columns whose entries fit ``width`` (in): each column as wide as its widest
+    text (measured as matplotlib draws it, mathtext included) plus the handle and spacing."""
+    from matplotlib.textpath import TextPath
+
+    size = RC["legend.fontsize"]
+    extra = (RC["legend.handlelength"] + 0.8 + RC["legend.columnspacing"]) * size  # pt
+    texts = []
+    for t in labels:
+        try:
+            texts.append(TextPath((0, 0), t, size=size).get_extents().width + extra)
+        except ValueError:  # text mathtext cannot parse: drawn literally, about 0.55 em a letter
+            texts.append(0.55 * size * len(t) + extra)
+    for ncol in range(len(texts), 1, -1):
+        rows = -(-len(texts) // ncol)
+        cols = [max(texts[i:i + rows]) for i in range(0, len(texts), rows)]
+        if sum(cols) <= 72.0 * (width - 0.15):
+            return ncol
+    return 1
+
+
+def figure_legend(fig):
+    """The legend of a figure of this module (above its panels), or ``None``."""
+    return fig.legends[0] if fig.legends else None
+
+
+@journal
 def figure_psi(xi: float = 0.5, alpha3: float = 1.0, derivative: bool = False):
-    """Figure 1 (``Psi``) or Figure 2 (its derivative ``Pi``), Remark 1's ``xi = 0.5, alpha_3 = 1``."""
+    """Figure 1 (``Psi``, (2.5)) or Figure 2 (its derivative ``Pi``, (3.5)), Remark 1's
+    ``xi = 0.5, alpha_3 = 1``; single column."""
     c = psi_coefficients(xi, alpha3)
     x = np.linspace(-3.0, 3.0, 2001)
     fn = pi_ if derivative else psi
     y = np.array([fn(v, c) for v in x])
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot(x, y, color=SCHEMES["proposed"].color, **STYLE)
+    fig, ax = new_figure("single", (2.5, 3.2))
+    name = r"$\Pi(x) = \mathrm{d}\Psi/\mathrm{d}x$" if derivative else r"$\Psi(x)$"
+    curve, = ax.plot(x, y, color=SCHEMES["proposed"].color, **STYLE)
     for b in (-1.0, -xi, xi, 1.0):
-        ax.axvline(b, color="0.8", linewidth=0.8, linestyle="--")
-    _finish_axes(ax, "$x$ (dimensionless)",
-                 r"$\Pi(x) = \mathrm{d}\Psi/\mathrm{d}x$" if derivative else r"$\Psi(x)$")
-    ax.set_title((r"Figure 2. Derivative $\Pi$ of $\Psi$ (3.5)" if derivative
-                  else r"Figure 1. Transition function $\Psi(x)$ (2.5)")
-                 + "\n" + rf"$\xi = {xi:g}$, $\alpha_3 = {alpha3:g}$; dashed: $\pm\xi$, $\pm 1$",
-                 fontsize=10)
+        mark = ax.axvline(b, color="0.6", linewidth=0.7, linestyle="--")
+    _finish_axes(ax, "$x$ (dimensionless)", name)
+    legend(fig, [curve, mark], [rf"{name}, $\xi = {xi:g}$, $\alpha_3 = {alpha3:g}$",
+                                 r"$x = \pm\xi$, $\pm 1$"])
+    set_title(fig, (r"Figure 2. Derivative $\Pi$ of $\Psi$ (3.5)" if derivative
+                    else r"Figure 1. Transition function $\Psi(x)$ (2.5)")
+              + rf", $\xi = {xi:g}$, $\alpha_3 = {alpha3:g}$")
     return fig
 
 
+@journal
 def figure_position(results: dict, title: str):
-    """Robot path and reference in the plane (Figures 4, 5, 14); start and end marked."""
+    """Robot path and reference in the plane (Figures 4, 5, 14); start and end marked; the
+    proposed scheme drawn last, on top. Single column."""
     results = _results(results)
     look = styles(results)
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig, ax = new_figure("single", (3.7, 5.2))
     first = next(iter(results.values()))
     drawn = 0
     bad = clipped = 0
-    curves = [(None, first.q_ref), *((k, r.q) for k, r in results.items())]
+    leads = _leads(results)
+    order = [k for k in results if k not in leads] + leads
+    curves = [(None, first.q_ref), *((k, results[k].q) for k in order)]
+    handles, names = [], []
     for z, (label, q) in enumerate(curves):
         x, bx, cx = drawable(q[:, 0])
         y, by, cy = drawable(q[:, 1])
@@ -347,21 +503,28 @@ def figure_position(results: dict, title: str):
         idx = decimate(x, y)
         drawn += int(np.count_nonzero(np.isfinite(x) & np.isfinite(y)))
         if label is None:
-            ax.plot(x[idx], y[idx], label="reference", zorder=10, **REFERENCE_STYLE)
+            handles += ax.plot(x[idx], y[idx], zorder=2, **REFERENCE_STYLE)
+            names.append("reference")
             continue
         name, kw = look[label]
-        ax.plot(x[idx], y[idx], label=name, zorder=2 + z, **{**STYLE, **kw})
+        handles += ax.plot(x[idx], y[idx], zorder=3 + z, **{**STYLE, **kw})
+        names.append(name)
         ok = np.flatnonzero(np.isfinite(x) & np.isfinite(y))
         if ok.size:
-            ax.plot(x[ok[0]], y[ok[0]], "o", ms=4, color=kw["color"], zorder=20)
-            ax.plot(x[ok[-1]], y[ok[-1]], "s", ms=4, color=kw["color"], zorder=20)
+            ax.plot(x[ok[0]], y[ok[0]], "o", ms=4, color=kw["color"], mec="k", mew=0.4,
+                    zorder=20 + z)
+            ax.plot(x[ok[-1]], y[ok[-1]], "s", ms=4, color=kw["color"], mec="k", mew=0.4,
+                    zorder=20 + z)
     if drawn == 0:
         plt.close(fig)
         raise ValueError("no finite position to draw")
     _finish_axes(ax, "$x$ (m)", "$y$ (m)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(escape(title) + "\n(circle: start, square: end)", fontsize=10)
-    ax.legend(fontsize=8)
+    handles += [Line2D([], [], ls="", marker="o", ms=4, color="0.5", mec="k", mew=0.4),
+                Line2D([], [], ls="", marker="s", ms=4, color="0.5", mec="k", mew=0.4)]
+    names += ["start", "end"]
+    legend(fig, handles, names)
+    set_title(fig, escape(title))
     _note(ax, bad, clipped)
     return fig
 
@@ -375,16 +538,24 @@ def _series(results: dict, key: str, i: int, transform) -> dict:
     return out
 
 
+APPLIED_STYLE = {"linestyle": (0, (3.0, 1.5)), "linewidth": 0.9}
+"""The applied command beside the commanded one (dashed, the scheme's colour)."""
+
+
 def _stacked(results: dict, key: str, labels: list[str], title: str, transform=None,
-             zoom: tuple[float, float] | None = None, log_panel: bool = False):
+             zoom: tuple[float, float] | None = None, log_panel: bool = False,
+             applied: dict | None = None):
     """One panel per column of ``key``; ``zoom = (fraction, longest)`` adds an inset over
-    :func:`zoom_window`; ``log_panel`` adds, beside each panel, ``|y|`` on a logarithmic axis."""
+    :func:`zoom_window`; ``log_panel`` adds, beside each panel, ``|y|`` on a logarithmic axis;
+    ``applied`` (``{label: (n, columns) array}``) is drawn dashed beside its run's curve.
+    Double column by default."""
     results = _results(results)
     look = styles(results)
     n = len(labels)
     columns = [_series(results, key, i, transform) for i in range(n)]
     if not any(np.isfinite(y).any() for col in columns for _, y, _, _ in col.values()):
         raise ValueError(f"no finite value of {key} to draw")
+    applied = applied or {}
     window = None
     if zoom is not None:
         t0 = min(float(res.t[0]) for res in results.values())
@@ -394,28 +565,38 @@ def _stacked(results: dict, key: str, labels: list[str], title: str, transform=N
         if inside < MIN_INSET_SAMPLES:
             window = None
     ncols = 2 if log_panel else 1
-    fig, axes = plt.subplots(n, ncols, figsize=(7 + 4.5 * (ncols - 1), 2.2 * n), sharex=True,
-                             squeeze=False, gridspec_kw={"width_ratios": [1.5, 1][:ncols]})
+    fig, axes = new_figure("double", (0.5 + 1.3 * n, 0.45 + 1.45 * n), n, ncols, sharex=True,
+                           squeeze=False, gridspec_kw={"width_ratios": [1.5, 1][:ncols]})
+    leads = _leads(results)
     for row, (label_y, col) in enumerate(zip(labels, columns, strict=True)):
         ax = axes[row, 0]
-        order, faint = _zorder({k: v[1] for k, v in col.items()})
+        order, faint = _zorder({k: v[1] for k, v in col.items()}, leads)
+        drawn = []
         for label, (t, y, _, _) in col.items():
             idx = decimate(y)
-            name, kw = look[label]
-            ax.plot(t[idx], y[idx], label=name, zorder=order[label],
-                    **_line(kw, label in faint))
+            ax.plot(t[idx], y[idx], label=look[label][0], zorder=order[label],
+                    **_line(look[label][1], label in faint))
+            drawn.append((t[idx], y[idx]))
+            if label in applied:
+                ya = drawable(applied[label][:, row])[0]
+                ia = decimate(ya)
+                ax.plot(t[ia], ya[ia], zorder=order[label] + 0.5,
+                        **{**APPLIED_STYLE, "color": look[label][1]["color"]})
+                drawn.append((t[ia], ya[ia]))
         _finish_axes(ax, ylabel=label_y)
         _note(ax, sum(v[2] for v in col.values()), sum(v[3] for v in col.values()))
         if window is not None:
-            _inset(ax, col, window, order, faint, look)
+            _inset(ax, col, window, order, faint, look, drawn, applied, row)
         if log_panel:
             _log_panel(axes[row, 1], col, order, faint, look, label_y)
-    axes[0, 0].set_title(escape(title), pad=22)
     # one legend entry per scheme in its own style (a panel may draw it faint as chattering)
     handles = [Line2D([], [], **{**STYLE, **kw}) for _, kw in look.values()]
-    axes[0, 0].legend(handles, [name for name, _ in look.values()], fontsize=8,
-                      loc="lower center", bbox_to_anchor=(0.5 + 0.2 * (ncols - 1), 1.0),
-                      ncol=min(len(results), 3), frameon=False)
+    names = [name for name, _ in look.values()]
+    for label in applied:
+        handles.append(Line2D([], [], **{**APPLIED_STYLE, "color": look[label][1]["color"]}))
+        names.append(f"{look[label][0]}, applied")
+    legend(fig, handles, names)
+    set_title(fig, escape(title))
     for ax in axes[-1]:
         ax.set_xlabel("$t$ (s)")
     return fig
@@ -424,7 +605,7 @@ def _stacked(results: dict, key: str, labels: list[str], title: str, transform=N
 def _line(kw: dict, faint: bool) -> dict:
     """Line keywords; a chattering curve thinner and translucent."""
     if faint:
-        return {**kw, "linewidth": 0.6, "alpha": 0.45}
+        return {**kw, "linewidth": 0.5, "alpha": 0.55}
     return {**STYLE, **kw}
 
 
@@ -435,6 +616,8 @@ def _log_panel(ax, col: dict, order: dict, faint: set, look: dict, label_y: str)
         ax.semilogy(t[idx], mag[idx], zorder=order[label], **_line(look[label][1], label in faint))
     ax.set_ylabel(_magnitude(label_y))
     ax.grid(alpha=0.3, which="both")
+    # at most about five decades labelled: a 1e-12 floor would otherwise crowd the axis
+    ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(numticks=6))
 
 
 def _magnitude(label: str) -> str:
@@ -445,22 +628,27 @@ def _magnitude(label: str) -> str:
     return head + (sep + unit if sep else "")
 
 
-def _zorder(ys: dict) -> tuple[dict, set]:
-    """``(zorder, chattering)``: smoother curves on top (a chattering curve would otherwise hide
-    the others), and the labels whose total variation exceeds :data:`CHATTER_RATIO` times the
-    smoothest one's (drawn thin and translucent)."""
+def _zorder(ys: dict, leads: Iterable[object] = ()) -> tuple[dict, set]:
+    """``(zorder, chattering)``: the lead schemes on top, then smoother curves over rougher
+    ones (a chattering curve would otherwise hide the others); the labels, other than the lead
+    schemes', whose total variation exceeds :data:`CHATTER_RATIO` times the smoothest one's are
+    chattering (drawn thin and translucent)."""
     tv = {k: float(np.nansum(np.abs(np.diff(v)))) for k, v in ys.items()}
     ranked = sorted(tv.values(), reverse=True)
     order = {k: 2.0 + ranked.index(v) for k, v in tv.items()}
+    top = 3.0 + len(tv)
+    for i, k in enumerate(k for k in leads if k in order):
+        order[k] = top + i
     smoothest = min(tv.values()) if tv else 0.0
     faint = {k for k, v in tv.items()
-             if len(tv) > 1 and v > CHATTER_RATIO * max(smoothest, 1e-300)}
+             if len(tv) > 1 and v > CHATTER_RATIO * max(smoothest, 1e-300) and k not in leads}
     return order, faint
 
 
 def _inset(ax, col: dict, window: tuple[float, float], order: dict, faint: set,
-           look: dict) -> None:
-    sub = inset_axes(ax, width="35%", height="45%", loc="center right", borderpad=1.0)
+           look: dict, drawn: list, applied: dict, row: int) -> None:
+    """A zoom over ``window`` where it covers none of the curves ``drawn`` on ``ax``."""
+    sub = ax.inset_axes(inset_rect(ax, drawn))
     lo, hi = np.inf, -np.inf
     for label, (t, y, _, _) in col.items():
         m = (t >= window[0]) & (t <= window[1])
@@ -469,7 +657,14 @@ def _inset(ax, col: dict, window: tuple[float, float], order: dict, faint: set,
         kw = _line(look[label][1], label in faint)
         sub.plot(tw[idx], yw[idx], zorder=order[label],
                  **{**kw, "linewidth": min(kw.get("linewidth", 0.8), 0.8)})
-        finite = yw[np.isfinite(yw)]
+        parts = [yw]
+        if label in applied:
+            ya = drawable(applied[label][:, row])[0][m]
+            sub.plot(tw, ya, zorder=order[label] + 0.5,
+                     **{**APPLIED_STYLE, "color": look[label][1]["color"], "linewidth": 0.7})
+            parts.append(ya)
+        finite = np.concatenate(parts)
+        finite = finite[np.isfinite(finite)]
         if finite.size:
             lo, hi = min(lo, float(finite.min())), max(hi, float(finite.max()))
     if np.isfinite(lo):
@@ -477,9 +672,12 @@ def _inset(ax, col: dict, window: tuple[float, float], order: dict, faint: set,
         pad = 0.1 * span if span > 0 else max(0.05 * abs(lo), 1e-12)
         sub.set_ylim(lo - pad, hi + pad)
     sub.set_xlim(*window)
-    sub.tick_params(labelsize=6)
-    sub.set_title(f"zoom {window[0]:.3g}-{window[1]:.3g} s", fontsize=6, pad=2)
-    mark_inset(ax, sub, loc1=2, loc2=4, fc="none", ec="0.6")
+    sub.tick_params(labelsize=INSET_TEXT, length=2.0, pad=1.5)
+    sub.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(3))
+    sub.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(3))
+    sub.yaxis.get_offset_text().set_fontsize(INSET_TEXT)
+    sub.grid(alpha=0.3)
+    ax.indicate_inset_zoom(sub, edgecolor="0.45", linewidth=0.6)
 
 
 SLIDING_ZOOM = (1.0 / 12.0, 5.0)
@@ -494,45 +692,31 @@ ESTIMATION_LABELS = [r"$d_1 - \hat{d}_1$ (m/s)", r"$d_2 - \hat{d}_2$ (rad/s)"]
 GAIN_LABELS = ["$r_1$ (m/s)", "$r_2$ (rad/s)"]
 
 
+@journal
 def figure_errors(results: dict, title: str):
-    """Posture errors ``E_x, E_y, E_theta`` (Figures 6, 7, 15), each beside its magnitude on a
-    logarithmic axis (the steady state of about 1e-4 m is invisible on the linear one)."""
+    """Posture errors ``E_x, E_y, E_theta`` of (2.2) (Figures 6, 7, 15), each beside its
+    magnitude on a logarithmic axis (the steady state of about 1e-4 m is invisible on the
+    linear one)."""
     return _stacked(results, "E", ERROR_LABELS, title, log_panel=True)
 
 
+@journal
 def figure_sliding(results: dict, title: str):
-    """Sliding variables ``s_1, s_2`` (Figures 8, 9, 16)."""
+    """Sliding variables ``s_1, s_2`` of (3.1) (Figures 8, 9, 16)."""
     return _stacked(results, "s", SLIDING_LABELS, title, zoom=SLIDING_ZOOM)
 
 
+@journal
 def figure_inputs(results: dict, title: str):
     """Control inputs ``v, omega`` with a zoomed inset of the steady state (Figures 10, 11, 17).
 
     Where the actuator applied another command than the controller's (limits, faults), the
     applied command is drawn beside the commanded one, dashed in the scheme's colour: the figure
     shows what the robot did, not only what it was told."""
-    fig = _stacked(results, "V", INPUT_LABELS, title, zoom=INPUT_ZOOM)
     results = _results(results)
-    look = styles(results)
-    applied = {label: res for label, res in results.items() if _applied_differs(res)}
-    if not applied:
-        return fig
-    panels = fig.axes[:len(INPUT_LABELS)]  # the subplots come first, their insets after
-    for label, res in applied.items():
-        name, kw = look[label]
-        for i, ax in enumerate(panels):
-            y = np.asarray(res.V_applied[:, i], dtype=float)
-            idx = decimate(y)
-            ax.plot(res.t[idx], y[idx], ls="--", lw=1.1, color=kw["color"], zorder=5,
-                    label=f"{name}, applied")
-    legend = panels[0].get_legend()
-    handles = list(legend.legend_handles) + [
-        Line2D([], [], ls="--", lw=1.1, color=look[k][1]["color"]) for k in applied]
-    labels = [x.get_text() for x in legend.get_texts()] + [f"{look[k][0]}, applied"
-                                                             for k in applied]
-    panels[0].legend(handles, labels, fontsize=8, loc="lower center",
-                     bbox_to_anchor=(0.5, 1.0), ncol=min(len(labels), 3), frameon=False)
-    return fig
+    applied = {label: np.asarray(res.V_applied, dtype=float)
+               for label, res in results.items() if _applied_differs(res)}
+    return _stacked(results, "V", INPUT_LABELS, title, zoom=INPUT_ZOOM, applied=applied)
 
 
 def _applied_differs(res) -> bool:
@@ -547,13 +731,15 @@ def _applied_differs(res) -> bool:
         return bool(np.any(np.abs(Va - V) > SATURATION_TOL * (1.0 + np.abs(V))))
 
 
+@journal
 def figure_estimation_error(results: dict, title: str):
-    """Disturbance estimation errors ``d - d_hat`` (Figures 12, 13), beside their magnitude on a
-    logarithmic axis."""
+    """Disturbance estimation errors ``d - d_hat`` of the observer (3.22) (Figures 12, 13),
+    beside their magnitude on a logarithmic axis."""
     return _stacked(results, "d", ESTIMATION_LABELS, title,
                     transform=lambda r: r.d - r.d_hat, zoom=SLIDING_ZOOM, log_panel=True)
 
 
+@journal
 def figure_gains(results: dict, title: str):
     """Adaptive gains ``r(t)`` of (3.23); only runs whose observer has such gains are drawn
     (the others are named in a note), so the legend lists no scheme without a line."""
@@ -564,50 +750,65 @@ def figure_gains(results: dict, title: str):
     fig = _stacked(has, "r", GAIN_LABELS, title)
     missing = [styles([k])[k][0] for k in results if k not in has]
     if missing:
-        fig.axes[-1].text(0.0, -0.45, "no adaptive gain, not drawn: " + ", ".join(missing),
-                          transform=fig.axes[-1].transAxes, fontsize=7, color="0.3")
+        fig.axes[-1].text(0.0, -0.5, "no adaptive gain, not drawn: " + ", ".join(missing),
+                          transform=fig.axes[-1].transAxes, va="top", fontsize=NOTE_SIZE,
+                          color="0.3")
     return fig
 
 
-def figure_intervals(results: dict, title: str):
-    """Inter-event intervals against the event time (Figure 18); a run with no event after
-    ``t = 0`` has no interval, and the axes say so."""
+def _over_time(results: dict, heights=(2.3, 2.6)):
     results = _results(results)
-    look = styles(results)
-    fig, ax = plt.subplots(figsize=(7, 3.2))
+    fig, ax = new_figure("double", heights)
+    return results, styles(results), fig, ax
+
+
+@journal
+def figure_intervals(results: dict, title: str):
+    """Inter-event intervals ``t_{k+1} - t_k`` of the trigger (3.43)-(3.44) against the event
+    time (Figure 18); a run with no event after ``t = 0`` has no interval, and the axes say
+    so."""
+    results, look, fig, ax = _over_time(results)
     any_gap = False
-    for label, res in results.items():
+    handles, names = [], []
+    for label in [k for k in results if k not in _leads(results)] + _leads(results):
+        res = results[label]
         times = res.t[np.asarray(res.event, dtype=bool)]
         gaps = np.diff(times)
         any_gap = any_gap or gaps.size > 0
         idx = decimate(gaps)
         name, kw = look[label]
-        ax.plot(times[1:][idx], gaps[idx], ".", ms=2.5, label=name, color=kw["color"])
+        ax.plot(times[1:][idx], gaps[idx], ".", ms=2.0, color=kw["color"])
+        handles.append(Line2D([], [], ls="", marker=".", ms=6, color=kw["color"]))
+        names.append(name)
     if any_gap:
         ax.set_yscale("log")
     else:
         ax.text(0.5, 0.5, "no event after the first: no inter-event interval",
-                transform=ax.transAxes, ha="center", va="center", fontsize=9)
+                transform=ax.transAxes, ha="center", va="center", fontsize=NOTE_SIZE)
     _finish_axes(ax, "event time $t_k$ (s)", "$t_{k+1} - t_k$ (s)")
-    ax.set_title(escape(title))
-    ax.legend(fontsize=8, markerscale=3)
+    legend(fig, handles, names)
+    set_title(fig, escape(title))
     return fig
 
 
+@journal
 def figure_event_count(results: dict, title: str):
-    """Cumulative number of events against time (Figure 19); the total at the end of each line."""
-    results = _results(results)
-    look = styles(results)
-    fig, ax = plt.subplots(figsize=(7, 3.2))
-    for label, res in results.items():
+    """Cumulative number of events against time (Figure 19); the total in each legend entry."""
+    results, look, fig, ax = _over_time(results)
+    handles, names = [], []
+    leads = _leads(results)
+    for z, label in enumerate([k for k in results if k not in leads] + leads):
+        res = results[label]
         count = np.cumsum(np.asarray(res.event, dtype=np.float64))
         idx = decimate(count)
         name, kw = look[label]
         total = int(count[-1]) if count.size else 0
-        ax.step(res.t[idx], count[idx], where="post", label=f"{name}: {total}", **{**STYLE, **kw})
+        handles += ax.step(res.t[idx], count[idx], where="post", zorder=2 + z,
+                           **{**STYLE, **kw})
+        names.append(f"{name}: {total}")
     _finish_axes(ax, "$t$ (s)", "transmissions since $t = 0$ (count)")
-    ax.set_title(escape(title))
-    ax.legend(fontsize=8)
+    legend(fig, handles, names)
+    set_title(fig, escape(title))
     return fig
 
 
@@ -615,15 +816,19 @@ THRESHOLD_SYMBOLS = {"proposed_et": r"$\delta$", "nath_et": r"$\rho$", "periodic
 """How the trade-off figure labels each scheme's threshold (periodic: the period, s)."""
 
 
+@journal
 def figure_tradeoff(rows: list[dict], title: str, article: dict | None = None,
                     duration: float | None = None):
-    """Transmissions against steady-state position error, one curve per scheme, each point
-    labelled by its threshold (``delta``, ``rho``) or period ``T``.
+    """Transmissions against steady-state position error, one curve per scheme, points
+    labelled by their threshold (``delta`` of (3.43), ``rho``) or period ``T`` where a label
+    overlaps nothing (:func:`etsmc.layout.label_points`). Double column.
 
     ``article`` is ``{scheme: (transmissions, position error, label)}``: the article's operating
-    points, drawn as stars (the label may hold mathtext). ``duration`` (s) names the horizon on the transmissions axis.
+    points, drawn as stars (the label may hold mathtext). ``duration`` (s) names the horizon on
+    the transmissions axis.
     """
-    fig, ax = plt.subplots(figsize=(7, 4.8))
+    fig, ax = new_figure("double", (3.6, 4.2))
+    handles, names, notes = [], [], []
     for scheme in ("proposed_et", "periodic", "nath_et"):
         s = SCHEMES[scheme]
         pts = sorted((r["events"], r["position_error"], r["threshold"]) for r in rows
@@ -632,32 +837,31 @@ def figure_tradeoff(rows: list[dict], title: str, article: dict | None = None,
         if not pts:
             continue
         x, y, _ = zip(*pts, strict=True)
-        ax.loglog(x, y, linestyle=s.linestyle, marker=s.marker, color=s.color, ms=4,
-                  label=s.name)
-        below = scheme == "periodic"  # periodic points lie near the proposed ones: label below
-        for xi, yi, ti in _spread(pts, LABELLED_POINTS):
-            ax.annotate(f"{THRESHOLD_SYMBOLS[scheme]}={ti:.3g}", (xi, yi), fontsize=6.5,
-                        color=s.color, xytext=(-4, -9) if below else (4, 3),
-                        ha="right" if below else "left", textcoords="offset points")
+        handles += ax.loglog(x, y, linestyle=s.linestyle, marker=s.marker, color=s.color, ms=3.5,
+                             lw=1.0, zorder=5 if s.lead else 3)  # the proposed rule on top
+        names.append(s.name)
+        notes += [PointLabel(xi, yi, f"{THRESHOLD_SYMBOLS[scheme]}={ti:.3g}", s.color)
+                  for xi, yi, ti in _spread(pts, LABELLED_POINTS)]
     for scheme, (events, err, text) in (article or {}).items():
         if _positive(events) and _positive(err):
             color = SCHEMES[scheme].color if scheme in SCHEMES else "k"
-            ax.loglog([events], [err], "*", ms=12, color=color, markeredgecolor="k", zorder=30,
-                      label=text)
+            handles += ax.loglog([events], [err], "*", ms=10, color=color, markeredgecolor="k",
+                                 mew=0.5, zorder=30)
+            names.append(text)
     if not ax.lines:
         ax.text(0.5, 0.5, "no finished run with a positive count and error",
-                transform=ax.transAxes, ha="center", va="center", fontsize=9)
+                transform=ax.transAxes, ha="center", va="center", fontsize=NOTE_SIZE)
     horizon = f" in {duration:g} s" if duration else " per run"
     _finish_axes(ax, f"transmissions{horizon} (count)",
                  r"steady-state position error $\max\,\sqrt{E_x^2 + E_y^2}$ (m)")
-    ax.grid(alpha=0.3, which="both")
+    ax.grid(alpha=0.12, which="minor")
     ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_title(escape(title))
-    if ax.lines:
-        ax.legend(fontsize=7)
+    legend(fig, handles, names, ncol=1 if is_single(fig) else 2)
+    set_title(fig, escape(title))
+    label_points(ax, notes)
     return fig
 
 

@@ -19,12 +19,13 @@ import csv
 import io
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
 from etsmc.result import write_text_atomic
-from etsmc.tuning.spec import METRICS, TuneSpec
+from etsmc.tuning.spec import TuneSpec
 
 
 def trial_rows(study, spec: TuneSpec) -> list[dict]:
@@ -208,59 +209,105 @@ def export_points(out: Path, ts, front: list[dict]) -> list[Path]:
 
 def front_figure(path: Path, rows: list[dict], front: list[dict], spec: TuneSpec,
                  reference: dict, title: str) -> None:
-    """The objectives of every trial, the feasible ones, the front and the reference points;
-    one panel per pair of the first three objectives."""
+    """The objectives of every trial, the feasible ones and the front, each point of the front
+    labelled with its trial number, and the reference points (the article's gains, today's
+    defaults) marked and named; one panel per pair of the first three objectives, double
+    column (:mod:`etsmc.plots`' journal style). ``title`` goes into the file's metadata."""
     from etsmc import plots
+
+    with plots.plt.rc_context(plots.RC):  # the journal style: text sizes are fixed when made
+        plots.save(_front(plots, rows, front, spec, reference, title), path)
+
+
+def _front(plots, rows: list[dict], front: list[dict], spec: TuneSpec, reference: dict,
+           title: str):
+    """The figure of :func:`front_figure`."""
+    from etsmc.layout import PointLabel, label_points
 
     names = [o.name for o in spec.objective]
     pairs = [(0, 1)] if len(names) == 2 else [(0, 1), (0, 2), (1, 2)][:max(1, len(names))]
     if len(names) == 1:
         pairs = [(0, 0)]
-    fig, axes = plots.plt.subplots(1, len(pairs), figsize=(5.6 * len(pairs), 4.6), squeeze=False)
+    fig, axes = plots.new_figure("double", (3.0, 3.4 if len(pairs) == 1 else 2.8), 1,
+                                 len(pairs), squeeze=False)
     done = [r for r in rows if r["state"] == "COMPLETE"]
     feas = [r for r in done if r["feasible"]]
     color = plots.SCHEMES["proposed"].color
+    marks = _reference_marks(reference, names)
+    handles: dict[str, object] = {}
+    pending = []
     for ax, (i, j) in zip(axes[0], pairs, strict=True):
         a, b = names[i], names[j] if j != i else "number"
 
         def xy(rs, a=a, b=b):
             return (np.array([r[a] for r in rs], float), np.array([r[b] for r in rs], float))
 
-        x, y = xy(done)
-        ax.plot(x, y, ".", color="0.75", ms=4, label="infeasible trial")
-        x, y = xy(feas)
-        ax.plot(x, y, ".", color=color, alpha=0.45, ms=5, label="feasible trial")
+        x, y = xy([r for r in done if not r["feasible"]])
+        handles["infeasible trial"], = ax.plot(x, y, "x", color="0.6", ms=3, mew=0.6)
+        x, y = xy([r for r in feas if r not in front])
+        handles["feasible trial"], = ax.plot(x, y, ".", color=color, alpha=0.45, ms=4)
         x, y = xy(front)
-        ax.plot(x, y, "o-", color=color, ms=5, lw=1.2, label="Pareto front")
-        for (name, ref), marker in zip(reference.items(), ("*", "D"), strict=False):
-            vals = dict(zip(names, ref["values"], strict=True))
+        handles["Pareto front (trial number)"], = ax.plot(x, y, "o-", color=color, ms=4.5,
+                                                          lw=1.0, zorder=5)
+        notes = [PointLabel(float(xi), float(yi), str(r["number"]), color)
+                 for xi, yi, r in zip(x, y, front, strict=True)]
+        for text, vals, ok, marker in marks:
             rx, ry = vals[a], vals.get(b, 0.0)
-            if math.isfinite(rx) and math.isfinite(ry) and abs(rx) < 1e300 and abs(ry) < 1e300:
-                ok = all(v <= 0.0 for v in ref["margins"].values())
-                ax.plot([rx], [ry], marker, color="#D55E00", ms=11 if marker == "*" else 7,
-                        mfc="#D55E00" if ok else "none",
-                        label=f"{name}{'' if ok else ' (infeasible)'}")
+            if not (math.isfinite(rx) and math.isfinite(ry)):
+                continue
+            handles[text], = ax.plot([rx], [ry], marker, color="#D55E00",
+                                     ms=10 if marker == "*" else 6, mew=1.0, zorder=6,
+                                     mfc="#D55E00" if ok else "none")
+            notes.append(PointLabel(rx, ry, text.split(" (")[0], "#D55E00"))
         for axis, vals in (("x", [r[a] for r in done]), ("y", [r[b] for r in done])):
             v = np.array([q for q in vals if np.isfinite(q) and q > 0], float)
             if v.size and v.min() > 0 and v.max() / v.min() > 30:
                 (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
-        ax.set_xlabel(plots.escape(_label(a)))
-        ax.set_ylabel(plots.escape(_label(b)))
+        ax.set_xlabel(_label(a, spec))
+        ax.set_ylabel(_label(b, spec))
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=7)
-    fig.suptitle(plots.escape(title))
-    fig.tight_layout()
-    plots.save(fig, path)
+        ax.set_axisbelow(True)
+        pending.append((ax, notes))
+    plots.legend(fig, list(handles.values()), list(handles))
+    plots.set_title(fig, plots.escape(title))
+    for ax, notes in pending:  # once every panel and the legend are there: the layout holds
+        label_points(ax, notes)
+    return fig
 
 
-def _label(name: str) -> str:
-    stat, _, metric = name.partition("_")
-    text = METRICS.get(metric, name).split(",")
-    unit = text[-1].strip() if len(text) > 1 and len(text[-1].strip()) <= 8 else ""
-    words = {"position_error": "steady-state position error", "settling_time": "settling time",
-             "energy": "control energy (4.9)", "transmissions": "transmissions in the run",
-             "iae": "IAE of E_x + E_y"}.get(metric, metric.replace("_", " "))
-    return f"{stat} {words}" + (f" ({unit})" if unit else "")
+def _reference_marks(reference: dict, names: list[str]) -> list[tuple]:
+    """``(legend text, {objective: value}, feasible, marker)`` of each reference point; points
+    at the same place (the article's gains are today's defaults) are one mark named by all."""
+    marks: list[list] = []
+    for (name, ref), marker in zip(reference.items(), ("*", "D"), strict=False):
+        vals = {k: _unclip(v) for k, v in zip(names, ref["values"], strict=True)}
+        ok = all(v <= 0.0 for v in ref["margins"].values())
+        same = next((m for m in marks if m[1] == vals and m[2] == ok), None)
+        if same is not None:
+            same[0] = f"{same[0]} = {name}"
+            continue
+        marks.append([name, vals, ok, marker])
+    return [(f"{m[0]}{'' if m[2] else ' (infeasible)'}", m[1], m[2], m[3]) for m in marks]
+
+
+def _label(name: str, spec: TuneSpec | None = None) -> str:
+    """An objective's axis label: its metric's label (:mod:`etsmc.metrics`' registry, mathtext
+    with its unit) and the statistic over the robustness set, or ``trial number``."""
+    from etsmc.metrics import metric
+
+    if name == "number":
+        return "trial number"
+    obj = next((o for o in (spec.objective if spec else ()) if o.name == name), None)
+    stat, key = (obj.stat, obj.metric) if obj else name.split("_", 1)
+    axis = metric(key).axis
+    head, sep, unit = axis.rpartition(" (") if axis.endswith(")") else (axis, "", "")
+    if len(head) > LABEL_CHARS:  # a formula after the words: the words alone fit the panel
+        head = re.sub(r"\s+\$[^$]*\$$", "", head)
+    return f"{head}, {stat} over the set" + (f" ({unit}" if sep else "")
+
+
+LABEL_CHARS = 32
+"""Longest metric name (mathtext source) an axis of the front figure shows with its formula."""
 
 
 __all__ = ["closest", "export_points", "front_figure", "front_table", "pareto", "toml_text",
