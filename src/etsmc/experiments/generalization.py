@@ -134,29 +134,36 @@ def verdicts(rows: list[dict]) -> list[str]:
 
 
 def _figure(rows: list[dict], path: Path) -> None:
+    """Steady-state position error of each scheme on each reference, one panel per plant
+    (double column, :mod:`etsmc.plots`' journal style)."""
     from etsmc import plots
 
+    with plots.plt.rc_context(plots.RC):
+        plots.save(_draw(plots, rows), path)
+
+
+def _draw(plots, rows: list[dict]):
     plants = list(dict.fromkeys(r["plant"] for r in rows))
     refs = list(dict.fromkeys(r["reference"] for r in rows))
     schemes = list(SCHEMES)
-    fig, axes = plots.plt.subplots(1, len(plants), figsize=(3.2 * len(plants), 3.6), sharey=True)
-    for ax, plant in zip(np.atleast_1d(axes), plants, strict=True):
+    fig, axes = plots.panel_row(len(plants), (0.6 + 2.4 * len(plants), 2.9), sharey=True)
+    for ax, plant in zip(axes, plants, strict=True):
         grid = np.full((len(schemes), len(refs)), np.nan)
         for r in rows:
             if r["plant"] == plant and r["status"] == "ok":
                 grid[schemes.index(r["scheme"]), refs.index(r["reference"])] = math.log10(
                     max(r["position_error"], 1e-9))
         im = ax.imshow(grid, vmin=-6, vmax=1, cmap="viridis_r", aspect="auto")
-        ax.set_xticks(range(len(refs)), refs, rotation=45, ha="right", fontsize=8)
-        ax.set_yticks(range(len(schemes)), schemes, fontsize=8)
-        ax.set_title(plant, fontsize=9)
+        ax.set_xticks(range(len(refs)), refs, rotation=30, ha="right")
+        ax.set_yticks(range(len(schemes)), schemes)
+        ax.set_title(f"plant: {plant}")
         for i in range(len(schemes)):
             for j in range(len(refs)):
                 if np.isnan(grid[i, j]):
-                    ax.text(j, i, "x", ha="center", va="center", color="red", fontsize=9)
+                    ax.text(j, i, "x", ha="center", va="center", color="#D55E00")
     fig.colorbar(im, ax=axes, label=r"$\log_{10}$ steady-state position error (m); x: not ok")
-    fig.suptitle("Generalisation: each scheme on each reference and plant", fontsize=10)
-    plots.save(fig, path)
+    plots.set_title(fig, "Generalisation: each scheme on each reference and plant")
+    return fig
 
 
 def generalization(out: Path, log: Callable[[str], None] = print) -> Path:

@@ -48,28 +48,33 @@ def _table(case: str, variants: list[tuple[str, dict]], log) -> tuple[str, list[
 
 
 def _width_figure(by_case: dict[str, list[dict]], path: Path) -> None:
-    """E_x / E_y MAX and IAE against the boundary-layer width, literal sign as a dashed line."""
+    """E_x / E_y MAX and IAE against the boundary-layer width, literal sign as a dashed line
+    (double column, :mod:`etsmc.plots`' journal style)."""
     from etsmc import plots
 
-    fig, axes = plots.plt.subplots(1, 2, figsize=(9, 3.5))
-    for case, rows in by_case.items():
-        sign_row, layer = rows[0], rows[1:1 + len(WIDTHS)]
-        for err, style in (("E_x", "-o"), ("E_y", "-s")):
-            line, = axes[0].loglog(WIDTHS, [r[err]["max"] for r in layer], style, ms=3,
-                                   label=f"{case.replace('case', 'Case ')} ${err}$")
-            axes[0].axhline(sign_row[err]["max"], color=line.get_color(), ls="--", lw=0.8)
-            axes[1].semilogx(WIDTHS, [r[err]["iae"] for r in layer], style, ms=3,
-                             color=line.get_color())
-            axes[1].axhline(sign_row[err]["iae"], color=line.get_color(), ls="--", lw=0.8)
-    for ax in axes:
-        ax.set_xlabel("boundary-layer width of the switching function (units of $s$)")
-        ax.grid(alpha=0.3, which="both")
-    axes[0].set_ylabel(r"MAX $|E|$ over $t \geq 30$ s (m)")
-    axes[1].set_ylabel(r"IAE $\int_0^T |E|\,\mathrm{d}t$ (m s)")
-    axes[0].legend(fontsize=7)
-    fig.suptitle("Switching function of (3.29): boundary layer (markers) against the literal "
-                 "sign (dashed line of the same colour)")
-    plots.save(fig, path)
+    with plots.plt.rc_context(plots.RC):
+        fig, axes = plots.panel_row(2, (4.8, 2.8))
+        handles, names = [], []
+        for case, rows in by_case.items():
+            sign_row, layer = rows[0], rows[1:1 + len(WIDTHS)]
+            for err, style in (("E_x", "-o"), ("E_y", "-s")):
+                line, = axes[0].loglog(WIDTHS, [r[err]["max"] for r in layer], style, ms=3)
+                axes[0].axhline(sign_row[err]["max"], color=line.get_color(), ls="--", lw=0.8)
+                axes[1].semilogx(WIDTHS, [r[err]["iae"] for r in layer], style, ms=3,
+                                 color=line.get_color())
+                axes[1].axhline(sign_row[err]["iae"], color=line.get_color(), ls="--", lw=0.8)
+                handles.append(line)
+                names.append(f"{case.replace('case', 'Case ')} ${err}$")
+        for ax in axes:
+            ax.set_xlabel("boundary-layer width of the switching function (units of $s$)")
+            ax.grid(alpha=0.3, which="both")
+        axes[0].set_ylabel(r"MAX $|E|$ over $t \geq 30$ s (m)")
+        axes[1].set_ylabel(r"IAE $\int_0^T |E|\,\mathrm{d}t$ (m s)")
+        plots.legend(fig, [*handles, plots.Line2D([], [], color="0.3", ls="--", lw=0.8)],
+                     [*names, "literal sign (same colour)"])
+        plots.set_title(fig, "Switching function of (3.29): boundary layer (markers) against "
+                        "the literal sign (dashed line of the same colour)")
+        plots.save(fig, path)
 
 
 def exp1_sensitivity(out: Path, log: Callable[[str], None] = print) -> Path:
