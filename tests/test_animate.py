@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from etsmc.animate import AnimateError, animate, frame_indices
+from etsmc.animate import LOG_DECADES, RC, SIZE_PX, AnimateError, _scene, animate, frame_indices
 from etsmc.result import Result
 
 
@@ -32,7 +32,7 @@ def test_short_gif_has_its_frames_and_flashes(tmp_path):
     assert info["frames"] == 26 and info["writer"].startswith("Pillow")
     with Image.open(tmp_path / "robot.gif") as img:
         assert img.n_frames == 26
-        assert img.size == (11 * 40, 5 * 40)
+        assert img.size == (round(12.8 * 40), round(7.2 * 40))  # 1280 x 720 at 100 dpi
         img.seek(0)
         first = np.asarray(img.convert("RGB"), dtype=int)
         img.seek(img.n_frames - 1)
@@ -82,3 +82,54 @@ def test_a_result_with_inconsistent_arrays_is_refused_before_drawing(tmp_path):
     res.dt = -0.01
     with pytest.raises(AnimateError, match=r"^result: dt must be a finite number > 0"):
         animate(res, tmp_path / "robot.gif")
+
+
+def test_default_frames_are_1280_by_720(tmp_path):
+    info = animate(_run(21), tmp_path / "robot.gif", speed=10.0, fps=5.0)  # old: 880 x 400
+    assert info["frames"] == 2
+    with Image.open(tmp_path / "robot.gif") as img:
+        assert img.size == SIZE_PX == (1280, 720)
+
+
+def _axes(res):
+    from etsmc.plots import plt
+
+    with plt.rc_context(RC):
+        fig, _, moving = _scene(res, len(res.t), 5.0, "t")
+    plane, errors, v, omega = fig.axes
+    return fig, plane, errors, v, omega, moving
+
+
+def test_axes_are_fitted_to_the_run_and_text_is_readable():
+    res = _run()
+    fig, _, errors, v, omega, _ = _axes(res)
+    assert errors.get_yscale() == "log"  # old: a linear +-max|E| axis
+    lo, hi = errors.get_ylim()
+    mags = np.abs(res.E)
+    assert lo <= mags.min() and mags.max() <= hi <= 2.5 * mags.max()
+    assert hi / lo < 10 ** (LOG_DECADES + 1)
+    lo, hi = v.get_ylim()  # v = 0.5 + E_x in [0.5, 0.8]: old axis +-0.88
+    assert 0.4 < lo < 0.5 and 0.8 < hi < 0.85
+    lo, hi = omega.get_ylim()  # a constant 0.5 rad/s, with room below for the event ticks
+    assert lo < 0.5 < hi and hi - lo < 1.0
+    sizes = [t.get_fontsize() for ax in fig.axes for t in (ax.xaxis.label, ax.yaxis.label,
+                                                            *ax.get_yticklabels())]
+    assert min(sizes) >= 10.0  # old: 7-10 pt on a 11 x 5 in figure
+    fig.clf()
+
+
+def test_applied_command_is_drawn_beside_the_commanded_one():
+    res = _run()
+    res.V_applied = res.V.copy()
+    res.V_applied[:100, 0] = 0.6  # a limit during the first second
+    fig, _, _, v, omega, moving = _axes(res)
+    for ax in (v, omega):
+        styles = sorted(line.get_linestyle() for line in ax.get_lines() if line.get_label()
+                        in ("commanded", "applied"))
+        assert styles == ["-", "--"]  # old: the commanded command only
+    assert sum(1 for a in moving if getattr(a, "get_label", lambda: "")() == "applied") == 2
+    fig.clf()
+    fig, _, _, v, _, _ = _axes(_run())  # nothing differs: no applied line, no legend
+    assert [line.get_label() for line in v.get_lines()] == ["commanded"]
+    assert v.get_legend() is None
+    fig.clf()
