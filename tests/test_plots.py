@@ -599,3 +599,20 @@ def test_pareto_front_figure_labels_its_points_and_marks_the_article(tmp_path):
     plots.plt.close(fig)
     R.front_figure(tmp_path / "front.png", rows, front, spec, reference, "tune: front")
     assert mpimg.imread(tmp_path / "front.png").shape[1] == plots.DOUBLE_COLUMN * plots.DEFAULT_DPI
+
+
+def test_cli_titles_and_width(tmp_path):
+    from helpers import cli
+    from PIL import Image
+
+    scenario = tmp_path / "short.toml"
+    assert cli("scenarios", "--copy", "exp1_case1", scenario).returncode == 0
+    scenario.write_text(scenario.read_text().replace("duration = 60.0", "duration = 2.0"))
+    out = tmp_path / "out"
+    p = cli("run", scenario, "--out", out, "--width", "single", "--titles", "--dpi", "100")
+    assert p.returncode == 0, p.stderr
+    with Image.open(out / "errors.png") as img:  # the errors figure is double column by itself
+        assert img.size[0] == 350 and img.text["Title"] == "exp1_case1: posture error"
+    p = cli("run", scenario, "--out", out, "--width", "wide")
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+    assert "allowed: auto, single, double" in p.stderr

@@ -174,7 +174,9 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
         out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out"),
         figures: Annotated[bool, typer.Option(help="Write figures.")] = True,
         fmt: Annotated[str, typer.Option("--format", help=FORMAT_HELP)] = "png",
-        dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None) -> None:
+        dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None,
+        titles: Annotated[bool, typer.Option("--titles", help=TITLES_HELP)] = False,
+        width: Annotated[str, typer.Option(help=WIDTH_HELP)] = "auto") -> None:
     """Simulate one scenario; write result.npz/.json, result_events.csv, metrics.json,
     figures and an index (index.html, README.md) to OUT. The theory checks run first (see
     'etsmc check')."""
@@ -185,7 +187,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     from etsmc.simulate import attach_diagnostics, simulate
 
     sc = _load(scenario)
-    formats = _formats(fmt, dpi)
+    formats = _formats(fmt, dpi, width)
     _probe_output(out)
     report = _guard(sc)  # before the output folder exists: a refused run writes nothing
     created = _check_writable(out)
@@ -208,7 +210,8 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     try:
         res.save(out, events=True)
         write_json_atomic(out / "metrics.json", metrics)
-        skipped = _figures(sc, res, out, formats, dpi) if figures else []
+        with _plot_options(formats, dpi, titles, width):
+            skipped = _figures(sc, res, out, formats, dpi) if figures else []
         _index(out)
     except OSError as exc:
         fail(f"{out}: cannot write the results ({exc.strerror or exc})")
@@ -263,7 +266,9 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
                   help="Experiments to run (default: all of exp1, exp2).")] = None,
               out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("out"),
               fmt: Annotated[str, typer.Option("--format", help=FORMAT_HELP)] = "png",
-              dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None) -> None:
+              dpi: Annotated[float | None, typer.Option(help=DPI_HELP)] = None,
+              titles: Annotated[bool, typer.Option("--titles", help=TITLES_HELP)] = False,
+              width: Annotated[str, typer.Option(help=WIDTH_HELP)] = "auto") -> None:
     """Reproduce the article's experiments: metrics.json, tables and figures under OUT/<exp>/;
     the theory checks of every run go to OUT/<exp>/diagnostics.json."""
     from etsmc.checks import CheckWarning
@@ -274,14 +279,14 @@ def reproduce(experiments: Annotated[list[str] | None, typer.Argument(
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         fail(f"unknown experiment {unknown[0]!r}; allowed: {', '.join(EXPERIMENTS)}")
-    formats = _formats(fmt, dpi)
+    formats = _formats(fmt, dpi, width)
     _check_writable(out)
     for name in names:
         t0 = time.perf_counter()
         module = __import__(f"etsmc.experiments.{name}", fromlist=["reproduce"])
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", CheckWarning)
-            with _plot_options(formats, dpi):
+            with _plot_options(formats, dpi, titles, width):
                 module.reproduce(out, log=typer.echo)
         lines = sorted({str(w.message) for w in caught if issubclass(w.category, CheckWarning)})
         write_json_atomic(out / name / "diagnostics.json", {"violated": lines})
@@ -438,6 +443,10 @@ def tune(scenario: Annotated[str | None, typer.Argument(
         fail(str(exc))
     except OSError as exc:
         fail(f"{out}: cannot write the study ({exc.strerror or exc})")
+    try:
+        _index(out)
+    except OSError as exc:
+        fail(f"{out}: cannot write the study's index ({exc.strerror or exc})")
     typer.echo(f"{res['complete']} complete trials, {res['feasible']} feasible, "
                f"{len(res['front'])} on the front in {time.perf_counter() - t0:.1f} s -> {out}")
     if not res["front"]:
@@ -453,24 +462,29 @@ def tune(scenario: Annotated[str | None, typer.Argument(
 
 FORMAT_HELP = "Figure formats, comma-separated: png, pdf, svg."
 DPI_HELP = "Resolution of PNG figures (default 150)."
+TITLES_HELP = "Draw each figure's title above it (by default only in the file's metadata)."
+WIDTH_HELP = ("Figure width: auto (each figure its own journal width), single (3.5 in) or "
+              "double (7 in).")
 
 
-def _formats(fmt: str, dpi: float | None) -> tuple[str, ...]:
-    """``--format`` and ``--dpi`` checked (exit 2 with the allowed values)."""
+def _formats(fmt: str, dpi: float | None, width: str = "auto") -> tuple[str, ...]:
+    """``--format``, ``--dpi`` and ``--width`` checked (exit 2 with the allowed values)."""
     from etsmc import plots
 
     try:
         if dpi is not None:
             plots.check_dpi(dpi)
+        plots.check_width(width)
         return plots.parse_formats(fmt)
     except ValueError as exc:
-        fail(f"--format/--dpi: {exc}")
+        fail(f"--format/--dpi/--width: {exc}")
 
 
-def _plot_options(formats: tuple[str, ...], dpi: float | None):
+def _plot_options(formats: tuple[str, ...], dpi: float | None, titles: bool = False,
+                  width: str = "auto"):
     from etsmc import plots
 
-    return plots.output_options(formats=formats, dpi=dpi)
+    return plots.output_options(formats=formats, dpi=dpi, titles=titles, width=width)
 
 
 def _index(out: Path) -> None:
@@ -491,7 +505,8 @@ def animate(result_dir: Annotated[Path, typer.Argument(help="Folder of a run (et
             fps: Annotated[float, typer.Option(help="Frames per second of the file.")] = 15.0,
             stem: Annotated[str, typer.Option(help="Run to animate: STEM.npz in "
                                               "RESULT_DIR.")] = "result",
-            dpi: Annotated[float, typer.Option(help="Pixels per inch of the frames.")] = 80.0
+            dpi: Annotated[float, typer.Option(help="Pixels per inch of the frames (100: 1280 x "
+                                               "720).")] = 100.0
             ) -> None:
     """Animate a saved run: the robot, its reference, the trail, the events on the link, the
     error and the command. GIF through Pillow, MP4 through ffmpeg (or imageio-ffmpeg)."""
