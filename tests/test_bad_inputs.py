@@ -154,7 +154,7 @@ CASES: dict[str, Case] = {
                                   ["observer.kind", "'adaptive', 'do1', 'do2', 'none'",
                                    "'magic'"]),
     "unknown_trigger_kind": Case("[trigger]\nkind = 'sometimes'\n",
-                                 ["trigger.kind", "'every_step', 'periodic', 'article', 'nath'"]),
+                                 ["trigger.kind", "'article', 'every_step', 'nath', 'periodic'"]),
     "kind_not_a_string": Case("[controller]\nkind = 3\n", ["controller.kind", "'proposed'"]),
     "unknown_integrator": Case("[simulation]\nintegrator = 'rk45'\n",
                                ["simulation.integrator", "'euler', 'rk4'", "'rk45'"]),

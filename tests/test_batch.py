@@ -106,7 +106,9 @@ def test_build_loop_like_repacks_what_differs(a, b, take):
     except ScenarioError:
         return  # the sections do not go together (e.g. a delay longer than this run)
     loop0 = build_loop(base)
-    _same_loop(build_loop(new, reference=loop0.ref, like=(base, loop0)), build_loop(new))
+    # the reference table is reused only on the same reference and grid (build_loop's contract)
+    reuse = loop0.ref if not ({"simulation", "reference"} & take) else None
+    _same_loop(build_loop(new, reference=reuse, like=(base, loop0)), build_loop(new))
 
 
 def test_build_loop_like_reuses_the_packs_of_shared_sections():

@@ -237,11 +237,12 @@ def _sampled_command_sup(sc, n=20_000, seed=0):
     """Largest |v|, |omega| of the controller's own kernel at random points of Assumption 2's
     region, the reference's range, the run's times and the corners of the estimate's bound."""
     from etsmc._kernel import python_function
+    from etsmc.components.contract import Context
 
     b = bounds(sc)
     ctrl = sc.controller
     compute = python_function(ctrl.compute)
-    p = ctrl.pack(sc.surface)
+    p = ctrl.pack(Context.of(sc))
     rng = np.random.default_rng(seed)
     vs = ws = 0.0
     for _ in range(n):
@@ -474,7 +475,7 @@ def test_the_certified_study_constrains_every_row_that_can_fail():
     import fnmatch
 
     pytest.importorskip("optuna")
-    from etsmc.tuning.study import base_data, load_tune_scenario, trial_scenario
+    from etsmc.tuning.scenario import base_data, load_tune_scenario, trial_scenario
 
     ts = load_tune_scenario("tune_exp1_certified")
     data = base_data(ts.scenario)

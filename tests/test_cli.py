@@ -37,9 +37,12 @@ def test_run_writes_result_metrics_and_figures(tmp_path):
     # the article's observer gains violate Theorem 1's condition: said once, in one line that
     # says where every row is
     assert "theorem1.kappa1" in {v["key"] for v in metrics["diagnostics"]["violated"]}
-    assert p.stderr.count("\n") == 1 and p.stderr.startswith("warning: exp1_case1: 2 of the "), \
-        p.stderr
-    assert "theorem1.kappa1, theorem3.K1" in p.stderr and "'etsmc check exp1_case1'" in p.stderr
+    from etsmc.checks import check
+
+    violated = [r.key for r in check(load_scenario("exp1_case1")).violated]
+    assert p.stderr.count("\n") == 1, p.stderr
+    assert p.stderr.startswith(f"warning: exp1_case1: {len(violated)} of the "), p.stderr
+    assert ", ".join(violated[:8]) in p.stderr and "'etsmc check exp1_case1'" in p.stderr
     assert str(tmp_path / "metrics.json") in p.stderr
     assert not (tmp_path / ".etsmc.lock").exists()  # the lock goes with the command
 
@@ -197,13 +200,18 @@ def test_warnings_are_one_summary_line_quiet_and_verbose(tmp_path):
     lines = p.stderr.splitlines()
     assert len(lines) == 1, p.stderr
     assert lines[0].startswith(f"warning: short: {len(violated)} of the article's conditions")
-    assert ", ".join(violated) in lines[0]
+    from etsmc.verbosity import MAX_KEYS
+
+    shown = ", ".join(violated[:MAX_KEYS]) + (f" and {len(violated) - MAX_KEYS} more"
+                                             if len(violated) > MAX_KEYS else "")
+    assert f"({shown})" in lines[0]
     assert f"'etsmc check {path}'" in lines[0] and str(tmp_path / "a" / "metrics.json") in lines[0]
     p = etsmc("run", str(path), "--out", str(tmp_path / "b"), "--no-figures", "-q")
     assert p.returncode == 0 and p.stderr == "" and "short: ok" in p.stdout
     p = etsmc("run", str(path), "--out", str(tmp_path / "c"), "--no-figures", "--verbose")
     assert p.returncode == 0
-    rows = [line for line in p.stderr.splitlines() if " violated: required " in line]
+    rows = [line for line in p.stderr.splitlines() if line.startswith("warning: short: ")
+            and "of the article's conditions" not in line]
     assert len(rows) == len(violated) and len(p.stderr.splitlines()) == len(violated) + 1
     for args in (("check", "exp1_case1", "-q"), ("scenarios", "--quiet"),
                  ("schema", "--verbose")):

@@ -18,6 +18,13 @@ BLOCKS = [(f"{path.name}:{n}", block) for path in FILES
 def test_toml_example_is_a_valid_scenario(where, block, monkeypatch):
     if block.lstrip().startswith("[montecarlo]"):
         pytest.skip("a [montecarlo] section shown alone: it varies keys of a shipped scenario")
+    if block.lstrip().startswith("# pyproject.toml"):  # a package's file: the plug-in's entry point
+        import tomllib
+
+        from etsmc.components import ENTRY_POINT_GROUP
+
+        assert tomllib.loads(block)["project"]["entry-points"][ENTRY_POINT_GROUP]
+        return
     monkeypatch.chdir(ROOT / "src" / "etsmc" / "scenarios")  # relative files of the examples
     etsmc.parse_scenario(block, source=where, base_dir=str(ROOT / "src" / "etsmc" / "scenarios"))
 
@@ -81,7 +88,7 @@ def test_from_components_takes_records_or_the_tables_of_their_sections():
         "controller": ({"k1": -1.0, "kind": "fsmc"}, r"controller\.k1 must satisfy k1 > 0, got -1"),
         "observer": ({"kind": "adaptive", "bogus": 1}, r"observer\.bogus is not a key of \[observer\]"),
         "surface": ({"xi": 2}, r"surface\.xi must satisfy 0 < xi < 1, got 2"),
-        "trigger": ("every_step", r"trigger must be a record of \[trigger\] \(EveryStep, "),
+        "trigger": ("every_step", r"trigger must be a record of \[trigger\] \(ArticleTrigger, EveryStep, "),
         "sensor": (FSMCController(), r"sensor must be a record of \[sensor\] .* got an object of "
                                      r"type FSMCController"),
     }

@@ -55,7 +55,9 @@ def test_ablation_covers_every_pair(out):
 
     rows = list(csv.DictReader((out / "ablation.csv").open()))
     pairs = {(r["case"], r["variant"]) for r in rows}
-    assert len(pairs) == 2 * 4 * 4
+    from etsmc.experiments.exp1 import ablation_variants
+
+    assert len(pairs) == 2 * len(ablation_variants()) >= 2 * 4 * 4
     assert ("case2", "fc+none") in pairs and ("case1", "fsmc_bl+do2") in pairs
     # a run that finished but left Remark 8's set (or whose observer broke down) is degraded
     assert all(r["status"] in ("ok", "degraded") for r in rows)

@@ -612,7 +612,7 @@ def test_cli_titles_and_width(tmp_path):
     p = cli("run", scenario, "--out", out, "--width", "single", "--titles", "--dpi", "100")
     assert p.returncode == 0, p.stderr
     with Image.open(out / "errors.png") as img:  # the errors figure is double column by itself
-        assert img.size[0] == 350 and img.text["Title"] == "exp1_case1: posture error"
+        assert img.size[0] == 350 and img.text["Title"] == "short: posture error"  # the copy is named after its file
     p = cli("run", scenario, "--out", out, "--width", "wide")
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
     assert "allowed: auto, single, double" in p.stderr
