@@ -283,7 +283,12 @@ def test_ctrl_c_stops_a_study_in_one_line(tmp_path, workers):
     assert err.strip() == "etsmc: interrupted", err
     r = _cli("tune", "tune_exp1", "--out", str(tmp_path / "s"), "--workers", workers,
              "--no-progress", "--resume", timeout=600)
-    assert r.returncode == 0 and "200 complete trials, 89 feasible, 1 on the front" in r.stdout
+    # the uninterrupted study's summary, as docs/tuning.md prints it
+    import re
+
+    want = re.search(r"\$ etsmc tune tune_exp1 --out out/tune_exp1 --workers 2\n(.*?) in ",
+                     DOC.read_text()).group(1)
+    assert r.returncode == 0 and want in r.stdout, (want, r.stdout)
 
 
 def test_a_limit_on_an_undefined_metric_is_not_met():
