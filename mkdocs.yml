@@ -61,6 +61,7 @@ nav:
   - Reproduction report: reproduction.md
   - "Article notes: errata and open choices": article-notes.md
   - Robustness: robustness.md
+  - Metrics: metrics.md
   - Checks (theory calculator): checks.md
   - "Tuning: which gains, at what cost": tuning.md
   - Your robot (sensors, actuators, plants): stages.md
