@@ -165,6 +165,7 @@ def test_human_rendering_needs_a_display(monkeypatch):
     # where a display exists: a window redrawn at reset and at every step
     import matplotlib.pyplot as plt
 
+    open_before = set(plt.get_fignums())  # other tests of this process may leave theirs open
     pauses = []
     monkeypatch.setattr(module, "_display", lambda: True)
     monkeypatch.setattr(plt, "pause", pauses.append)
@@ -174,8 +175,9 @@ def test_human_rendering_needs_a_display(monkeypatch):
     env.reset(seed=0)
     env.step(np.zeros(2))
     assert env.render() is None and len(pauses) == 3 and pauses[0] == pytest.approx(1 / 60)
+    assert set(plt.get_fignums()) - open_before  # the window
     env.close()
-    assert not plt.get_fignums()
+    assert set(plt.get_fignums()) <= open_before  # closed with the environment
 
 
 def _entry_point():
