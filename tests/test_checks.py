@@ -501,3 +501,26 @@ def test_the_certified_study_constrains_every_row_that_can_fail():
     rep = check(sc)
     assert rep.violated == []
     assert all(all(r.readings.values()) for r in rep.rows if r.readings)  # statement's too
+
+
+def test_the_run_guard_checks_each_scenario_object_once():
+    """Running one scenario again costs no check (issue: the guard cost as much as the run); a
+    changed scenario is a new object and is checked anew; the cache does not keep a scenario
+    alive."""
+    import gc
+    import weakref
+
+    from etsmc.checks import _GUARDED, guarded_report
+
+    sc = etsmc.load_scenario("exp1_case1")
+    first = guarded_report(sc)
+    assert guarded_report(sc) is first
+    assert [r.key for r in first.violated] == [r.key for r in check(sc).violated]
+    other = sc.replace(**{"observer.kappa1": [100.0, 100.0]})
+    assert guarded_report(other) is not first
+    assert "theorem1.kappa1" not in [r.key for r in guarded_report(other).violated]
+    gone = weakref.ref(other)
+    n = len(_GUARDED)
+    del other
+    gc.collect()
+    assert gone() is None and len(_GUARDED) == n - 1

@@ -37,6 +37,7 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
+import weakref
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
@@ -646,11 +647,28 @@ def _actuator_rows(sc: Scenario, b: Bounds, rows: list[Row]) -> None:
                     {"required": act.wheel_speed_max, "actual": need}))
 
 
-def guard(sc: Scenario, log: Callable[[str], None] | None = None) -> Report:
-    """Evaluate :func:`check` before a run: through ``log``, one line per violated condition;
-    without ``log``, one :class:`CheckWarning` summarising them (:func:`summary_warning`);
-    :class:`CheckError` under ``simulation.on_violation = "error"``."""
+_GUARDED: dict[int, tuple[weakref.ref, Report]] = {}
+"""The report of each scenario object guarded so far (by identity, while it lives): a scenario
+is frozen, so its a priori rows do not change, and running it again costs no check."""
+
+
+def guarded_report(sc: Scenario) -> Report:
+    """:func:`check` of ``sc``, computed once per scenario object (:data:`_GUARDED`)."""
+    key = id(sc)
+    hit = _GUARDED.get(key)
+    if hit is not None and hit[0]() is sc:
+        return hit[1]
     report = check(sc)
+    _GUARDED[key] = (weakref.ref(sc, lambda _, key=key: _GUARDED.pop(key, None)), report)
+    return report
+
+
+def guard(sc: Scenario, log: Callable[[str], None] | None = None) -> Report:
+    """Evaluate :func:`check` before a run (once per scenario object: :func:`guarded_report`):
+    through ``log``, one line per violated condition; without ``log``, one :class:`CheckWarning`
+    summarising them (:func:`summary_warning`); :class:`CheckError` under
+    ``simulation.on_violation = "error"``."""
+    report = guarded_report(sc)
     bad = report.violated
     if bad and sc.simulation.on_violation == "error":
         raise CheckError(f"{sc.name}: {len(bad)} condition(s) violated and "
