@@ -185,3 +185,33 @@ def test_a_plugin_that_does_not_import_is_refused_when_used(monkeypatch):
     with pytest.raises(ComponentError) as exc:
         components.get("controller", "thing")
     assert "no_such_module_xyz" in str(exc.value) and "\n" not in str(exc.value)
+
+
+# --------------------------------------------------------------------------- its own theory
+
+def _k_y_condition(self, bounds):
+    """A condition of the kind's own: k_y >= k_x^2 / 4 (a made-up rule, for the test)."""
+    from etsmc.checks import Row
+
+    need = self.k_x ** 2 / 4.0
+    return [Row("slow_kanayama.k_y", "k_y large enough", "(test)", f"k_y >= {need:g}",
+                f"k_y = {self.k_y:g}", self.k_y >= need, values={"v_m": bounds.v_m})]
+
+
+def test_a_kinds_own_conditions_join_the_report_and_the_guard(slow, monkeypatch):
+    from etsmc.checks import CheckWarning, check
+
+    monkeypatch.setattr(SlowKanayama, "conditions", _k_y_condition, raising=False)
+    holds = check(short("slow_kanayama"))
+    row = next(r for r in holds.rows if r.key == "slow_kanayama.k_y")
+    assert row.holds is True and row.values["v_m"] == pytest.approx(0.7)
+    assert not any(r.key == "controller.slow_kanayama" for r in holds.rows)  # not "no conditions"
+    fails = short("slow_kanayama", **{"controller.k_x": 20.0})
+    assert "slow_kanayama.k_y" in [r.key for r in check(fails).violated]
+    with pytest.warns(CheckWarning, match="slow_kanayama.k_y"):
+        etsmc.simulate(fails.replace(**{"simulation.duration": 0.1}))
+    # a kind whose conditions are not rows is refused in one line naming it
+    monkeypatch.setattr(SlowKanayama, "conditions", lambda self, bounds: ["k_y is fine"])
+    with pytest.raises(etsmc.ScenarioError, match=r"controller kind 'slow_kanayama': "
+                       r"conditions\(bounds\) must return etsmc.checks.Row"):
+        check(short("slow_kanayama"))

@@ -253,6 +253,7 @@ def check(sc: Scenario) -> Report:
     _trigger_rows(sc, b, res, rows)
     _discrete_rows(sc, b, r_bar, rows)
     _actuator_rows(sc, b, rows)
+    rows += _component_rows(sc, b)
     bd = {k: v for k, v in asdict(b).items()}
     bd["gamma"] = None if res is None else res[next(iter(res))][1]
     bd["r_bar"] = r_bar
@@ -363,6 +364,35 @@ def _observer_rows(sc: Scenario, b: Bounds, rows: list[Row]):
     return res, r_bar
 
 
+SECTIONS = ("reference", "observer", "controller", "trigger", "sensor", "actuator", "plant")
+"""The component sections whose records may contribute rows (``conditions(bounds)``)."""
+
+
+def _component_rows(sc: Scenario, b: Bounds) -> list[Row]:
+    """The rows each component contributes through its optional ``conditions(bounds)`` (the
+    contract of :mod:`etsmc.components`): a registered kind's own theory joins the report, the
+    run guard and the tuning constraints. A component whose ``conditions`` does not return rows
+    is refused in one line naming it."""
+    out: list[Row] = []
+    for section in SECTIONS:
+        record = getattr(sc, section)
+        conditions = getattr(record, "conditions", None)
+        if not callable(conditions):
+            continue
+        try:
+            found = list(conditions(b))
+        except Exception as exc:  # a plug-in's bug: say whose, in one line
+            raise ScenarioError(f"{sc.name}: {section} kind {record.kind!r}: conditions(bounds) "
+                                f"raised {type(exc).__name__}: {exc}") from None
+        bad = [r for r in found if not isinstance(r, Row)]
+        if bad:
+            raise ScenarioError(f"{sc.name}: {section} kind {record.kind!r}: conditions(bounds) "
+                                f"must return etsmc.checks.Row records, got "
+                                f"{type(bad[0]).__name__}")
+        out += found
+    return out
+
+
 def _switching_gains(ctrl, x_m: float) -> np.ndarray:
     """``(beta_1, beta_2)`` that Theorem 3's conditions see: (3.29)'s gains, or (3.42)'s
     smallest ``beta_1 = |E_x_k| + beta_3 = beta_3`` (at ``E_x_k = 0``) with ``x_m = 0``, its
@@ -375,6 +405,8 @@ def _switching_gains(ctrl, x_m: float) -> np.ndarray:
 def _controller_rows(sc: Scenario, b: Bounds, res, rows: list[Row]) -> None:
     ctrl, surf = sc.controller, sc.surface
     if ctrl.name not in ("proposed", "proposed_et"):
+        if callable(getattr(ctrl, "conditions", None)):
+            return  # its own rows (_component_rows)
         rows.append(Row(f"controller.{ctrl.name}", f"Controller {ctrl.name}: no conditions",
                         "-", "-", "the article states no conditions for this baseline", None))
         return
