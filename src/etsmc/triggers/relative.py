@@ -2,8 +2,9 @@
 
 Tabuada (2007), "Event-triggered real-time scheduling of stabilizing control tasks", IEEE TAC
 52(9): a new sample is sent when the measurement error reaches a fraction ``sigma`` of the state,
-``|e| >= sigma |x|`` (the triggering rule of Section III, ``sigma`` in ``(0, 1)``), so that the
-decrease of an ISS-Lyapunov function is kept between events. Here:
+``|e| >= sigma |x|`` (``sigma`` in ``(0, 1)``), so that the decrease of an ISS-Lyapunov function
+is kept between events. The paper's equation numbers are not quoted: its text was not available
+to check them. Here:
 
 - the "state" is the posture error (2.2) the controller sees, ``E = (E_x, E_y, E_theta)``, not
   the robot's pose (tracking, not stabilisation of the origin); the measurement error is
