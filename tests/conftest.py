@@ -26,3 +26,15 @@ def pytest_configure(config):
     if not JIT:
         return
     subprocess.run([sys.executable, str(Path(__file__).with_name("warm.py")), "all"], check=False)
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _no_figures_from_earlier_tests():
+    """Each test starts with no open matplotlib figure, so that a test asserting that the code it
+    tests closes its figures sees only those (a worker runs many tests in one process)."""
+    if "matplotlib.pyplot" in sys.modules:
+        sys.modules["matplotlib.pyplot"].close("all")
+    yield
