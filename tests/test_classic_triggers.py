@@ -293,3 +293,16 @@ def scenario_toml(kind: str, extra: str = "") -> str:
     head = head.replace("duration = 60.0", "duration = 10.0")
     tail = tail.replace("steady_start = 30.0", "steady_start = 8.0")
     return f'{head}[trigger]\nkind = "{kind}"\n{extra}\n[metrics]{tail}'
+
+
+def test_the_dynamic_triggers_euler_row_in_etsmc_check():
+    """The condition under which forward Euler keeps eta >= 0 without the projection is a row of
+    etsmc check (the component's own conditions), failing on a coarse step."""
+    import etsmc
+    from etsmc.checks import check
+
+    sc = etsmc.load_scenario("exp2_proposed_et").replace(**{"trigger": {"kind": "dynamic"}})
+    row = next(r for r in check(sc).rows if r.key == "trigger.dynamic.euler")
+    assert row.holds is True and row.values["value"] == pytest.approx(0.002 * (0.1 + 1 / 0.3))
+    coarse = sc.replace(**{"trigger.theta": 0.001})
+    assert "trigger.dynamic.euler" in [r.key for r in check(coarse).violated]
