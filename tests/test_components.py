@@ -153,6 +153,14 @@ def test_a_layout_that_does_not_match_pack_fails_the_check():
         check_component(Short)
     msg = str(exc.value)
     assert "short_pack" in msg and "its layout names 3" in msg and "\n" not in msg
+    # registered anyway and run: refused in the same line by every driver (was an IndexError
+    # inside the kernel, and "internal error" from etsmc run)
+    register(Short, replace=True)
+    sc = short("short_pack")
+    for call in (lambda: etsmc.simulate(sc), lambda: etsmc.Tracker.from_scenario(sc)):
+        with pytest.raises(ComponentError, match=r"controller kind 'short_pack': pack\(ctx\) "
+                           r"has 1 values, its layout names 3"):
+            call()
 
 
 def test_check_component_catches_a_kernel_that_breaks_its_contract():

@@ -630,3 +630,43 @@ def test_constraints_and_objectives_no_tuned_key_changes(tmp_path, monkeypatch, 
     lines = [line for line in r.stderr.splitlines() if message in line]
     assert len(lines) == 1, r.stderr
     assert (tmp_path / "out" / "trials.csv").exists() == (code == 0)
+
+
+def test_tune_respects_the_folder_lock_and_other_commands_folders(tmp_path, monkeypatch):
+    """A new study holds its folder's lock; --resume joins only another etsmc tune's folder;
+    a folder of etsmc run or etsmc montecarlo is refused, and etsmc run refuses a study's
+    folder (each in one line, before anything is written). Before: etsmc tune wrote its study
+    into a folder a running Monte Carlo study held, and into a Monte Carlo study's folder."""
+    from etsmc.lock import LOCK_FILE
+
+    monkeypatch.chdir(tmp_path)
+    _write(tmp_path)
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        held = tmp_path / "held"
+        held.mkdir()
+        (held / LOCK_FILE).write_text(json.dumps({
+            "pid": sleeper.pid, "host": __import__("socket").gethostname(),
+            "command": "etsmc montecarlo mine.toml --out held"}) + "\n")
+        for extra in ((), ("--resume",)):
+            r = cli("tune", "small.toml", "--trials", "2", "--out", "held", "--no-progress",
+                    *extra)
+            assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+            assert "locked by another etsmc command" in r.stderr and "montecarlo" in r.stderr
+        assert sorted(p.name for p in held.iterdir()) == [LOCK_FILE]
+        # a live etsmc tune holding the folder: --resume joins it (not refused by the lock)
+        (held / LOCK_FILE).write_text(json.dumps({
+            "pid": sleeper.pid, "host": __import__("socket").gethostname(),
+            "command": "etsmc tune small.toml --out held"}) + "\n")
+        r = cli("tune", "small.toml", "--trials", "2", "--out", "held", "--no-progress",
+                "--resume")
+        assert "locked" not in r.stderr, r.stderr
+    finally:
+        sleeper.kill()
+    mc = tmp_path / "mc"
+    mc.mkdir()
+    (mc / "runs.csv").write_text("run\n")
+    r = cli("tune", "small.toml", "--trials", "2", "--out", "mc", "--no-progress")
+    assert r.returncode == 2 and "holds the results of etsmc montecarlo (runs.csv)" in r.stderr
+    r = cli("run", "small.toml", "--out", "held", "--no-figures")
+    assert r.returncode == 2 and "holds the results of etsmc tune" in r.stderr, r.stderr

@@ -28,6 +28,7 @@ import typer
 from typer.core import TyperGroup
 
 from etsmc import __version__
+from etsmc.components import ComponentError
 from etsmc.config import ScenarioError, load_scenario, shipped_scenarios
 from etsmc.verbosity import QUIET, VERBOSE, Output, with_verbosity
 
@@ -118,6 +119,9 @@ class _OneLineErrors(TyperGroup):
         except _ABORT:
             typer.echo("etsmc: interrupted", err=True)
             rv = EXIT_INTERRUPTED
+        except ComponentError as exc:  # a user's component that breaks its contract
+            typer.echo(f"etsmc: error: {' '.join(str(exc).split())}", err=True)
+            rv = EXIT_BAD_INPUT
         except Exception as exc:  # a bug: one line, the traceback on request
             if os.environ.get("ETSMC_DEBUG"):
                 raise
@@ -302,6 +306,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     _probe_output(out)
     _open_model(sc, scenario)  # a refused model writes nothing
     report = _guard(sc)  # before the output folder exists: a refused run writes nothing
+    _same_kind(out, "run")
     created = _check_writable(out)
     _lock(out)
     _out.recorded.append(out / "metrics.json")
@@ -458,6 +463,7 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
         fail(str(exc))
     _probe_output(out)
     _guard(sc)
+    _same_kind(out, "montecarlo")
     _check_writable(out)
     _lock(out)  # --resume too: one command writes a study at a time
     t0 = time.perf_counter()
@@ -611,6 +617,8 @@ def tune(scenario: Annotated[str | None, typer.Argument(
             return
         if scenario is None:
             fail("tune: give a SCENARIO, or --show DIR")
+        _same_kind(out, "tune")
+        _tune_lock(out, resume)
         t0 = time.perf_counter()
         res = run_tune(scenario, trials, out, resume=resume, workers=workers, storage=storage,
                        scheduler=scheduler, log=info, warn=warn,
@@ -634,6 +642,22 @@ def tune(scenario: Annotated[str | None, typer.Argument(
              EXIT_INFEASIBLE)
     typer.echo(res["table"], nl=False)
     typer.echo(f"scenario files of {len(res['files'])} front points in {out / 'points'}")
+
+
+def _tune_lock(out: Path, resume: bool) -> None:
+    """A new study holds its folder's lock as every command does; ``--resume`` joins a study
+    that another ``etsmc tune`` process is running in the same folder (documented), but never a
+    folder that another command holds."""
+    from etsmc.lock import describe, live_holder
+
+    if not resume:
+        _check_writable(out)
+        _lock(out)
+        return
+    holder = live_holder(out) if out.is_dir() else None
+    if holder is not None and not str(holder.get("command", "")).startswith("etsmc tune"):
+        fail(f"{out}: locked by another etsmc command ({describe(holder)}); wait for it or "
+             f"choose another --out")
 
 
 FORMAT_HELP = "Figure formats, comma-separated: png, pdf, svg."
@@ -750,6 +774,21 @@ def _probe_output(out: Path) -> None:
         fail(f"{out}: cannot create output directory (Not a directory: {parent})")
     if not os.access(parent, os.W_OK | os.X_OK):
         fail(f"{out}: cannot create output directory ({parent} is not writable)")
+
+
+FOLDER_KINDS = {"run": ("result.json", "result.npz"), "montecarlo": ("study.json", "runs.csv"),
+                "tune": ("tune.json", "study.db", "trials.csv")}
+"""The files that say which command's results a folder holds (a folder holds one command's)."""
+
+
+def _same_kind(out: Path, command: str) -> None:
+    """Exit 2 in one line when ``out`` holds the results of another command than ``command``
+    (a study's files mixed with a run's would make neither readable)."""
+    for other, files in FOLDER_KINDS.items():
+        found = next((f for f in files if (out / f).exists()), None) if other != command else None
+        if found:
+            fail(f"{out}: holds the results of etsmc {other} ({found}); give etsmc {command} "
+                 f"another --out")
 
 
 def _check_writable(out: Path) -> bool:

@@ -80,6 +80,14 @@ def _live(record: dict, path: Path) -> bool:
     return pid == os.getpid() or _alive(pid)
 
 
+def live_holder(folder: str | Path) -> dict | None:
+    """The record of the live command holding ``folder``'s lock, or None (no lock, or a
+    leftover of a command that is gone)."""
+    path = Path(folder) / LOCK_FILE
+    record = _holder(path)
+    return record if record is not None and _live(record, path) else None
+
+
 def describe(record: dict) -> str:
     """``pid N: COMMAND`` of a lock's holder (one line)."""
     command = " ".join(str(record.get("command", "?")).split())

@@ -142,12 +142,13 @@ class Parts:
 
         kc = np.array(codes(controller, observer, trigger, sensor, actuator, None), dtype=np.int64) \
             if kc is None else np.asarray(kc, dtype=np.int64)
-        f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
         sc = kw.get("scenario")
         ctx = Context(dt=float(dt), n_steps=n_steps(sc) if sc is not None else 0, surface=surface,
                       scenario=sc)
-        params = tuple(f64(c.pack(ctx)) for c in (sensor, controller, observer, trigger,
-                                                   actuator))
+        from etsmc.components.contract import packed
+
+        params = tuple(packed(c, ctx) for c in (sensor, controller, observer, trigger,
+                                                actuator))
         h = hashlib.sha256(repr((float(dt), kc.tolist(), kw.get("delay", 0),
                                  kw.get("max_error", math.inf))).encode())
         for a in (*params, kw.get("ref")):

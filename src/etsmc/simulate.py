@@ -89,9 +89,9 @@ _CONTEXT = ("simulation", "robot", "surface", "sensor", "seed")
 def _component(role: str, state: str):
     """How :func:`build_loop` packs a role's parameters (``state`` false) or its initial memory
     (true), by the one contract of :mod:`etsmc.components.contract`."""
-    if state:
-        return lambda p: _f64(getattr(p.sc, role).initial_state(p.ctx))
-    return lambda p: _f64(getattr(p.sc, role).pack(p.ctx))
+    from etsmc.components.contract import packed
+
+    return lambda p: packed(getattr(p.sc, role), p.ctx, state)
 
 
 _PACKS = {  # field of Loop: (the sections it is computed from, how)

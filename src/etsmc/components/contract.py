@@ -115,4 +115,28 @@ class Context:
         return cls(**(values | changes))
 
 
-__all__ = ["ACTUATOR", "ACTUATOR_MEMORY", "KERNELS", "Context", "layout"]
+def packed(record, ctx: Context, state: bool = False) -> np.ndarray:
+    """``record.pack(ctx)`` (or ``record.initial_state(ctx)`` when ``state``) as the contiguous
+    1-D ``float64`` array the kernels read, checked against the contract as every driver
+    uses it: a 1-D array of numbers (``inf`` allowed: an absent limit), at least as long as
+    the record's ``layout`` names for its parameters. A broken component is a :class:`etsmc.components.ComponentError` naming its
+    kind, never an IndexError inside a kernel."""
+    from etsmc.components import ComponentError
+
+    what = "initial_state(ctx)" if state else "pack(ctx)"
+    where = f"{getattr(record, 'role', 'component')} kind {getattr(record, 'kind', '?')!r}"
+    try:
+        a = np.ascontiguousarray(record.initial_state(ctx) if state else record.pack(ctx),
+                                 dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ComponentError(f"{where}: {what} is not an array of numbers ({exc})") from None
+    if a.ndim != 1:
+        raise ComponentError(f"{where}: {what} must be 1-D, got shape {a.shape}")
+    names = getattr(type(record), "layout", None)
+    if not state and names is not None and len(a) < len(names):
+        raise ComponentError(f"{where}: {what} has {len(a)} values, its layout names "
+                             f"{len(names)}: {', '.join(names._fields)}")
+    return a
+
+
+__all__ = ["ACTUATOR", "ACTUATOR_MEMORY", "KERNELS", "Context", "layout", "packed"]
