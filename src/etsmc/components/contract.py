@@ -119,8 +119,9 @@ def packed(record, ctx: Context, state: bool = False) -> np.ndarray:
     """``record.pack(ctx)`` (or ``record.initial_state(ctx)`` when ``state``) as the contiguous
     1-D ``float64`` array the kernels read, checked against the contract as every driver
     uses it: a 1-D array of numbers (``inf`` allowed: an absent limit), at least as long as
-    the record's ``layout`` names for its parameters. A broken component is a :class:`etsmc.components.ComponentError` naming its
-    kind, never an IndexError inside a kernel."""
+    the record's ``layout`` names for its parameters. A broken component is a
+    :class:`etsmc.components.ComponentError` naming its kind, never an IndexError inside a
+    kernel."""
     from etsmc.components import ComponentError
 
     what = "initial_state(ctx)" if state else "pack(ctx)"
