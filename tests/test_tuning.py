@@ -598,6 +598,9 @@ INVARIANT = [
      2, "tune.objective.0: time_saturated is 0 in every trial"),
     ([("[[tune.limit]]", '[[tune.limit]]\nmetric = "time_saturated"\nmin = 0.5\n[[tune.limit]]')],
      2, "tune.limit.0: min = 0.5 is never met: time_saturated is 0 in every trial"),
+    # every-step sampling: the same transmissions in every trial (before: ranked nothing, silently)
+    ([('[[tune.objective]]\nmetric = "energy"', '[[tune.objective]]\nmetric = "transmissions"')],
+     2, "tune.objective.0: transmissions is the same in every trial"),
     ([("[[tune.limit]]", '[[tune.limit]]\nmetric = "time_saturated"\nmax = 0.5\n[[tune.limit]]')],
      0, "warning: small.toml: tune.limit.0 constrains nothing: time_saturated is 0"),
     # with the surface's lambda not tuned (lambda_s instead), nothing tuned enters Theorem 1's
@@ -670,3 +673,14 @@ def test_tune_respects_the_folder_lock_and_other_commands_folders(tmp_path, monk
     assert r.returncode == 2 and "holds the results of etsmc montecarlo (runs.csv)" in r.stderr
     r = cli("run", "small.toml", "--out", "held", "--no-figures")
     assert r.returncode == 2 and "holds the results of etsmc tune" in r.stderr, r.stderr
+
+
+def test_an_older_metric_name_warns_where_users_see_it():
+    """``events`` (now ``transmissions``) in a [tune] section: a FutureWarning, which Python and
+    the CLI show by default (a DeprecationWarning was hidden from the command's user)."""
+    from etsmc.tuning.spec import parse_tune
+
+    with pytest.warns(FutureWarning, match="'events' is the older name of 'transmissions'"):
+        spec = parse_tune({"param": [{"key": "trigger.delta", "low": 0.01, "high": 0.1}],
+                           "objective": [{"metric": "events"}]}, "test")
+    assert spec.objective[0].metric == "transmissions"

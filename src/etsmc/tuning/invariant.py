@@ -2,12 +2,15 @@
 
 A study whose constraint holds in every trial constrains nothing; one whose constraint fails in
 every trial has no feasible trial; an objective that is the same in every trial ranks nothing.
-Two such cases are found here, and refused (exit 2) or warned about:
+Three such cases are found here, and refused (exit 2) or warned about:
 
 - ``time_saturated`` when the actuator applies every command as it is (the ideal actuator, or a
   limited one with no limit and no fault, and none of its limits tuned): 0 in every run. As an
   objective it is refused; a limit ``min > 0`` on it is refused (never met), a ``max`` warned
   about (always met).
+- ``transmissions`` when the trigger sends on a schedule (every step, periodic) that no tuned
+  key changes: the same count in every trial. As an objective it is refused; a limit on it is
+  warned about (met by every trial or by none).
 - check rows (``[tune] checks``) that no tuned key changes. Each tuned key is set to each end of
   its range, the others at the middle of theirs, and ``etsmc check`` evaluated at each point: a
   row whose verdict and numbers are the same at every point does not depend on the tuned keys
@@ -56,6 +59,31 @@ def saturation(ts: TuneScenario, warn: Callable[[str], None]) -> None:
         if lim.min is not None and lim.min > 0.0:
             raise TuneError(f"{ts.source}: tune.limit.{i}: min = {lim.min:g} is never met: {why}")
         warn(f"{ts.source}: tune.limit.{i} constrains nothing: {why}")
+
+
+def sends_on_a_schedule(ts: TuneScenario) -> bool:
+    """The scenario's trigger sends on a schedule whatever the error (``scheduled``: every step,
+    periodic sampling) and no tuned key changes the schedule (a ``trigger.*`` or
+    ``simulation.*`` key): the same transmissions in every trial."""
+    tuned = {p.key.split(".")[0] for p in ts.spec.param}
+    return bool(getattr(ts.scenario.trigger, "scheduled", False)) and not tuned & {"trigger",
+                                                                                  "simulation"}
+
+
+def transmissions(ts: TuneScenario, warn: Callable[[str], None]) -> None:
+    """Refuse ``transmissions`` as an objective, and warn about a limit on it, when the trigger
+    sends on a schedule no tuned key changes (:func:`sends_on_a_schedule`)."""
+    if not sends_on_a_schedule(ts):
+        return
+    why = (f"transmissions is the same in every trial: [trigger] kind = "
+           f"{ts.scenario.trigger.kind!r} sends on a schedule that no tuned key changes (tune "
+           "an event-triggered rule, its period, or use another metric)")
+    for i, obj in enumerate(ts.spec.objective):
+        if obj.metric == "transmissions":
+            raise TuneError(f"{ts.source}: tune.objective.{i}: {why}")
+    for i, lim in enumerate(ts.spec.limit):
+        if lim.metric == "transmissions":
+            warn(f"{ts.source}: tune.limit.{i} is met by every trial or by none: {why}")
 
 
 def probes(ts: TuneScenario) -> list[dict[str, float]]:
@@ -117,10 +145,11 @@ def check_rows(ts: TuneScenario, warn: Callable[[str], None]) -> None:
 
 
 def check_invariants(ts: TuneScenario, warn: Callable[[str], None]) -> None:
-    """Both checks of the module docstring, before any trial."""
+    """The checks of the module docstring, before any trial."""
     saturation(ts, warn)
+    transmissions(ts, warn)
     check_rows(ts, warn)
 
 
 __all__ = ["LIMITS", "applies_every_command", "check_invariants", "check_rows", "probes",
-           "saturation"]
+           "saturation", "sends_on_a_schedule", "transmissions"]

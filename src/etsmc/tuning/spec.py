@@ -64,7 +64,7 @@ def _canonical(record):
     if record.metric in ALIASES:
         new = ALIASES[record.metric]
         warnings.warn(f"[tune] metric = {record.metric!r} is the older name of {new!r}; it goes "
-                      "in the next release", DeprecationWarning, stacklevel=2)
+                      "in the next release", FutureWarning, stacklevel=2)  # shown to end users
         object.__setattr__(record, "metric", new)  # frozen: set once, at validation
     return record
 
