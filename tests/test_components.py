@@ -223,3 +223,35 @@ def test_a_kinds_own_conditions_join_the_report_and_the_guard(slow, monkeypatch)
     with pytest.raises(etsmc.ScenarioError, match=r"controller kind 'slow_kanayama': "
                        r"conditions\(bounds\) must return etsmc.checks.Row"):
         check(short("slow_kanayama"))
+
+
+def test_a_one_file_controller_runs_from_the_command_line_through_etsmc_plugins(tmp_path):
+    """docs/extending.md's controller, saved as a file and named in ETSMC_PLUGINS, is a kind of
+    every command (a fresh process reads the variable); a module that does not import is named
+    in the one-line error of a scenario that needs its kind. Before: the command line knew only
+    installed packages' kinds."""
+    import os
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    doc = (Path(__file__).parent.parent / "docs" / "extending.md").read_text()
+    (tmp_path / "my_pd.py").write_text(
+        re.search(r"## A controller in one file\n\n```python\n(.*?)```", doc, re.S).group(1))
+    (tmp_path / "mine.toml").write_text(
+        'name = "mine"\n[simulation]\nduration = 2.0\n[metrics]\nsteady_start = 1.0\n'
+        '[robot]\ninitial_pose = [-0.5, -0.5, 0.0]\n[controller]\nkind = "my_pd"\n')
+
+    def etsmc(plugins, *args):
+        env = {**os.environ, "ETSMC_PLUGINS": plugins}
+        return subprocess.run([sys.executable, "-m", "etsmc.cli", *args], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=600)
+
+    r = etsmc("my_pd.py", "run", "mine.toml", "--out", "r", "--no-figures", "-q")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "r" / "metrics.json").exists()
+    r = etsmc("missing_module.py", "check", "mine.toml")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "got 'my_pd'" in r.stderr and "ETSMC_PLUGINS module 'missing_module.py' does not " \
+        "import: FileNotFoundError" in r.stderr

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+import sys
 from collections.abc import Callable
 from importlib import metadata
 from typing import TypeVar
@@ -105,6 +106,7 @@ def load_plugins() -> None:
         return
     _STATE["loading"] = True
     try:
+        _load_listed()
         for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
             try:
                 obj = ep.load()
@@ -119,6 +121,41 @@ def load_plugins() -> None:
     finally:
         _STATE["loading"] = False
         _STATE["plugins"] = True
+
+
+PLUGINS_VARIABLE = "ETSMC_PLUGINS"
+"""The environment variable naming more modules to load as plug-ins, without installing them:
+module names or ``.py`` files, separated by ``os.pathsep`` (``:``; ``;`` on Windows). A module
+registers its kinds with :func:`register` when imported, so ``ETSMC_PLUGINS=my_pd.py etsmc run
+mine.toml`` runs a controller written in one file from the command line."""
+
+
+def _load_listed() -> None:
+    """Import the modules of :data:`PLUGINS_VARIABLE`; one that fails is kept in
+    :func:`broken` under its name."""
+    import importlib.util
+    import os
+    from pathlib import Path
+
+    for item in filter(None, (x.strip() for x in os.environ.get(PLUGINS_VARIABLE, "").split(
+            os.pathsep))):
+        try:
+            if item.endswith(".py"):
+                path = Path(item).expanduser().resolve()
+                spec = importlib.util.spec_from_file_location(path.stem, path)
+                if spec is None or not path.is_file():
+                    raise FileNotFoundError(f"no such file {path}")
+                module = importlib.util.module_from_spec(spec)
+                sys.modules.setdefault(path.stem, module)
+                spec.loader.exec_module(module)
+            else:
+                importlib.import_module(item)
+        except ComponentError as exc:
+            _BROKEN[item] = f"{PLUGINS_VARIABLE} module {item!r}: {exc}"
+        except Exception as exc:
+            first = str(exc).splitlines()[0] if str(exc) else ""
+            _BROKEN[item] = (f"{PLUGINS_VARIABLE} module {item!r} does not import: "
+                             f"{type(exc).__name__}: {first}")
 
 
 def kinds(role: str) -> dict[str, type]:
