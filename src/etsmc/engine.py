@@ -375,7 +375,8 @@ def _result(loop: Loop, code: int, last: int, logs: dict, flags: dict, config) -
                                       f"{loop.max_error:g} m at t = {t_fail:.6g} s"),
         CODE_SINGULAR: (STATUS_SINGULAR, f"controller {loop.controller.name!r} returned a "
                                          f"non-finite command at t = {t_fail:.6g} s from finite "
-                                         f"inputs (input matrix singular)"),
+                                         "inputs" + (" (input matrix singular)" if getattr(
+                                             loop.controller, "input_matrix", False) else "")),
     }[int(code)]
     t_grid = np.arange(loop.n_steps + 1) * loop.dt
     cut = {name: arr[:last] for name, arr in logs.items()}

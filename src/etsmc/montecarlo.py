@@ -741,8 +741,8 @@ def summary_markdown(s: dict) -> str:
     lines.append("| " + " | ".join(keys) + " |")
     lines.append("|---" * len(keys) + "|")
     for w in s["worst"]:
-        lines.append("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in w.values())
-                     + " |")
+        lines.append("| " + " | ".join(v if isinstance(v, str) else str(v) if k in INT_COLUMNS
+                                       else fmt(v) for k, v in w.items()) + " |")  # seeds exact
     return "\n".join(lines) + "\n"
 
 

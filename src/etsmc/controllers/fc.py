@@ -76,6 +76,8 @@ class FCController:
 
     name: ClassVar[str] = "fc"
     role: ClassVar[str] = "controller"
+    input_matrix: ClassVar[bool] = True
+    """It inverts an input matrix: a non-finite command from finite inputs means it is singular."""
     layout: ClassVar = L
 
     def pack(self, ctx: Context) -> np.ndarray:

@@ -98,6 +98,8 @@ class NathController:
 
     name: ClassVar[str] = "nath"
     role: ClassVar[str] = "controller"
+    input_matrix: ClassVar[bool] = True
+    """It inverts an input matrix: a non-finite command from finite inputs means it is singular."""
     layout: ClassVar = L
 
     def pack(self, ctx: Context) -> np.ndarray:

@@ -54,6 +54,8 @@ class ProposedETController:
 
     name: ClassVar[str] = "proposed_et"
     role: ClassVar[str] = "controller"
+    input_matrix: ClassVar[bool] = True
+    """It inverts an input matrix: a non-finite command from finite inputs means it is singular."""
     layout: ClassVar = L
 
     def pack(self, ctx: Context) -> np.ndarray:
