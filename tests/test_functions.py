@@ -164,3 +164,18 @@ def test_alpha_rejects_bad_parameters():
         alpha_coefficients(1.0, 1.0)
     with pytest.raises(ValueError, match="alpha3"):
         alpha_coefficients(0.5, 0.0)
+
+
+def test_f_inverse_where_the_bracket_is_the_root():
+    """f(x) = alpha_3 x^(2/3) from x = 1 on, so (y / alpha_3)^1.5 is the root itself: the old
+    bracket ended there and brentq saw no sign change (a drawn scenario ended as an internal
+    error)."""
+    from etsmc.functions import f, psi_coefficients
+    from etsmc.surface import SurfaceParams
+    from etsmc.theory import f_inverse
+
+    s = SurfaceParams()
+    c = psi_coefficients(s.xi, s.alpha3)
+    for x in (1.0, 2.0, 8.0, 27.0, 1e6):
+        y = s.alpha3 * x ** (2.0 / 3.0)
+        assert f(f_inverse(y, s), c) == pytest.approx(y, rel=1e-12)

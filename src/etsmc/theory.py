@@ -285,7 +285,11 @@ def f_inverse(y: float, surface: SurfaceParams) -> float:
     if y <= 0.0:
         return 0.0
     c = psi_coefficients(surface.xi, surface.alpha3)
-    hi = max(1.0, (y / surface.alpha3) ** 1.5)  # f(x) = alpha_3 x^(2/3) from x = 1 on
+    # f(x) = alpha_3 x^(2/3) from x = 1 on: the root is at most that x; twice it brackets the
+    # root strictly (at the x itself, f(x) - y rounds to 0 or either sign)
+    hi = 2.0 * max(1.0, (y / surface.alpha3) ** 1.5)
+    if not math.isfinite(hi):
+        return math.inf
     return float(brentq(lambda x: f(x, c) - y, 0.0, hi, xtol=1e-14, rtol=1e-14))
 
 
