@@ -512,7 +512,9 @@ def test_processes_joining_one_storage_run_each_trial_once(tmp_path):
     scenario, url = _write(tmp_path), f"sqlite:///{tmp_path / 'shared.db'}"
 
     def command(out: str, *extra: str) -> list[str]:
-        return [sys.executable, "-m", "etsmc.cli", "tune", str(scenario), "--trials", "60",
+        # 120 trials: long enough that the second process, started once the first has finished
+        # a trial, joins before the end even when its start takes half a minute on a busy machine
+        return [sys.executable, "-m", "etsmc.cli", "tune", str(scenario), "--trials", "120",
                 "--out", str(tmp_path / out), "--storage", url, "--no-progress", *extra]
 
     first = subprocess.Popen(command("a"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -526,7 +528,7 @@ def test_processes_joining_one_storage_run_each_trial_once(tmp_path):
     second = _cli(*command("b", "--resume")[3:], timeout=300)
     _, err = first.communicate(timeout=300)
     assert first.returncode == 0 and second.returncode == 0, err + second.stderr
-    run_tune(str(scenario), 60, tmp_path / "alone", **QUIET)
+    run_tune(str(scenario), 120, tmp_path / "alone", **QUIET)
     alone = _complete_rows(tmp_path / "alone")
     assert _complete_rows(tmp_path / "a") == _complete_rows(tmp_path / "b") == alone
     scored = _scored(url)
