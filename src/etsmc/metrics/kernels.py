@@ -163,13 +163,16 @@ def run_metrics_k(dt: float, n: int, E: np.ndarray, V: np.ndarray, Va: np.ndarra
     out[M.iae] = out[M.iae_x] + out[M.iae_y]
     tx, ty = out[M.settling_time_x], out[M.settling_time_y]
     out[M.settling_time] = max(tx, ty) if tx == tx and ty == ty else np.nan
-    # position error: the root of the largest square (sqrt is monotonic)
-    worst, nan = -1.0, False
+    # position error: the root of the largest square (sqrt is monotonic); its RMS over the
+    # same window from the same squares
+    worst, nan, total = -1.0, False, 0.0
     for k in range(start, n):
         sq = E[k, 0] * E[k, 0] + E[k, 1] * E[k, 1]
         nan |= sq != sq
         worst = sq if sq > worst else worst
+        total += sq
     out[M.position_error] = math.sqrt(worst) if worst >= 0.0 and not nan else np.nan
+    out[M.rms_position_error] = math.sqrt(total / (n - start)) if n > start and not nan else np.nan
     out[M.initial_position_error] = (math.sqrt(E[0, 0] * E[0, 0] + E[0, 1] * E[0, 1]) if n > 0
                                      else np.nan)
     # the command: held over each step, so the last logged one is never applied

@@ -76,6 +76,9 @@ METRICS: tuple[Metric, ...] = (
     Metric("position_error", "m", "steady-state position error: max sqrt(E_x^2 + E_y^2) over "
            "t >= steady_start", ("position_error",),
            r"steady-state position error $\max\,\sqrt{E_x^2 + E_y^2}$ (m)", "error"),
+    Metric("rms_position_error", "m", "steady-state RMS position error: sqrt of the mean of "
+           "E_x^2 + E_y^2 over t >= steady_start", ("rms_position_error",),
+           r"steady-state RMS position error $\sqrt{\overline{E_x^2 + E_y^2}}$ (m)", "error"),
     Metric("initial_position_error", "m", "sqrt(E_x^2 + E_y^2) at t = 0",
            ("initial_position_error",), "initial position error (m)", "error"),
     Metric("energy", "", "control energy (4.9) of the commanded V_c: sum of ||V_c|| dt over the "
