@@ -484,6 +484,60 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
 
 
 @app.command()
+def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite: quick or "
+                                             "full.")] = "quick",
+          controller: Annotated[list[str] | None, typer.Option(
+              "--controller", "-c", help="An entry of the suite, a registered controller kind "
+              "(a plug-in's too) or module:Class; repeat for several (default: every entry).")
+          ] = None,
+          out: Annotated[Path, typer.Option("--out", "-o")] = Path("out/bench"),
+          version: Annotated[str, typer.Option("--suite-version", help="Version of the suite "
+                                               "(shipped: v1).")] = "v1",
+          resume: Annotated[bool, typer.Option("--resume", help="Finish an interrupted "
+                                               "benchmark in OUT.")] = False,
+          export: Annotated[Path | None, typer.Option("--export", help="Write the tasks as "
+                                                      "scenario files into this folder and "
+                                                      "stop.")] = None,
+          progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True) -> None:
+    """Score controllers on the versioned benchmark suite (docs/bench.md): every entry on the
+    same tasks, poses and noise draws; writes leaderboard.md, leaderboard.csv, figures and the
+    index into OUT."""
+    from etsmc.bench import BenchError, load_suite
+    from etsmc.bench.export import export_tasks
+    from etsmc.bench.leaderboard import Leaderboard
+    from etsmc.bench.runner import run as run_bench
+    from etsmc.bench.runner import select_entries
+
+    try:
+        st = load_suite(version)
+        if suite not in st.tiers:
+            fail(f"--suite {suite!r}: not a tier of {st.tag} (tiers: {', '.join(st.tiers)})")
+        entries, imported = select_entries(st, controller, warn)
+        if export is not None:
+            _probe_output(export)
+            written = export_tasks(st, suite, entries, export)
+            typer.echo(f"{st.tag}, tier {suite}: {len(written)} scenario files -> {export}")
+            return
+        _probe_output(out)
+        _check_writable(out)
+        _lock(out)
+        t0 = time.perf_counter()
+        records = run_bench(st, suite, entries, out, imported=imported, resume=resume,
+                            progress=progress and _out.level > QUIET, log=info)
+        board = Leaderboard(records, {k: e.label for k, e in entries.items()}, st.tag, suite,
+                            frozenset(k for k, e in entries.items() if e.event_triggered))
+        board.write(out)
+        _index(out)
+    except BenchError as exc:
+        fail(str(exc))
+    except OSError as exc:
+        fail(f"{out}: cannot write the benchmark ({exc.strerror or exc})")
+    typer.echo(f"{st.tag}, tier {suite}: {len(board.entries)} entries x {len(board.tasks)} "
+               f"tasks in {time.perf_counter() - t0:.1f} s -> {out}")
+    typer.echo(board.summary_markdown(), nl=False)
+
+
+@app.command()
 def scenarios(copy: Annotated[tuple[str, Path] | None, typer.Option(
                   "--copy", metavar="NAME DEST",
                   help="Copy shipped scenario NAME to DEST (a file or a folder) to start your "

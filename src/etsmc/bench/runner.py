@@ -1,0 +1,223 @@
+"""Run a tier of a suite for a set of entries; every (entry, task) result written atomically.
+
+Each (entry, task) is one call of the Monte Carlo batch engine (:func:`etsmc.montecarlo.run_batch`)
+on the entry's task scenario with the suite's seed: run ``i`` draws its pose from
+``default_rng([seed, i])`` and its sensor noise and packet losses from
+:func:`etsmc.randomness.run_seed` ``(seed, i)``, neither of which depends on the entry, so every
+entry is scored on the same draws (common random numbers). The metrics are the rows of the metric
+registry (:data:`etsmc.montecarlo.OUTCOMES`), nothing else.
+
+``OUT/bench.json`` names the suite, its version, the tier and the entries;
+``OUT/results/ENTRY/TASK.json`` holds one (entry, task)'s runs, written when it completes, so that
+a killed benchmark resumed with ``resume=True`` runs only what is missing and gives the identical
+leaderboard (the leaderboard is always computed from these files).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+from etsmc.bench.suite import BenchError, Entry, Suite, Task
+from etsmc.montecarlo import OUTCOMES, SEED_COLUMN, input_columns, run_batch
+from etsmc.result import write_json_atomic
+
+MANIFEST = "bench.json"
+
+
+# --------------------------------------------------------------------------- entries
+
+def _kind_registered(role: str, kind: str) -> bool:
+    from etsmc import components
+
+    return kind in components.kinds(role)
+
+
+def _import_class(spec: str) -> type:
+    """The class ``module:Class``, imported; a :class:`BenchError` in one line if it does not
+    import, is not there, is not a controller or fails the contract checks."""
+    from etsmc import components
+
+    module, _, name = spec.partition(":")
+    try:
+        obj = importlib.import_module(module)
+        for part in name.split("."):
+            obj = getattr(obj, part)
+    except Exception as exc:  # any failure of someone's module is reported, not raised
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise BenchError(f"--controller {spec}: does not import: {type(exc).__name__}: "
+                         f"{first}") from None
+    if not isinstance(obj, type):
+        raise BenchError(f"--controller {spec}: not a class ({type(obj).__name__})")
+    if getattr(obj, "role", None) != "controller":
+        raise BenchError(f"--controller {spec}: not a controller component (role = "
+                         f"{getattr(obj, 'role', None)!r})")
+    try:
+        components.check_component(obj)
+        if components.kinds("controller").get(obj.name) is not obj:
+            components.register(obj)
+    except components.ComponentError as exc:
+        raise BenchError(f"--controller {spec}: {exc}") from None
+    return obj
+
+
+def select_entries(suite: Suite, names: list[str] | None,
+                   warn: Callable[[str], None]) -> tuple[dict[str, Entry], list[str]]:
+    """The entries to score and the ``module:Class`` specifications among them (to import again
+    where the entries run).
+
+    Without ``names``: every entry of the suite whose kinds are registered (the others are
+    skipped with one warning line each). Each name is an entry of the suite, a registered
+    controller kind (a plug-in's included) or a ``module:Class``; a controller entered by kind
+    runs with the suite's ``[custom]`` observer and trigger. A name that is none of these is a
+    :class:`BenchError`.
+    """
+    chosen: dict[str, Entry] = {}
+    imported: list[str] = []
+    if not names:
+        for name, entry in suite.entries.items():
+            missing = [f"{role} kind {sec.get('kind')!r}" for role, sec in entry.sections().items()
+                       if sec.get("kind") and not _kind_registered(role, sec["kind"])]
+            if missing:
+                warn(f"{suite.tag}: entry {name!r} skipped: {', '.join(missing)} is not "
+                     "registered")
+                continue
+            chosen[name] = entry
+        return chosen, imported
+    for spec in names:
+        if spec in suite.entries:
+            chosen[spec] = suite.entries[spec]
+            continue
+        if ":" in spec:
+            kind = _import_class(spec).name
+            imported.append(spec)
+        elif _kind_registered("controller", spec):
+            kind = spec
+        else:
+            from etsmc import components
+
+            raise BenchError(f"--controller {spec!r}: not an entry of {suite.tag} "
+                             f"({', '.join(suite.entries)}), a registered controller kind "
+                             f"({', '.join(components.kinds('controller'))}) or a module:Class")
+        chosen[kind] = Entry(label=f"{kind} ({spec})", controller={"kind": kind},
+                             **{k: dict(v) for k, v in suite.custom.items()})
+    return chosen, imported
+
+
+# --------------------------------------------------------------------------- results
+
+def result_path(out: Path, entry: str, task: str) -> Path:
+    return out / "results" / entry / f"{task}.json"
+
+
+def columns(scenario) -> list[str]:
+    """The columns of a result's runs: the run, its drawn pose (and seed), then the outcomes."""
+    cols = input_columns(scenario)
+    return ["run", *cols, *([] if SEED_COLUMN in cols else [SEED_COLUMN]), *OUTCOMES]
+
+
+def score(task: Task, name: str, entry: Entry) -> dict:
+    """The runs of ``entry`` on ``task``: a result record. A scenario the entry cannot make, or
+    an engine failure on it, is recorded (``error``) and every pose counts as diverged there;
+    the benchmark goes on."""
+    suite = task.suite
+    record = {"suite": suite.suite.name, "version": suite.suite.version, "tier": task.tier,
+              "task": task.name, "entry": name, "tolerance": task.tolerance,
+              "poses": suite.tiers[task.tier].poses, "seed": suite.suite.seed, "error": None,
+              "columns": [], "rows": []}
+    try:
+        _, sc = task.scenario(name, entry)
+        inputs, out = run_batch(sc.model_dump_json(), 0, record["poses"], suite.suite.seed)
+    except Exception as exc:  # someone's controller failing on one task must not stop the rest
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        record["error"] = f"{type(exc).__name__}: {first}"
+        return record
+    record["columns"] = columns(sc)
+    own_seed = SEED_COLUMN in input_columns(sc)
+    for run, (vals, row) in enumerate(zip(inputs, out.tolist(), strict=True)):
+        seed = [] if own_seed else [sc.simulation.seed]
+        record["rows"].append([run, *vals, *seed, *row])
+    return record
+
+
+def manifest(suite: Suite, tier: str, entries: dict[str, Entry], imported: list[str]) -> dict:
+    return {"suite": suite.suite.name, "version": suite.suite.version, "tier": tier,
+            "seed": suite.suite.seed, "poses": suite.tiers[tier].poses,
+            "tasks": [t.name for t in suite.tasks(tier)],
+            "entries": {k: e.model_dump() for k, e in entries.items()}, "imported": imported}
+
+
+def prepare(out: Path, suite: Suite, tier: str, entries: dict[str, Entry], imported: list[str],
+            resume: bool) -> None:
+    """Write ``OUT/bench.json``, or check the one there: a folder of another suite or version is
+    refused, with or without ``resume``; one of this suite is refused without ``resume`` once it
+    holds results, and with ``resume`` when its tier or entries differ."""
+    want = manifest(suite, tier, entries, imported)
+    path = out / MANIFEST
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise BenchError(f"{path}: unreadable benchmark manifest ({exc}); choose another "
+                             "--out") from None
+        if (old.get("suite"), old.get("version")) != (want["suite"], want["version"]):
+            raise BenchError(f"{out}: holds results of suite {old.get('suite')} "
+                             f"{old.get('version')}, not {suite.tag}: results of two suite "
+                             "versions are never mixed; choose another --out")
+        started = any((out / "results").rglob("*.json")) if (out / "results").is_dir() else False
+        if not resume and (started or old != want):
+            raise BenchError(f"{out}: holds a benchmark already; pass --resume to finish it, or "
+                             "choose another --out")
+        if old != want:
+            raise BenchError(f"{out}: --resume with another tier or other entries than the "
+                             f"benchmark there (tier {old.get('tier')}, entries "
+                             f"{', '.join(old.get('entries', {}))})")
+        return
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(path, want)
+    except OSError as exc:
+        raise BenchError(f"{out}: cannot write the benchmark there ({exc.strerror or exc})") \
+            from None
+
+
+def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
+        imported: list[str] | None = None, resume: bool = False, progress: bool = True,
+        log: Callable[[str], None] = print) -> list[dict]:
+    """Score every entry on every task of ``tier`` into ``out``; return the result records
+    (every (entry, task), read back from their files)."""
+    if tier not in suite.tiers:
+        raise BenchError(f"{suite.tag}: tier {tier!r} does not exist (tiers: "
+                         f"{', '.join(suite.tiers)})")
+    if not entries:
+        raise BenchError(f"{suite.tag}: no entry to score (every entry's kinds are missing)")
+    out = Path(out)
+    prepare(out, suite, tier, entries, imported or [], resume)
+    tasks = suite.tasks(tier)
+    pairs = [(n, e, t) for n, e in entries.items() for t in tasks]
+    todo = [p for p in pairs if not result_path(out, p[0], p[2].name).exists()]
+    if len(todo) < len(pairs):
+        log(f"resuming: {len(pairs) - len(todo)} of {len(pairs)} (entry, task) results done")
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(pairs), initial=len(pairs) - len(todo), unit="task",
+               disable=not progress, leave=False, dynamic_ncols=True)
+    try:
+        for name, entry, task in todo:
+            bar.set_postfix_str(f"{name} {task.name}", refresh=False)
+            record = score(task, name, entry)
+            try:
+                write_json_atomic(result_path(out, name, task.name), record)
+            except OSError as exc:
+                raise BenchError(f"{result_path(out, name, task.name)}: cannot write "
+                                 f"({exc.strerror or exc}); what is written is kept: make room "
+                                 "and rerun with --resume") from None
+            bar.update(1)
+    finally:
+        bar.close()
+    return [json.loads(result_path(out, n, t.name).read_text()) for n, _, t in pairs]
+
+
+__all__ = ["MANIFEST", "columns", "prepare", "result_path", "run", "score", "select_entries"]
