@@ -45,6 +45,9 @@ KNOWN = {
     "front.csv": "the Pareto front of the tuning study",
     "trials.csv": "every trial of the tuning study",
     "study.db": "optuna's storage of the tuning study's trials (SQLite)",
+    "bench.json": "the benchmark's suite, version, tier and entries (for --resume)",
+    "leaderboard.md": "the benchmark's leaderboard and per-task tables",
+    "leaderboard.csv": "the benchmark's leaderboard: every entry over all tasks and per task",
 }
 """Descriptions of the files etsmc writes under fixed names."""
 SKIP = {"README.md", "index.html"}
@@ -453,6 +456,13 @@ def _html(directory: Path, groups: dict, header: dict) -> str:
            "</style></head><body>", f"<h1>{esc(header['title'])}</h1>",
            f"<p>Made by <code>{esc(header['command'])}</code> with etsmc "
            f"{esc(header['version'])} on {esc(header['date'])}.</p>"]
+    board = directory / "leaderboard.csv"
+    if board.is_file():  # a benchmark's folder: its leaderboard first (the rows over all tasks)
+        rows = [r for r in _csv_rows(board) if r and r[2] in ("task", "all")]
+        out.append("<h2>Leaderboard</h2><table border='1' cellspacing='0' cellpadding='3'>")
+        out += ["<tr>" + "".join(f"<{tag}>{esc(c)}</{tag}>" for c in r[3:]) + "</tr>"
+                for tag, r in (("th" if i == 0 else "td", r) for i, r in enumerate(rows))]
+        out.append("</table><p>Per-task tables: <a href='leaderboard.md'>leaderboard.md</a>.</p>")
     for rel, entries in groups.items():
         out.append(f"<h2>{esc('This folder' if rel == '.' else rel + '/')}</h2>")
         for kind, heading in KINDS:
