@@ -347,3 +347,15 @@ def test_the_quick_tier_and_its_leaderboard_in_the_docs(tmp_path):
     shown = re.search(r"<!-- quick leaderboard -->\n(.*?)\n<!-- end -->", doc, re.S)
     assert shown is not None, "docs/bench.md has no quick leaderboard block"
     assert _table(shown.group(1)) == table
+
+
+def test_the_plugin_example_enters_by_module_class(tiny, monkeypatch):
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "examples" / "plugin"
+                                     / "src"))
+    out = tiny / "out"
+    proc = cli("bench", "--out", out, "--no-progress", "--controller", "kanayama",
+               "--controller", "etsmc_plugin_example:LyapunovController")
+    assert proc.returncode == 0, proc.stderr
+    assert "| `lyapunov` |" in (out / "leaderboard.md").read_text()
+    manifest = json.loads((out / "bench.json").read_text())
+    assert manifest["imported"] == ["etsmc_plugin_example:LyapunovController"]
