@@ -61,6 +61,9 @@ nav:
   - Reproduction report: reproduction.md
   - "Article notes: errata and open choices": article-notes.md
   - Robustness: robustness.md
+  - "Benchmark: etsmc bench": bench.md
+  - "Metrics: one definition of every number": metrics.md
+  - "Extending etsmc: your own components": extending.md
   - Checks (theory calculator): checks.md
   - "Tuning: which gains, at what cost": tuning.md
   - Your robot (sensors, actuators, plants): stages.md

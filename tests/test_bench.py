@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import cli
 
 import etsmc
-from etsmc.bench import load_suite, suite as suite_mod
-from etsmc.bench import runner
+from etsmc.bench import load_suite, runner
+from etsmc.bench import suite as suite_mod
 from etsmc.metrics import METRICS, metrics_json, run_metrics
-from helpers import cli
 
 TINY = textwrap.dedent("""
     [suite]
@@ -45,7 +45,13 @@ TINY = textwrap.dedent("""
 
     [references.polyline]
     tolerance = 0.5
-    reference = { kind = "polyline", points = [[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]], speed = 0.5, radius = 0.5, transition = 0.3, closed = true }
+    [references.polyline.reference]
+    kind = "polyline"
+    points = [[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]]
+    speed = 0.5
+    radius = 0.5
+    transition = 0.3
+    closed = true
 
     [conditions.nominal]
 
@@ -338,14 +344,15 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "bench.md"
 
 
 @pytest.mark.slow
-def test_the_quick_tier_and_its_leaderboard_in_the_docs(tmp_path):
-    proc = cli("bench", "--suite", "quick", "--out", tmp_path / "quick", "--no-progress")
+@pytest.mark.parametrize("tier", ["quick", "full"])
+def test_each_tier_runs_and_its_leaderboard_is_the_one_in_the_docs(tmp_path, tier):
+    proc = cli("bench", "--suite", tier, "--out", tmp_path / tier, "--no-progress")
     assert proc.returncode == 0, proc.stderr
     table = _table(proc.stdout)
     assert table.count("\n") >= 2 + 6  # every shipped baseline entry is a row
-    doc = DOC.read_text()
-    shown = re.search(r"<!-- quick leaderboard -->\n(.*?)\n<!-- end -->", doc, re.S)
-    assert shown is not None, "docs/bench.md has no quick leaderboard block"
+    shown = re.search(rf"<!-- {tier} leaderboard -->\n(.*?)\n<!-- end -->", DOC.read_text(),
+                      re.S)
+    assert shown is not None, f"docs/bench.md has no {tier} leaderboard block"
     assert _table(shown.group(1)) == table
 
 
