@@ -94,6 +94,7 @@ RUNAWAY = textwrap.dedent('''
 
     from etsmc.components.contract import layout
     from etsmc.params import STRICT
+    from etsmc.reference import REF
 
     L = layout("Runaway", "speed")
 
@@ -123,6 +124,19 @@ RUNAWAY = textwrap.dedent('''
 
         compute = staticmethod(runaway_compute)
         surface = staticmethod(runaway_surface)
+
+
+    def fragile_compute(p, x, t, dt, E, ref, d_hat):
+        if t > 1.0 and ref[REF.omega_r] == 0.0:  # on a straight piece, after a second
+            raise ZeroDivisionError("fragile: no turn to follow")
+        return (ref[REF.v_r], ref[REF.omega_r]), (E[0], E[2]), x
+
+
+    @dataclass(frozen=True, config=STRICT)
+    class Fragile(Runaway):
+        kind: Literal["bench_fragile"] = "bench_fragile"
+        name: ClassVar[str] = "bench_fragile"
+        compute = staticmethod(fragile_compute)
 
 
     @dataclass(frozen=True, config=STRICT)
@@ -239,6 +253,8 @@ def test_resume_after_an_interruption_gives_the_identical_leaderboard(tiny, monk
     monkeypatch.setattr(runner, "score", killed_after_five)
     proc = cli("bench", "--out", part, "--no-progress")
     assert proc.returncode == 130
+    assert "interrupted after 5 of 12 (entry, task) results" in proc.stderr
+    assert "rerun with --resume" in proc.stderr
     assert len(list((part / "results").rglob("*.json"))) == 5
     assert not (part / "leaderboard.md").exists()
     monkeypatch.setattr(runner, "score", real)
@@ -294,6 +310,23 @@ def test_a_diverging_entry_is_scored_diverged_and_the_benchmark_goes_on(tiny):
     assert rec["error"] is None
     assert {r[rec["columns"].index("status")] for r in rec["rows"]} == {2}
     assert float(runaway[head.index("rank")]) > float(kanayama[head.index("rank")])  # below
+
+
+def test_an_entry_that_fails_on_a_task_is_diverged_there_and_listed(tiny):
+    out = tiny / "out"
+    proc = cli("bench", "--out", out, "--no-progress", "--controller", "bench_runaway_mod:Fragile")
+    assert proc.returncode == 0, proc.stderr
+    failed = json.loads((out / "results" / "bench_fragile" / "polyline-nominal.json").read_text())
+    assert failed["error"] == "ZeroDivisionError: fragile: no turn to follow"
+    assert failed["rows"] == []
+    fine = json.loads((out / "results" / "bench_fragile" / "circle-nominal.json").read_text())
+    assert fine["error"] is None and len(fine["rows"]) == 2
+    md = (out / "leaderboard.md").read_text()
+    assert "- `bench_fragile` on `polyline-nominal`: ZeroDivisionError" in md
+    row = next(r.split(",") for r in (out / "leaderboard.csv").read_text().splitlines()
+               if r.split(",")[2:4] == ["polyline-nominal", "bench_fragile"])
+    head = (out / "leaderboard.csv").read_text().splitlines()[0].split(",")
+    assert row[head.index("diverged")] == row[head.index("runs")] == "2"
 
 
 # --------------------------------------------------------------------------- one definition

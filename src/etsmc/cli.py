@@ -505,8 +505,8 @@ def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite:
     from etsmc.bench import BenchError, load_suite
     from etsmc.bench.export import export_tasks
     from etsmc.bench.leaderboard import Leaderboard
+    from etsmc.bench.runner import BenchInterrupted, select_entries
     from etsmc.bench.runner import run as run_bench
-    from etsmc.bench.runner import select_entries
 
     try:
         st = load_suite(version)
@@ -528,6 +528,8 @@ def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite:
                             frozenset(k for k, e in entries.items() if e.event_triggered))
         board.write(out)
         _index(out)
+    except BenchInterrupted as exc:
+        fail(str(exc), EXIT_INTERRUPTED)
     except BenchError as exc:
         fail(str(exc))
     except OSError as exc:

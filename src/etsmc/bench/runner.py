@@ -27,6 +27,10 @@ from etsmc.result import write_json_atomic
 MANIFEST = "bench.json"
 
 
+class BenchInterrupted(BenchError):
+    """The benchmark was interrupted (Ctrl-C); the results written are kept."""
+
+
 # --------------------------------------------------------------------------- entries
 
 def _kind_registered(role: str, kind: str) -> bool:
@@ -204,6 +208,7 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
 
     bar = tqdm(total=len(pairs), initial=len(pairs) - len(todo), unit="task",
                disable=not progress, leave=False, dynamic_ncols=True)
+    done = len(pairs) - len(todo)
     try:
         for name, entry, task in todo:
             bar.set_postfix_str(f"{name} {task.name}", refresh=False)
@@ -214,10 +219,15 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
                 raise BenchError(f"{result_path(out, name, task.name)}: cannot write "
                                  f"({exc.strerror or exc}); what is written is kept: make room "
                                  "and rerun with --resume") from None
+            done += 1
             bar.update(1)
+    except KeyboardInterrupt:
+        raise BenchInterrupted(f"{out}: interrupted after {done} of {len(pairs)} (entry, task) "
+                               f"results (kept in {out / 'results'}); rerun with --resume to "
+                               "finish") from None
     finally:
         bar.close()
     return [json.loads(result_path(out, n, t.name).read_text()) for n, _, t in pairs]
 
 
-__all__ = ["MANIFEST", "columns", "prepare", "result_path", "run", "score", "select_entries"]
+__all__ = ["MANIFEST", "BenchInterrupted", "columns", "prepare", "result_path", "run", "score", "select_entries"]
