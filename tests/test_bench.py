@@ -267,6 +267,17 @@ def test_resume_after_an_interruption_gives_the_identical_leaderboard(tiny, monk
         assert (part / name).read_text() == (whole / name).read_text()
 
 
+def test_worker_processes_give_the_same_leaderboard(tiny):
+    one, two = tiny / "one", tiny / "two"
+    args = ("--no-progress", "--controller", "kanayama", "--controller", "proposed_et",
+            "--controller", "bench_runaway_mod:Runaway")
+    assert cli("bench", "--out", one, *args).returncode == 0
+    proc = cli("bench", "--out", two, "--workers", "2", *args)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("leaderboard.md", "leaderboard.csv"):
+        assert (two / name).read_text() == (one / name).read_text()
+
+
 # --------------------------------------------------------------------------- bad input
 
 @pytest.mark.parametrize("args, says", [

@@ -187,11 +187,58 @@ def prepare(out: Path, suite: Suite, tier: str, entries: dict[str, Entry], impor
             from None
 
 
+def _worker_start(parent: int, imported: list[str]) -> None:
+    """A worker process: the Monte Carlo workers' start (ignore Ctrl-C, die with the parent),
+    then the ``module:Class`` entries imported and registered as in the parent."""
+    from etsmc.montecarlo import _worker_init
+
+    _worker_init(parent)
+    for spec in imported:
+        _import_class(spec)
+
+
+def _score_pair(name: str, entry: Entry, task: Task) -> tuple[str, str, dict]:
+    return name, task.name, score(task, name, entry)
+
+
+def _scored(todo: list, workers: int, imported: list[str]):
+    """Yield ``(entry, task name, record)`` as the pairs of ``todo`` complete: in this process
+    (``workers == 1``) or in ``workers`` local processes, which a Ctrl-C or an error stops
+    (what is not started is cancelled)."""
+    if workers <= 1 or len(todo) <= 1:
+        for name, entry, task in todo:
+            yield _score_pair(name, entry, task)
+        return
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from etsmc.montecarlo import START_METHOD, _stop
+
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)),
+                               mp_context=multiprocessing.get_context(START_METHOD),
+                               initializer=_worker_start, initargs=(os.getpid(), imported))
+    finished = False
+    try:
+        futures = [pool.submit(_score_pair, *pair) for pair in todo]
+        for fut in as_completed(futures):
+            yield fut.result()
+        finished = True
+    finally:
+        if finished:
+            pool.shutdown(wait=True)
+        else:
+            pool.shutdown(wait=False, cancel_futures=True)
+            _stop(set(multiprocessing.active_children()) - before)
+
+
 def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
         imported: list[str] | None = None, resume: bool = False, progress: bool = True,
-        log: Callable[[str], None] = print) -> list[dict]:
-    """Score every entry on every task of ``tier`` into ``out``; return the result records
-    (every (entry, task), read back from their files)."""
+        workers: int = 1, log: Callable[[str], None] = print) -> list[dict]:
+    """Score every entry on every task of ``tier`` into ``out`` (in ``workers`` local
+    processes); return the result records (every (entry, task), read back from their files, in
+    the order of the entries and tasks: the same whatever the workers or the interruptions)."""
     if tier not in suite.tiers:
         raise BenchError(f"{suite.tag}: tier {tier!r} does not exist (tiers: "
                          f"{', '.join(suite.tiers)})")
@@ -209,14 +256,14 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
     bar = tqdm(total=len(pairs), initial=len(pairs) - len(todo), unit="task",
                disable=not progress, leave=False, dynamic_ncols=True)
     done = len(pairs) - len(todo)
+    results = _scored(todo, workers, imported or [])
     try:
-        for name, entry, task in todo:
-            bar.set_postfix_str(f"{name} {task.name}", refresh=False)
-            record = score(task, name, entry)
+        for name, task_name, record in results:
+            bar.set_postfix_str(f"{name} {task_name}", refresh=False)
             try:
-                write_json_atomic(result_path(out, name, task.name), record)
+                write_json_atomic(result_path(out, name, task_name), record)
             except OSError as exc:
-                raise BenchError(f"{result_path(out, name, task.name)}: cannot write "
+                raise BenchError(f"{result_path(out, name, task_name)}: cannot write "
                                  f"({exc.strerror or exc}); what is written is kept: make room "
                                  "and rerun with --resume") from None
             done += 1
@@ -226,6 +273,7 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
                                f"results (kept in {out / 'results'}); rerun with --resume to "
                                "finish") from None
     finally:
+        results.close()
         bar.close()
     return [json.loads(result_path(out, n, t.name).read_text()) for n, _, t in pairs]
 
