@@ -148,7 +148,27 @@ RUNAWAY = textwrap.dedent('''
 
 @pytest.fixture
 def tiny(tmp_path, monkeypatch):
-    """The tiny suite as the shipped v1, and a module of test controllers on the path."""
+    """The tiny suite as the shipped v1, and a module of test controllers on the path; the
+    kinds a test registers (``module:Class`` entries) are unregistered after it, so that the
+    registry other tests read is the shipped one."""
+    from etsmc import components
+
+    components.kinds("controller")
+    saved = {role: dict(k) for role, k in components._KINDS.items()}
+    origin = dict(components._ORIGIN)
+    yield from _tiny(tmp_path, monkeypatch)
+    changed = any(components._KINDS[role] != saved[role] for role in saved)
+    for role, k in saved.items():
+        components._KINDS[role].clear()
+        components._KINDS[role].update(k)
+    components._ORIGIN.clear()
+    components._ORIGIN.update(origin)
+    if changed:  # the views of the registry (schema, dispatch) follow it back
+        for hook in components._HOOKS:
+            hook()
+
+
+def _tiny(tmp_path, monkeypatch):
     root = tmp_path / "suites"
     (root / "v1").mkdir(parents=True)
     (root / "v1" / "suite.toml").write_text(TINY)
@@ -157,7 +177,7 @@ def tiny(tmp_path, monkeypatch):
     mods.mkdir()
     (mods / "bench_runaway_mod.py").write_text(RUNAWAY)
     monkeypatch.syspath_prepend(str(mods))
-    return tmp_path
+    yield tmp_path
 
 
 def _one_line_error(proc) -> str:
