@@ -68,8 +68,6 @@ nav:
   - "Tuning: which gains, at what cost": tuning.md
   - Your robot (sensors, actuators, plants): stages.md
   - Online controller, python-control, Gymnasium: online.md
-  - "Extending: your own controller, observer, trigger, ...": extending.md
-  - Metrics (one definition on every path): metrics.md
   - Studies:
       - Experiment 1 sensitivity: studies/exp1_sensitivity.md
       - Generalisation: studies/generalization.md
