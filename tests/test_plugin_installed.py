@@ -1,5 +1,6 @@
 """The plug-in example (examples/plugin), installed by pip as a user installs it, found through
-its entry point and run by every command: run, check, montecarlo and tune.
+its entry point and run by every command: run, check, montecarlo, tune and bench (a leaderboard
+with its row).
 
 CI installs it before the long tier and sets ``ETSMC_REQUIRE_PLUGIN=1``, under which a missing
 plug-in fails the test instead of skipping it."""
@@ -39,3 +40,11 @@ def test_the_installed_plugin_runs_in_every_command(tmp_path):
     r = cli("tune", SCENARIO, "--trials", "4", "--out", tmp_path / "tune", "--no-progress")
     assert r.returncode == 0, r.stderr
     assert "4 complete trials" in r.stdout
+
+
+def test_the_installed_plugin_enters_the_benchmark(tmp_path):
+    r = cli("bench", "--suite", "quick", "--controller", "lyapunov", "--controller", "kanayama",
+            "--out", tmp_path / "bench", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    board = (tmp_path / "bench" / "leaderboard.md").read_text()
+    assert "| `lyapunov` |" in board and "| `kanayama` |" in board
