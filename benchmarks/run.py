@@ -76,13 +76,20 @@ def single_run(repeat: int) -> dict:
     agree = float(np.max(np.abs(flogs[1] - res.E)))
     # etsmc.simulate as a user calls it, set-up included (the run guard's report is computed once
     # per scenario object, build_loop, the result and its diagnosis every time), on Euler
+    # (rounds of 5 calls each, the ratio taken per round: a shared machine's speed drifts)
     euler = sc.replace(**{"simulation.integrator": "euler"})
+    ratios, sims = [], []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the article's gains violate some of its conditions
-        t_simulate = timed(lambda: etsmc.simulate(euler), repeat)
+        for _ in range(max(3, repeat // 3)):
+            t_s = timed(lambda: etsmc.simulate(euler), 5)
+            t_c = timed(ceiling, 5)
+            ratios.append(t_s / t_c)
+            sims.append(t_s)
     return {"steps": n, "engine": n / t_engine, "ceiling": n / t_ceiling,
             "ceiling_max_abs_diff_E": agree, "engine_ms": 1e3 * t_engine, "loop": lp,
-            "simulate_ms": 1e3 * t_simulate, "ceiling_ms": 1e3 * t_ceiling}
+            "simulate_ms": 1e3 * statistics.median(sims), "simulate_ratio":
+            statistics.median(ratios), "simulate_ratio_range": (min(ratios), max(ratios))}
 
 
 def one_run_rate(lp, repeat: int):
@@ -178,9 +185,10 @@ def main() -> None:
           f"  (max |E - E_engine| = {s['ceiling_max_abs_diff_E']:.1e})")
     r = s["ceiling"] / s["engine"]
     print(f"  ceiling / engine = {r:4.2f}x  target <= 2x: {verdict(r <= 2.0)}")
-    r = s["simulate_ms"] / s["ceiling_ms"]
+    r, (lo, hi) = s["simulate_ratio"], s["simulate_ratio_range"]
     print(f"  etsmc.simulate (Euler, set-up, guard and diagnosis included): {s['simulate_ms']:.2f} ms"
-          f" = {r:4.2f}x the ceiling  target <= 2x: {verdict(r <= 2.0)}")
+          f" = {r:4.2f}x the ceiling (median of rounds, {lo:.2f}-{hi:.2f}x)  target <= 2x: "
+          f"{verdict(r <= 2.0)}")
     print("\nevery shipped scenario (etsmc.engine.run, after warm-up):")
     for name, combo, rate in every_scenario(3 if a.quick else 10):
         print(f"  {name:20s} {combo:36s} {rate / 1e6:6.2f} M steps/s")

@@ -43,13 +43,22 @@ def table(role: str, attr: str) -> tuple:
     order (a plant stepped from Python has no ``step`` kernel)."""
     from etsmc.components import kinds
 
+    classes = tuple(kinds(role).values())
+    hit = _TABLES.get((role, attr))
+    if hit is not None and hit[0] == classes:  # the registry as it was: the same table
+        return hit[1]
     found: list = []
-    for cls in kinds(role).values():
+    for cls in classes:
         fn = getattr(cls, attr, None)
         if fn is not None and not getattr(cls, "stepped", False) \
                 and not any(fn is k for k in found):
             found.append(fn)
-    return tuple(found)
+    _TABLES[(role, attr)] = (classes, tuple(found))
+    return _TABLES[(role, attr)][1]
+
+
+_TABLES: dict[tuple[str, str], tuple[tuple, tuple]] = {}
+"""The last table of each ``(role, attr)`` with the registered classes it was made from."""
 
 
 def tables() -> dict[str, tuple]:
