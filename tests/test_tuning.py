@@ -675,6 +675,11 @@ def test_tune_respects_the_folder_lock_and_other_commands_folders(tmp_path, monk
     assert r.returncode == 2 and "holds the results of etsmc montecarlo (runs.csv)" in r.stderr
     r = cli("run", "small.toml", "--out", "held", "--no-figures")
     assert r.returncode == 2 and "holds the results of etsmc tune" in r.stderr, r.stderr
+    (tmp_path / "mid").mkdir()  # a Monte Carlo study interrupted before its runs.csv
+    (tmp_path / "mid" / "manifest.json").write_text("{}")
+    r = cli("bench", "--out", "mid", "--no-progress")
+    assert r.returncode == 2 and "holds the results of etsmc montecarlo (manifest.json)" in \
+        r.stderr, r.stderr
 
 
 def test_an_older_metric_name_warns_where_users_see_it():

@@ -527,6 +527,7 @@ def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite:
             typer.echo(f"{st.tag}, tier {suite}: {len(written)} scenario files -> {export}")
             return
         _probe_output(out)
+        _same_kind(out, "bench")
         _check_writable(out)
         _lock(out)
         t0 = time.perf_counter()
@@ -665,7 +666,7 @@ def tune(scenario: Annotated[str | None, typer.Argument(
     """Tune SCENARIO's gains with optuna (NSGA-II): the Pareto front of its [tune] objectives
     under its constraints, every trial in OUT/trials.csv, the front in OUT/front.md and
     front.png, a scenario file per chosen point in OUT/points/. Exit 4 if no trial is feasible."""
-    from etsmc.tuning import EXIT_INFEASIBLE, TuneError, run_tune, show
+    from etsmc.tuning import EXIT_INFEASIBLE, TuneError, require_optuna, run_tune, show
 
     try:
         if show_dir is not None:
@@ -675,6 +676,7 @@ def tune(scenario: Annotated[str | None, typer.Argument(
             return
         if scenario is None:
             fail("tune: give a SCENARIO, or --show DIR")
+        require_optuna()  # before the folder exists: a refused study writes nothing
         _same_kind(out, "tune")
         _tune_lock(out, resume)
         t0 = time.perf_counter()
@@ -834,8 +836,8 @@ def _probe_output(out: Path) -> None:
         fail(f"{out}: cannot create output directory ({parent} is not writable)")
 
 
-FOLDER_KINDS = {"run": ("result.json", "result.npz"), "montecarlo": ("study.json", "runs.csv"),
-                "tune": ("tune.json", "study.db", "trials.csv")}
+FOLDER_KINDS = {"run": ("result.json", "result.npz"), "montecarlo": ("manifest.json", "runs.csv"),
+                "tune": ("tune.json", "study.db", "trials.csv"), "bench": ("bench.json",)}
 """The files that say which command's results a folder holds (a folder holds one command's)."""
 
 
