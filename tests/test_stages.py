@@ -218,3 +218,26 @@ def test_an_unknown_fault_reaches_the_observer_as_a_disturbance():
         late = res.t >= 40.0
         err[sees] = float(np.max(np.hypot(res.E[late, 0], res.E[late, 1])))
     assert err["limited"] < 0.2 * err["applied"]
+
+
+def test_settings_that_do_less_than_they_seem_are_said_once():
+    """Two faults on one wheel compose (they were accepted without a word), and a quantisation
+    below round-off changes nothing: each a StageWarning in one line; distinct wheels and a
+    real quantisation say nothing."""
+    import warnings
+
+    from etsmc.params import StageWarning
+
+    sc = etsmc.load_scenario("dynamic_limited")
+    two = [{"kind": "effectiveness", "wheel": "right", "start": 1.0, "value": 0.5},
+           {"kind": "bias", "wheel": "right", "start": 2.0, "value": 1.0}]
+    with pytest.warns(StageWarning, match=r"^actuator.faults.1 and actuator.faults.0 both act on "
+                      r"the right wheel from t = 2 s: they compose"):
+        sc.replace(**{"actuator.faults": two})
+    with pytest.warns(StageWarning, match=r"sensor.quantization of y = 1e-20 is finer than the "
+                      r"round-off"):
+        sc.replace(**{"sensor": {"kind": "noisy", "quantization": [0.0, 1e-20, 0.0]}})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StageWarning)
+        sc.replace(**{"actuator.faults": [two[0], {**two[1], "wheel": "left"}],
+                      "sensor": {"kind": "noisy", "quantization": [0.001, 0.001, 0.0]}})

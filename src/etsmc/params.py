@@ -33,3 +33,8 @@ def keys_overlap(a: str, b: str) -> bool:
     """The dotted scenario keys ``a`` and ``b`` name the same value, or one holds the other
     (``"controller.beta"`` and ``"controller.beta.0"``)."""
     return a == b or a.startswith(b + ".") or b.startswith(a + ".")
+
+
+class StageWarning(UserWarning):
+    """A stage's settings that are valid but do less than they seem to (faults that compose on
+    one wheel, a quantisation below round-off): said once, in one line."""

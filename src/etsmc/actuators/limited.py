@@ -27,6 +27,7 @@ The applied command is ``v = r (w_R + w_L) / 2``, ``omega = r (w_R - w_L) / L``.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
@@ -36,7 +37,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import ACTUATOR, ACTUATOR_MEMORY, Context, layout
-from etsmc.params import STRICT, Positive
+from etsmc.params import STRICT, Positive, StageWarning
 
 FAULT_CODES = {"effectiveness": 0, "bias": 1, "stuck": 2, "free": 3}
 WHEELS = {"right": 0, "left": 1}
@@ -142,6 +143,19 @@ class LimitedActuator:
     name: ClassVar[str] = "limited"
     role: ClassVar[str] = "actuator"
     layout: ClassVar = L
+
+    def __post_init__(self):
+        # faults act from their start on and compose in their listed order on a wheel (factors
+        # multiply, biases add, stuck wins): valid, but rarely what two entries were meant to say
+        for i, f in enumerate(self.faults):
+            for j, g in enumerate(self.faults[:i]):
+                if g.wheel == f.wheel:
+                    warnings.warn(f"actuator.faults.{i} and actuator.faults.{j} both act on the "
+                                  f"{f.wheel} wheel from t = {max(f.start, g.start):g} s: they "
+                                  "compose in their listed order (effectiveness factors multiply, "
+                                  "biases add, a stuck wheel stays stuck)", StageWarning,
+                                  stacklevel=2)
+                    return
 
     def pack(self, ctx: Context) -> np.ndarray:
         """Layout :data:`L`, then a :data:`FAULT` row per fault."""

@@ -4,6 +4,7 @@ article, which assumes exact measurements)."""
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
@@ -13,7 +14,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import Context, layout
-from etsmc.params import STRICT, NonNegative
+from etsmc.params import STRICT, NonNegative, StageWarning
 from etsmc.randomness import generator
 
 L = layout("NoisySensor", "steps", "std_x", "std_y", "std_theta", "quant_x", "quant_y",
@@ -41,6 +42,11 @@ def noisy_measure(p: np.ndarray, w: np.ndarray, k: int, q, noise):
     return w[W.x], w[W.y], w[W.theta]
 
 
+ROUND_OFF = 1e-12
+"""A quantisation step below this (m or rad) is below the spacing of doubles at a pose of a few
+thousand metres: it changes nothing."""
+
+
 @register
 @dataclass(frozen=True, config=STRICT)
 class NoisySensor:
@@ -61,6 +67,15 @@ class NoisySensor:
     name: ClassVar[str] = "noisy"
     role: ClassVar[str] = "sensor"
     layout: ClassVar = L
+
+    def __post_init__(self):
+        fine = [(name, q) for name, q in zip(("x", "y", "theta"), self.quantization, strict=True)
+                if 0.0 < q < ROUND_OFF]
+        if fine:
+            name, q = fine[0]
+            warnings.warn(f"sensor.quantization of {name} = {q:g} is finer than the round-off of a "
+                          f"pose ({ROUND_OFF:g}): it changes nothing; 0 means no quantisation",
+                          StageWarning, stacklevel=2)
 
     def pack(self, ctx: Context) -> np.ndarray:
         """Layout :data:`L`."""
