@@ -146,7 +146,7 @@ def et_gain_bounds(surface: SurfaceParams, *, v_m: float, omega_m: float, omega_
     b_bar gamma_2`` and ``beta_2 >= 2 k_s + delta + gamma_2``).
     """
     lam, a3, xi = surface.lam, surface.alpha3, surface.xi
-    L = 2.0 * lam * omega_m * a3 / xi**2
+    L = 2.0 * lam * omega_m * a3 / xi / xi  # infinite, not an error, where xi^2 underflows
     m = 2.0 * lam * omega_m * a3 / xi
     beta2_min = 2.0 * k_s + delta + gamma2
     beta3_min = 2.0 * k_s + gamma1 + (y_m + m * x_m) * gamma2

@@ -59,7 +59,8 @@ class ArticleTrigger:
 
     def weight(self, surface) -> float:
         """``2 lambda omega_m alpha_3 / xi^2`` of (3.43)."""
-        return 2.0 * surface.lam * self.omega_m * surface.alpha3 / surface.xi**2
+        # / xi / xi: a xi whose square underflows gives an infinite weight, not a ZeroDivisionError
+        return 2.0 * surface.lam * self.omega_m * surface.alpha3 / surface.xi / surface.xi
 
     def pack(self, ctx: Context) -> np.ndarray:
         """Layout :data:`L`."""
