@@ -601,20 +601,28 @@ def _execute(todo, scenario_json, seed, workers, scheduler):
     # Compile the batch kernel once here (a one-run chunk, discarded): numba's on-disk cache
     # then gives it to every worker without compiling again.
     run_chunk(scenario_json, todo[0][1], todo[0][1] + 1, seed)
-    context = multiprocessing.get_context(START_METHOD)
+    try:
+        yield from in_processes([(i, run_chunk, (scenario_json, a, b, seed)) for i, a, b in todo],
+                                workers, _worker_init, (os.getpid(),))
+    except BrokenProcessPool as exc:
+        raise MonteCarloError(f"a worker process died ({exc}); the chunks written are kept: "
+                              "rerun with --resume") from None
+
+
+def in_processes(calls, workers: int, initializer, initargs: tuple):
+    """Run ``calls`` (``(tag, function, args)`` each) in ``workers`` local processes (started
+    by :data:`START_METHOD`, each running ``initializer(*initargs)`` first) and yield
+    ``(tag, result)`` as each completes. On an error or an interruption (Ctrl-C) the calls not
+    started are cancelled and the workers stopped; the results already yielded are the
+    caller's to keep."""
     before = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=_worker_init, initargs=(os.getpid(),))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(
+        START_METHOD), initializer=initializer, initargs=initargs)
     finished = False
     try:
-        futures = {pool.submit(run_chunk, scenario_json, a, b, seed): i for i, a, b in todo}
+        futures = {pool.submit(fn, *args): tag for tag, fn, args in calls}
         for fut in as_completed(futures):
-            try:
-                rows = fut.result()
-            except BrokenProcessPool as exc:
-                raise MonteCarloError(f"a worker process died ({exc}); the chunks written are "
-                                      "kept: rerun with --resume") from None
-            yield futures[fut], rows
+            yield futures[fut], fut.result()
         finished = True
     finally:
         if finished:

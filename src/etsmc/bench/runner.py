@@ -209,28 +209,14 @@ def _scored(todo: list, workers: int, imported: list[str]):
         for name, entry, task in todo:
             yield _score_pair(name, entry, task)
         return
-    import multiprocessing
     import os
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from etsmc.montecarlo import START_METHOD, _stop
+    from etsmc.montecarlo import in_processes
 
-    before = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)),
-                               mp_context=multiprocessing.get_context(START_METHOD),
-                               initializer=_worker_start, initargs=(os.getpid(), imported))
-    finished = False
-    try:
-        futures = [pool.submit(_score_pair, *pair) for pair in todo]
-        for fut in as_completed(futures):
-            yield fut.result()
-        finished = True
-    finally:
-        if finished:
-            pool.shutdown(wait=True)
-        else:
-            pool.shutdown(wait=False, cancel_futures=True)
-            _stop(set(multiprocessing.active_children()) - before)
+    calls = [(None, _score_pair, pair) for pair in todo]
+    for _, record in in_processes(calls, min(workers, len(todo)), _worker_start,
+                                  (os.getpid(), imported)):
+        yield record
 
 
 def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
