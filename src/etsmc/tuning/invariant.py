@@ -43,22 +43,30 @@ def applies_every_command(ts: TuneScenario) -> bool:
             and not tuned & set(LIMITS))
 
 
-def saturation(ts: TuneScenario, warn: Callable[[str], None]) -> None:
-    """Refuse or warn about ``time_saturated`` on an actuator that applies every command."""
-    if not applies_every_command(ts):
-        return
-    why = (f"time_saturated is 0 in every trial: [actuator] kind = "
-           f"{ts.scenario.actuator.kind!r} applies every command as it is (give it limits, "
-           "kind = 'limited', or use another metric)")
+def _constant(ts: TuneScenario, metric: str, why: str, warn: Callable[[str], None],
+              value: float | None = None) -> None:
+    """``metric`` is the same in every trial (``value`` where it is known): refuse it as an
+    objective, and a limit on it that no trial can meet; warn about any other limit on it."""
     for i, obj in enumerate(ts.spec.objective):
-        if obj.metric == "time_saturated":
+        if obj.metric == metric:
             raise TuneError(f"{ts.source}: tune.objective.{i}: {why}")
     for i, lim in enumerate(ts.spec.limit):
-        if lim.metric != "time_saturated":
+        if lim.metric != metric:
             continue
-        if lim.min is not None and lim.min > 0.0:
+        if value is None:
+            warn(f"{ts.source}: tune.limit.{i} is met by every trial or by none: {why}")
+            continue
+        if lim.min is not None and lim.min > value:
             raise TuneError(f"{ts.source}: tune.limit.{i}: min = {lim.min:g} is never met: {why}")
         warn(f"{ts.source}: tune.limit.{i} constrains nothing: {why}")
+
+
+def saturation(ts: TuneScenario, warn: Callable[[str], None]) -> None:
+    """Refuse or warn about ``time_saturated`` on an actuator that applies every command."""
+    if applies_every_command(ts):
+        _constant(ts, "time_saturated", f"time_saturated is 0 in every trial: [actuator] kind = "
+                  f"{ts.scenario.actuator.kind!r} applies every command as it is (give it "
+                  "limits, kind = 'limited', or use another metric)", warn, value=0.0)
 
 
 def sends_on_a_schedule(ts: TuneScenario) -> bool:
@@ -73,17 +81,11 @@ def sends_on_a_schedule(ts: TuneScenario) -> bool:
 def transmissions(ts: TuneScenario, warn: Callable[[str], None]) -> None:
     """Refuse ``transmissions`` as an objective, and warn about a limit on it, when the trigger
     sends on a schedule no tuned key changes (:func:`sends_on_a_schedule`)."""
-    if not sends_on_a_schedule(ts):
-        return
-    why = (f"transmissions is the same in every trial: [trigger] kind = "
-           f"{ts.scenario.trigger.kind!r} sends on a schedule that no tuned key changes (tune "
-           "an event-triggered rule, its period, or use another metric)")
-    for i, obj in enumerate(ts.spec.objective):
-        if obj.metric == "transmissions":
-            raise TuneError(f"{ts.source}: tune.objective.{i}: {why}")
-    for i, lim in enumerate(ts.spec.limit):
-        if lim.metric == "transmissions":
-            warn(f"{ts.source}: tune.limit.{i} is met by every trial or by none: {why}")
+    if sends_on_a_schedule(ts):
+        _constant(ts, "transmissions", f"transmissions is the same in every trial: [trigger] "
+                  f"kind = {ts.scenario.trigger.kind!r} sends on a schedule that no tuned key "
+                  "changes (tune an event-triggered rule, its period, or use another metric)",
+                  warn)
 
 
 def probes(ts: TuneScenario) -> list[dict[str, float]]:
