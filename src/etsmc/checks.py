@@ -37,13 +37,13 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
-import weakref
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from etsmc._kernel import python_function
+from etsmc._memo import per_object
 from etsmc.components.contract import Context
 from etsmc.config import Scenario, ScenarioError
 from etsmc.diagnostics import (
@@ -679,20 +679,14 @@ def _actuator_rows(sc: Scenario, b: Bounds, rows: list[Row]) -> None:
                     {"required": act.wheel_speed_max, "actual": need}))
 
 
-_GUARDED: dict[int, tuple[weakref.ref, Report]] = {}
-"""The report of each scenario object guarded so far (by identity, while it lives): a scenario
-is frozen, so its a priori rows do not change, and running it again costs no check."""
+_GUARDED: dict = {}
+"""The report of each scenario object guarded so far (:func:`etsmc._memo.per_object`): a
+scenario is frozen, so its a priori rows do not change, and running it again costs no check."""
 
 
 def guarded_report(sc: Scenario) -> Report:
     """:func:`check` of ``sc``, computed once per scenario object (:data:`_GUARDED`)."""
-    key = id(sc)
-    hit = _GUARDED.get(key)
-    if hit is not None and hit[0]() is sc:
-        return hit[1]
-    report = check(sc)
-    _GUARDED[key] = (weakref.ref(sc, lambda _, key=key: _GUARDED.pop(key, None)), report)
-    return report
+    return per_object(_GUARDED, sc, (), lambda: check(sc))
 
 
 def guard(sc: Scenario, log: Callable[[str], None] | None = None) -> Report:

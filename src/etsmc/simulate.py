@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import weakref
 
 import numpy as np
 
 from etsmc._kernel import python_function
+from etsmc._memo import per_object
 from etsmc.components.contract import Context
 from etsmc.config import Scenario
 from etsmc.engine import Loop, run, run_stepped
@@ -124,27 +124,19 @@ _PACKED = tuple(dict.fromkeys(s for sections, _ in _PACKS.values() for s in sect
 """The sections :func:`build_loop` packs (besides the grid and the reference)."""
 
 
-_TABLES: dict[tuple[int, float, int], tuple[weakref.ref, np.ndarray]] = {}
-"""The reference table of each reference record on each grid, while the record lives (a frozen
-record samples to the same table: a scenario run again does not sample it again)."""
+_TABLES: dict = {}
+"""The reference table of each reference record on each grid, while the record lives
+(:func:`etsmc._memo.per_object`: a frozen record samples to the same table, so a scenario run
+again does not sample it again)."""
 
 
 def reference_table(scenario: Scenario, n: int) -> np.ndarray:
     """The reference of ``scenario`` sampled at its ``n + 1`` instants (rows of
     :data:`etsmc.reference.REF`), computed once per reference record and grid. The engine only
     reads it; do not write into it."""
-    record, dt = scenario.reference, scenario.simulation.dt
-    key = (id(record), dt, n)
-    hit = _TABLES.get(key)
-    if hit is not None and hit[0]() is record:
-        return hit[1]
-    table = reference_of(scenario).sample(np.arange(n + 1) * dt)
-    try:
-        ref = weakref.ref(record, lambda _, key=key: _TABLES.pop(key, None))
-    except TypeError:  # a record that takes no weak reference: not cached
-        return table
-    _TABLES[key] = (ref, table)
-    return table
+    dt = scenario.simulation.dt
+    return per_object(_TABLES, scenario.reference, (dt, n),
+                      lambda: reference_of(scenario).sample(np.arange(n + 1) * dt))
 
 
 def build_loop(scenario: Scenario, reference: np.ndarray | None = None,
