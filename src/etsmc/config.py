@@ -709,7 +709,7 @@ def format_validation_error(exc: ValidationError) -> str:
         elif kind == "union_tag_invalid":
             key = f"{key}.kind" if key else "kind"
             text = f"must be one of {err['ctx']['expected_tags']}, got {_show(got.get('kind'))}"
-            text += "".join(f"; {why}" for why in components.broken().values())  # its plug-in?
+            text += _broken_plugins()
         elif kind in ("dataclass_exact_type", "tuple_type") and isinstance(got, (dict, list)):
             # Python construction (Scenario(...)) takes records and tuples, not plain data.
             what = "tuple" if kind == "tuple_type" else f"{field.annotation.__name__} record"
@@ -732,8 +732,8 @@ def format_validation_error(exc: ValidationError) -> str:
         elif kind == "literal_error":
             allowed = field.literal_values() or err.get("ctx", {}).get("expected", "")
             text = f"must be one of {allowed}, got {_show(got)}"
-            if key.endswith(".kind"):  # a kind that a plug-in which failed to load may provide
-                text += "".join(f"; {why}" for why in components.broken().values())
+            if key.endswith(".kind"):
+                text += _broken_plugins()
         elif kind in ("tuple_type", "list_type", "too_long", "too_short"):
             n = field.tuple_length()
             text = (f"must be an array of {n} numbers" if n else "must be an array") \
@@ -858,6 +858,12 @@ def _unwrap(tp: Any, metadata: list) -> Any:
                 tp = members[0]
                 continue
         return tp
+
+
+def _broken_plugins() -> str:
+    """``"; why"`` for each plug-in that failed to load (:func:`etsmc.components.broken`): the
+    kind a scenario names may be one of theirs."""
+    return "".join(f"; {why}" for why in components.broken().values())
 
 
 def _is_union(tp: Any) -> bool:
