@@ -112,12 +112,8 @@ def load_plugins() -> None:
                 obj = ep.load()
                 if isinstance(obj, type):
                     register(obj)
-            except ComponentError as exc:
-                _BROKEN[ep.name] = f"plug-in {ep.name!r} ({ep.value}): {exc}"
-            except Exception as exc:  # an entry point that does not import
-                first = str(exc).splitlines()[0] if str(exc) else ""
-                _BROKEN[ep.name] = (f"plug-in {ep.name!r} ({ep.value}) does not import: "
-                                    f"{type(exc).__name__}: {first}")
+            except Exception as exc:  # an entry point that does not import or register
+                _broken(ep.name, f"plug-in {ep.name!r} ({ep.value})", exc)
     finally:
         _STATE["loading"] = False
         _STATE["plugins"] = True
@@ -150,12 +146,18 @@ def _load_listed() -> None:
                 spec.loader.exec_module(module)
             else:
                 importlib.import_module(item)
-        except ComponentError as exc:
-            _BROKEN[item] = f"{PLUGINS_VARIABLE} module {item!r}: {exc}"
         except Exception as exc:
-            first = str(exc).splitlines()[0] if str(exc) else ""
-            _BROKEN[item] = (f"{PLUGINS_VARIABLE} module {item!r} does not import: "
-                             f"{type(exc).__name__}: {first}")
+            _broken(item, f"{PLUGINS_VARIABLE} module {item!r}", exc)
+
+
+def _broken(name: str, what: str, exc: Exception) -> None:
+    """Keep in :func:`broken` why plug-in ``name`` (``what``: how a message names it) failed:
+    a kind it could not register, or the first line of the error it raised on import."""
+    if isinstance(exc, ComponentError):
+        _BROKEN[name] = f"{what}: {exc}"
+        return
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    _BROKEN[name] = f"{what} does not import: {type(exc).__name__}: {first}"
 
 
 def kinds(role: str) -> dict[str, type]:
