@@ -33,7 +33,7 @@ import numpy as np
 
 from etsmc._kernel import python_function
 from etsmc.components import ROLES, ComponentError
-from etsmc.components.contract import KERNELS, Context
+from etsmc.components.contract import KERNELS, Context, layout_shortfall
 
 E0 = (0.3, -0.2, 0.1)
 """A posture error (m, m, rad), small enough that every controller is defined there."""
@@ -98,10 +98,9 @@ def check_component(cls, instance=None) -> None:
     p = _array(cls, record.pack(ctx), "pack(ctx)")
     if not np.array_equal(p, record.pack(ctx), equal_nan=True):
         _fail(cls, "pack(ctx) gives another array on a second call")
-    layout = getattr(cls, "layout", None)
-    if layout is not None and len(p) < len(layout):
-        _fail(cls, f"pack(ctx) has {len(p)} values, its layout names {len(layout)}: "
-                   f"{', '.join(layout._fields)}")
+    short = layout_shortfall(cls, p)
+    if short:
+        _fail(cls, short)
     x0 = _array(cls, record.initial_state(ctx), "initial_state(ctx)")
     if role == "plant" and getattr(cls, "stepped", False):
         if not callable(getattr(record, "build", None)):

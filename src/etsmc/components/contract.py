@@ -133,11 +133,20 @@ def packed(record, ctx: Context, state: bool = False) -> np.ndarray:
         raise ComponentError(f"{where}: {what} is not an array of numbers ({exc})") from None
     if a.ndim != 1:
         raise ComponentError(f"{where}: {what} must be 1-D, got shape {a.shape}")
-    names = getattr(type(record), "layout", None)
-    if not state and names is not None and len(a) < len(names):
-        raise ComponentError(f"{where}: {what} has {len(a)} values, its layout names "
-                             f"{len(names)}: {', '.join(names._fields)}")
+    short = None if state else layout_shortfall(type(record), a)
+    if short:
+        raise ComponentError(f"{where}: {short}")
     return a
 
 
-__all__ = ["ACTUATOR", "ACTUATOR_MEMORY", "KERNELS", "Context", "layout", "packed"]
+def layout_shortfall(cls, p: np.ndarray) -> str | None:
+    """The problem of packed parameters ``p`` shorter than the names of ``cls.layout`` (one
+    wording for the drivers and :func:`etsmc.components.check_component`), or None."""
+    names = getattr(cls, "layout", None)
+    if names is not None and len(p) < len(names):
+        return (f"pack(ctx) has {len(p)} values, its layout names {len(names)}: "
+                f"{', '.join(names._fields)}")
+    return None
+
+
+__all__ = ["ACTUATOR", "ACTUATOR_MEMORY", "KERNELS", "Context", "layout", "layout_shortfall", "packed"]
