@@ -165,7 +165,6 @@ def test_human_rendering_needs_a_display(monkeypatch):
     # where a display exists: a window redrawn at reset and at every step
     import matplotlib.pyplot as plt
 
-    open_before = set(plt.get_fignums())  # other tests of this process may leave theirs open
     pauses = []
     monkeypatch.setattr(module, "_display", lambda: True)
     monkeypatch.setattr(plt, "pause", pauses.append)
@@ -175,9 +174,9 @@ def test_human_rendering_needs_a_display(monkeypatch):
     env.reset(seed=0)
     env.step(np.zeros(2))
     assert env.render() is None and len(pauses) == 3 and pauses[0] == pytest.approx(1 / 60)
-    assert set(plt.get_fignums()) - open_before  # the window
+    assert plt.get_fignums()  # the window (the test starts with none open: tests/conftest.py)
     env.close()
-    assert set(plt.get_fignums()) <= open_before  # closed with the environment
+    assert not plt.get_fignums()  # closed with the environment
 
 
 def _entry_point():
