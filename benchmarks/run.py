@@ -64,8 +64,8 @@ def single_run(repeat: int) -> dict:
 
     o, c, s = sc.observer, sc.controller, sc.surface
     flogs = [np.zeros((n, m)) for m in (3, 3, 2, 2, 2, 2, 2)]
-    args = (n, lp.dt, lp.q0, lp.ref, s.pack()[1:], s.lam, c.beta[0], c.beta[1], c.k, c.k_s,
-            c.lambda_s, c.switching_width, np.array(o.kappa1), np.array(o.kappa2),
+    args = (n, lp.dt, lp.q0, lp.ref, s.pack()[1:], s.lam, c.beta1, c.beta2, c.k, c.k_s,
+            c.lam_s, c.switching_width, np.array(o.kappa1), np.array(o.kappa2),
             np.array(o.mu1), np.array(o.r0), np.array(o.mu2), np.array(o.mu3),
             np.array(o.epsilon), o.sat_k, o.sat_iota, lp.observer_z0[:8].copy())
 

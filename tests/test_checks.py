@@ -131,10 +131,10 @@ def test_theorem1_gamma_under_the_statement_and_the_proof():
     assert r["theorem3.K1"].readings == {"proof": False, "statement": False}
     # beta between the two Gammas: only the statement's reading holds
     mid = (GAMMA_STATEMENT + GAMMA_PROOF) / 2
-    r = rows(sc.replace(**{"controller.beta": list(mid)}))
+    r = rows(sc.replace(**{"controller.beta1": mid[0], "controller.beta2": mid[1]}))
     assert r["theorem3.beta"].readings == {"proof": False, "statement": True}
     high = gamma_of(GAMMA_PROOF) + 1.0
-    r = rows(sc.replace(**{"controller.beta": list(high)}))
+    r = rows(sc.replace(**{"controller.beta1": high[0], "controller.beta2": high[1]}))
     assert r["theorem3.beta"].holds_text() == "yes (every reading)"
     assert r["theorem3.K1"].values["K1"] == pytest.approx(math.sqrt(2.0))
     assert set(r["theorem3.T_rc"].values["T_rc_by_reading"]) == {"proof", "statement"}
@@ -227,7 +227,8 @@ def test_theorem_3_K1_can_hold():
     assert r["theorem3.K1"].holds is False  # beta_1 = 3 < gamma_1
     gamma = r["theorem3.K1"].values["gamma"]
     assert np.allclose(gamma, gamma_of(GAMMA_PROOF), rtol=1e-12)
-    r = rows(sc.replace(**{"controller.beta": [gamma[0] + 1.0, gamma[1] + 1.0]}))
+    r = rows(sc.replace(**{"controller.beta1": gamma[0] + 1.0,
+                          "controller.beta2": gamma[1] + 1.0}))
     assert r["theorem3.K1"].holds is True
     assert r["theorem3.K1"].values["K1"] == pytest.approx(math.sqrt(2.0))
     assert math.isfinite(r["theorem3.T_rc"].values["T_rc"])
@@ -497,7 +498,8 @@ def test_the_certified_study_constrains_every_row_that_can_fail():
     gamma = rows(sc)["theorem3.K1"].values["gamma"]
     beta = 1.05 * gamma
     width = 1.05 * beta[0] / (2 / 0.01 - 1.0 - 0.25 * math.exp(3.0))
-    sc = sc.replace(**{"controller.beta": list(beta), "controller.switching_width": width})
+    sc = sc.replace(**{"controller.beta1": beta[0], "controller.beta2": beta[1],
+                    "controller.switching_width": width})
     rep = check(sc)
     assert rep.violated == []
     assert all(all(r.readings.values()) for r in rep.rows if r.readings)  # statement's too

@@ -22,7 +22,7 @@ def test_run_writes_result_metrics_and_figures(tmp_path):
         assert (tmp_path / name).exists()
     meta = json.loads((tmp_path / "result.json").read_text())
     assert meta["status"] == "ok" and meta["etsmc_version"]
-    assert meta["config"]["controller"]["beta"] == [3.0, 3.0]
+    assert meta["config"]["controller"]["beta1"] == 3.0
     res = Result.load(tmp_path)
     assert res.E.shape == (6001, 3) and res.r.shape == (6001, 2)
     metrics = json.loads((tmp_path / "metrics.json").read_text())

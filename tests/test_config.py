@@ -17,7 +17,7 @@ def test_shipped_scenarios_load():
     sc = load_scenario("exp1_case1")
     assert sc.simulation.dt == 0.01 and sc.simulation.duration == 60.0
     assert sc.robot.initial_pose == (-1.0, -1.0, 0.0)
-    assert sc.controller.beta == (3.0, 3.0) and sc.observer.kappa1 == (2.0, 2.0)
+    assert (sc.controller.beta1, sc.controller.beta2) == (3.0, 3.0) and sc.observer.kappa1 == (2.0, 2.0)
     for name in shipped_scenarios():
         assert load_scenario(name).name == name
 
@@ -39,10 +39,10 @@ def test_component_tables_without_kind_get_the_article_components():
 
 def test_ints_for_floats_and_arrays_for_tuples_are_accepted():
     sc = parse_scenario("[simulation]\ndt = 1\nduration = 10\n[robot]\ninitial_pose = [1, 2, 3]\n"
-                        "[controller]\nbeta = [4, 5]\n")
+                        "[observer]\nkappa1 = [4, 5]\n")
     assert sc.simulation.dt == 1.0 and isinstance(sc.simulation.dt, float)
     assert sc.robot.initial_pose == (1.0, 2.0, 3.0)
-    assert sc.controller.beta == (4.0, 5.0)
+    assert sc.observer.kappa1 == (4.0, 5.0)
 
 
 @pytest.mark.parametrize("text, expected", [
@@ -83,7 +83,7 @@ def test_ints_for_floats_and_arrays_for_tuples_are_accepted():
      "simulation.integrator must be one of 'euler', 'rk4', got 'rk45' (a string)"),
     ("[controller]\nswitching = 'sigmoid'\n", "controller.switching must be one of 'sign', "),
     ("[controller]\nbogus = 1\n", "controller.bogus is not a key of [controller]; allowed: kind, "
-                                  "beta, k, k_s"),
+                                  "beta1, beta2, k, k_s"),
     ("[nonsense]\na = 1\n", "nonsense is not a key of a scenario; allowed: name, description"),
     ("[observer]\nkind = 'magic'\n",
      "observer.kind must be one of 'adaptive', 'do1', 'do2', 'none', got 'magic' (a string)"),
@@ -234,3 +234,74 @@ def test_a_fault_after_the_run_is_refused():
                                             r"duration = 40 .*got 99"):
         parse_scenario('[simulation]\nduration = 40.0\n[actuator]\nkind = "limited"\n'
                        'faults = [ { kind = "stuck", wheel = "left", start = 99.0 } ]\n')
+
+
+# --------------------------------------------------------------------------- one name per idea
+
+OLDER = [  # (older scenario text, current key, value read back)
+    ("[controller]\nbeta = [4, 5]\n", ("controller", "beta1"), 4.0),
+    ("[controller]\nbeta = [4, 5]\n", ("controller", "beta2"), 5.0),
+    ("[controller]\nbeta = 6\n", ("controller", "beta2"), 6.0),
+    ("[controller]\nlambda_s = 0.2\n", ("controller", "lam_s"), 0.2),
+    ("[controller]\nkind = 'proposed_et'\nlambda_s = 0.3\n", ("controller", "lam_s"), 0.3),
+    ("[observer]\nkind = 'do1'\nlambda1 = 3\n", ("observer", "lam1"), 3.0),
+    ("[observer]\nkind = 'do1'\nlambda2 = 4\n", ("observer", "lam2"), 4.0),
+]
+
+
+@pytest.mark.parametrize("text, key, value", OLDER)
+def test_an_older_key_name_warns_and_sets_the_current_one(text, key, value):
+    with pytest.warns(FutureWarning, match="older name of"):
+        sc = parse_scenario(text)
+    assert getattr(getattr(sc, key[0]), key[1]) == value
+
+
+def test_every_path_takes_an_older_name_alike():
+    """A file, replace, a Monte Carlo variation and a tuned key: the same current keys."""
+    from etsmc.tuning.scenario import current_spec
+    from etsmc.tuning.spec import parse_tune
+
+    sc = load_scenario("exp1_case1")
+    with pytest.warns(FutureWarning, match=r"controller\.beta is the older name"):
+        a = sc.replace(**{"controller.beta": [4.0, 5.0]})
+    assert (a.controller.beta1, a.controller.beta2) == (4.0, 5.0)
+    with pytest.warns(FutureWarning, match=r"controller\.beta\.1 is the older name of "
+                                           r"controller\.beta2"):
+        b = sc.replace(**{"controller.beta.1": 7.0})
+    assert (b.controller.beta1, b.controller.beta2) == (3.0, 7.0)
+    with pytest.warns(FutureWarning):
+        c = sc.replace(**{"controller.beta": 2.5, "controller.lambda_s": 0.1})
+    assert (c.controller.beta1, c.controller.beta2, c.controller.lam_s) == (2.5, 2.5, 0.1)
+    with pytest.warns(FutureWarning):
+        d = parse_scenario("[montecarlo]\n[[montecarlo.vary]]\nkey = 'controller.beta.0'\n"
+                           "low = 1\nhigh = 2\n")
+    assert d.montecarlo.vary[0].key == "controller.beta1"
+    with pytest.raises(ScenarioError, match="vary each on its own"), \
+            pytest.warns(FutureWarning):
+        parse_scenario("[montecarlo]\n[[montecarlo.vary]]\nkey = 'controller.beta'\n")
+    spec = parse_tune({"param": [{"key": "controller.beta", "low": 1.0, "high": 2.0}],
+                       "objective": [{"metric": "energy"}]}, "t.toml")
+    with pytest.warns(FutureWarning):
+        p = current_spec(spec, sc).param[0]
+    assert (p.key, p.same) == ("controller.beta1", ["controller.beta2"])
+
+
+def test_replace_takes_one_number_for_a_pair_as_tuning_does():
+    sc = load_scenario("exp1_case1")
+    assert sc.replace(**{"observer.kappa1": 3.0}).observer.kappa1 == (3.0, 3.0)
+    assert sc.replace(**{"observer.kappa1.1": 4.0}).observer.kappa1 == (2.0, 4.0)
+    with pytest.raises(ScenarioError, match="observer.kappa1"):
+        sc.replace(**{"observer.kappa1": -1.0})
+
+
+def test_no_record_keeps_two_spellings_of_lambda():
+    """lambda is ``lam`` in every key (``lambda`` is a Python keyword); the spelled-out
+    ``lambda...`` survives only as an older name."""
+    import dataclasses
+
+    from etsmc import components
+
+    for role in components.ROLES:
+        for kind, cls in components.kinds(role).items():
+            names = [f.name for f in dataclasses.fields(cls)]
+            assert not [n for n in names if n.startswith("lambda")], (role, kind, names)

@@ -172,10 +172,10 @@ def test_proposed_command_at_a_designed_error_is_the_hand_derived_3_29(name):
     p = ctrl.pack(CTX)
     ex, t, vr, wr = 0.02, 3.0, 0.7, 0.6
     ref = np.array([0.0, 0.0, 0.0, vr, wr, 0.0, 0.0])
-    beta1 = ctrl.beta[0] if name == "proposed" else ctrl.beta3 + abs(ex)
+    beta1 = ctrl.beta1 if name == "proposed" else ctrl.beta3 + abs(ex)
     width = ctrl.switching_width
     sw = max(-1.0, min(1.0, ex / width))  # the boundary layer clip(s / width, -1, 1)
-    smooth = ctrl.k_s**2 / (ctrl.k_s * abs(ex) + math.exp(-ctrl.lambda_s * t))
+    smooth = ctrl.k_s**2 / (ctrl.k_s * abs(ex) + math.exp(-ctrl.lam_s * t))
     u1 = vr + beta1 * sw + ctrl.k * ex + smooth * ex
     u2 = wr
     b = SURF.lam * wr * ex * hand_pi0()

@@ -42,7 +42,7 @@ def test_parse_scenario_builds_from_plain_data_as_the_scenario_docstring_says():
     assert etsmc.parse_scenario(data) == etsmc.parse_scenario(text)
     for bad_text, bad_data in (("[surface]\nxi = 1.2\n", {"surface": {"xi": 1.2}}),
                                ("[surface]\nbogus = 1\n", {"surface": {"bogus": 1}}),
-                               ('[controller]\nbeta = [1.0]\n', {"controller": {"beta": [1.0]}}),
+                               ('[observer]\nkappa1 = [1.0]\n', {"observer": {"kappa1": [1.0]}}),
                                ("[simulation]\ndt = '0.1'\n", {"simulation": {"dt": "0.1"}})):
         with pytest.raises(etsmc.ScenarioError) as from_text:
             etsmc.parse_scenario(bad_text, source="mine.toml")

@@ -109,7 +109,7 @@ def test_index_shows_key_metrics_with_units_and_diagnostics_as_text(tmp_path):
 
 
 def test_index_of_a_tuning_study(tmp_path):
-    head = ("number,state,controller.beta,trigger.delta,mean_transmissions,max_position_error,"
+    head = ("number,state,controller.beta1,trigger.delta,mean_transmissions,max_position_error,"
             "feasible,violation\n")
     (tmp_path / "front.csv").write_text(head + "62,COMPLETE,8.7,0.0089,2800.0,0.006223,True,0.0\n")
     (tmp_path / "trials.csv").write_text(head + "62,COMPLETE,8.7,0.0089,2800.0,0.006223,True,0.0\n"

@@ -404,7 +404,7 @@ def test_a_repeated_parameter_set_is_not_scored_again(tmp_path, monkeypatch):
 
     monkeypatch.setattr(study_mod, "score_trial", counted)
     res = run_tune(str(_write(tmp_path)), 12, tmp_path / "s", **QUIET)
-    params = [tuple(r[p] for p in ("controller.beta", "controller.k", "controller.k_s",
+    params = [tuple(r[p] for p in ("controller.beta1", "controller.k", "controller.k_s",
                                    "surface.lam", "controller.switching_width"))
               for r in res["rows"]]
     assert res["complete"] == 12 and len(set(params)) < 12  # this seed repeats a set

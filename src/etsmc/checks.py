@@ -398,7 +398,7 @@ def _switching_gains(ctrl, x_m: float) -> np.ndarray:
     smallest ``beta_1 = |E_x_k| + beta_3 = beta_3`` (at ``E_x_k = 0``) with ``x_m = 0``, its
     largest ``x_m + beta_3`` with ``x_m`` the bound of ``|E_x_k|``."""
     if ctrl.name == "proposed":
-        return np.array(ctrl.beta)
+        return np.array([ctrl.beta1, ctrl.beta2])
     return np.array([ctrl.beta3 + x_m, ctrl.beta2])
 
 
@@ -581,7 +581,7 @@ def zeno_bound(sc: Scenario, b: Bounds | None = None) -> dict:
         beta = _switching_gains(ctrl, b.x_m)
         sup = lambda t: command_sup(
             sc.surface, beta1=float(beta[0]), beta2=float(beta[1]), k=ctrl.k, k_s=ctrl.k_s,
-            lambda_s=ctrl.lambda_s, t=t, v_m=b.v_m, omega_m=b.omega_m,
+            lam_s=ctrl.lam_s, t=t, v_m=b.v_m, omega_m=b.omega_m,
             omega_dot_m=b.omega_dot_m, x_m=b.x_m, y_m=b.y_m, d_hat_bar=b.d_bar)
         method = "bound"
     else:
@@ -649,12 +649,12 @@ def _discrete_rows(sc: Scenario, b: Bounds, r_bar, rows: list[Row]) -> None:
                         f"{amp[1]:.3g}), {said}", False, "expect chattering of the command and "
                         "of s (deviation D2)", {"amplitude": amp, "hold": h}))
         return
-    g_end = beta / ctrl.switching_width + ctrl.k + ctrl.k_s**2 * math.exp(ctrl.lambda_s * b.T)
+    g_end = beta / ctrl.switching_width + ctrl.k + ctrl.k_s**2 * math.exp(ctrl.lam_s * b.T)
     lhs = g_end * h
     ok = bool(np.all(lhs < 2.0))
     base = beta / ctrl.switching_width + ctrl.k  # g without the k_s term
     arg = (2.0 / h - base) / ctrl.k_s**2  # g(t) h = 2 where exp(lambda_s t) = arg
-    cross = [0.0 if a <= 1.0 else (math.log(a) / ctrl.lambda_s if ctrl.lambda_s > 0 else math.inf)
+    cross = [0.0 if a <= 1.0 else (math.log(a) / ctrl.lam_s if ctrl.lam_s > 0 else math.inf)
              for a in arg]
     rows.append(Row("discrete.boundary_layer", "Boundary layer stable under sampling",
                     "sampled (3.29)", "g h < 2 up to t = T, g = beta_i / width + k + k_s^2 "

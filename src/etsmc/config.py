@@ -33,6 +33,7 @@ import json
 import math
 import tomllib
 import types
+import warnings
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -353,6 +354,8 @@ class Scenario(_Model):
         """Validate ``obj`` (plain data, as a TOML file gives it, or a scenario) strictly, as
         files are; raises pydantic's ``ValidationError``, or :class:`ScenarioError` for data
         that no TOML file holds (a key that is not a string, a table that holds itself)."""
+        if isinstance(obj, Mapping):
+            obj = _current_names(obj)
         return cls.model_validate_json(_json_text(obj), context=kwargs.get("context"))
 
     @classmethod
@@ -409,23 +412,35 @@ class Scenario(_Model):
     def replace(self, **changes: Any) -> Scenario:
         """A copy with top-level sections (or ``"section.key"`` paths) replaced, re-validated.
 
+        One number for a key holding a pair sets both entries (``"observer.kappa1": 3.0``), as
+        a tuned key does; an older key name (:func:`current_keys`) warns and sets the current
+        one(s).
         Raises :class:`ScenarioError` (one line naming the key) for an unknown key, a path
         through a value that is not a table or an array, or a value out of range.
         """
         data = self.model_dump(mode="json")
         where = f"{self.name}.replace"
-        for path, value in changes.items():
-            keys = path.split(".")
-            node = data
-            for depth, key in enumerate(keys[:-1]):
-                node = _child(node, key, ".".join(keys[:depth + 1]), path, where)
-            if isinstance(node, list):
-                node[_index(node, keys[-1], ".".join(keys[:-1]), where)] = value
-            elif isinstance(node, dict):
-                node[keys[-1]] = value
-            else:
-                raise ScenarioError(f"{where}: {path}: {'.'.join(keys[:-1])} is {_show(node)}, "
-                                    "not a table or an array")
+        for older, change in changes.items():
+            paths = current_keys(older, data)
+            split = len(paths) > 1 and isinstance(change, (list, tuple)) and \
+                len(change) == len(paths)  # an older pair key that became scalars
+            for j, path in enumerate(paths):
+                value = change[j] if split else change
+                keys = path.split(".")
+                node = data
+                for depth, key in enumerate(keys[:-1]):
+                    node = _child(node, key, ".".join(keys[:depth + 1]), path, where)
+                if isinstance(node, list):
+                    node[_index(node, keys[-1], ".".join(keys[:-1]), where)] = value
+                elif isinstance(node, dict):
+                    # one number for a key holding a pair sets both entries, as a tuned key does
+                    old = node.get(keys[-1])
+                    pair = isinstance(old, list) and len(keys) > 1 and _number(value) and \
+                        all(_number(x) for x in old)
+                    node[keys[-1]] = [value] * len(node[keys[-1]]) if pair else value
+                else:
+                    raise ScenarioError(f"{where}: {path}: {'.'.join(keys[:-1])} is "
+                                        f"{_show(node)}, not a table or an array")
         return _validated(data, where)
 
     def with_sections(self, **texts: str) -> Scenario:
@@ -500,6 +515,10 @@ def _index(node: list, key: str, at: str, where: str) -> int:
         return int(key)
     raise ScenarioError(f"{where}: {at}.{key}: {at} is an array of {len(node)} item(s), "
                         f"indices 0 to {len(node) - 1}")
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 def _validated(data: Any, source: str, base_dir: str | None = None) -> Scenario:
@@ -631,6 +650,7 @@ def parse_section(name: str, value: Any, source: str = "<string>") -> Any:
     table = isinstance(value, Mapping)
     try:
         if table:
+            value = _current_table(name, value)
             return adapter.validate_json(_json_text(dict(value)), strict=True)
         return adapter.validate_python(value, strict=True)
     except ValidationError as exc:
@@ -671,6 +691,112 @@ def _decode(raw: bytes, source: str) -> str:
         column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
         raise ScenarioError(f"{source}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at line "
                             f"{line}, column {column}); save the file as UTF-8") from None
+
+
+# --------------------------------------------------------------------------- older names
+
+def _renames(section: str, table: Any) -> Mapping[str, str | tuple[str, ...]]:
+    """The older key names of section ``section``'s record, of the kind ``table`` names: a
+    record's ``renamed`` table ``{older: current}``, ``current`` a name or, for one key that
+    became several (``beta`` -> ``beta1``, ``beta2``), a tuple of names."""
+    if section == "surface":
+        return getattr(SurfaceParams, "renamed", {})
+    if section not in DEFAULT_KINDS:
+        return {}
+    kind = table.get("kind", DEFAULT_KINDS[section]) if isinstance(table, Mapping) else \
+        getattr(table, "kind", None)
+    cls = _section_kinds()[section].get(kind)
+    return getattr(cls, "renamed", {}) if cls is not None else {}
+
+
+def _warn_renamed(older: str, current: tuple[str, ...]) -> None:
+    warnings.warn(f"{older} is the older name of {' and '.join(current)}; the older name goes "
+                  "in the next release", FutureWarning, stacklevel=4)  # shown to end users
+
+
+def current_keys(path: str, data: Mapping[str, Any] | None = None) -> tuple[str, ...]:
+    """Dotted key ``path`` under the current names (:func:`_renames`): itself, or, for an older
+    name, its current name (several for a key that became several: ``controller.beta`` ->
+    ``controller.beta1``, ``controller.beta2``; ``controller.beta.1`` -> ``controller.beta2``),
+    with a ``FutureWarning``. ``data`` (a scenario's plain data or a :class:`Scenario`) says the
+    section's kind; without it, the section's default kind."""
+    keys = path.split(".")
+    if len(keys) < 2:
+        return (path,)
+    table = (data.get(keys[0]) if isinstance(data, Mapping) else getattr(data, keys[0], None))
+    current = _renames(keys[0], table if table is not None else {}).get(keys[1])
+    if current is None:
+        return (path,)
+    rest = keys[2:]
+    if isinstance(current, str):
+        names: tuple[str, ...] = (current,)
+    elif rest and rest[0].isdigit() and int(rest[0]) < len(current):
+        names, rest = (current[int(rest[0])],), rest[1:]
+    else:
+        names = tuple(current)
+    out = tuple(".".join([keys[0], name, *rest]) for name in names)
+    _warn_renamed(path, out)
+    return out
+
+
+def _current_table(section: str, table: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Section ``table`` (plain data) with each older key moved to its current name(s), with a
+    ``FutureWarning``; a key that became several takes an array of as many values, or one
+    value for all (``beta = 3`` -> ``beta1 = beta2 = 3``). The older name wins over a current one
+    given beside it (so :meth:`Scenario.replace` with an older name changes the value)."""
+    renames = _renames(section, table)
+    if not renames or not any(k in table for k in renames):
+        return table
+    out = dict(table)
+    for older, current in renames.items():
+        if older not in out:
+            continue
+        value = out.pop(older)
+        if isinstance(current, str):
+            out[current] = value
+        else:
+            values = list(value) if isinstance(value, (list, tuple)) else [value] * len(current)
+            if len(values) != len(current):
+                raise ScenarioError(f"{section}.{older} (the older name of "
+                                    f"{', '.join(f'{section}.{c}' for c in current)}) must be a "
+                                    f"number or an array of {len(current)} numbers, got "
+                                    f"{_show(value)}")
+            out.update(zip(current, values, strict=True))
+        _warn_renamed(f"{section}.{older}", tuple(f"{section}.{c}" for c in
+                                                   ((current,) if isinstance(current, str)
+                                                    else current)))
+    return out
+
+
+def _current_names(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Scenario ``data`` (plain data) under the current key names: each section's older keys
+    (:func:`_current_table`) and the keys a Monte Carlo variation names (:func:`current_keys`).
+    Returns ``data`` itself when nothing is older (the common case costs a few lookups)."""
+    out = None
+    for section, table in data.items():
+        if isinstance(table, Mapping):
+            new = _current_table(section, table)
+            if new is not table:
+                out = dict(data) if out is None else out
+                out[section] = new
+    mc = data.get("montecarlo")
+    vary = mc.get("vary") if isinstance(mc, Mapping) else None
+    if isinstance(vary, list):
+        renamed, changed = [], False
+        for i, v in enumerate(vary):
+            if not (isinstance(v, Mapping) and isinstance(v.get("key"), str)):
+                renamed.append(v)
+                continue
+            keys = current_keys(v["key"], out or data)
+            if len(keys) > 1:
+                raise ScenarioError(f"montecarlo.vary.{i}.key = {v['key']!r} names "
+                                    f"{' and '.join(keys)}: vary each on its own")
+            changed |= keys[0] != v["key"]
+            renamed.append({**v, "key": keys[0]})
+        if changed:
+            out = dict(data) if out is None else out
+            out["montecarlo"] = {**mc, "vary": renamed}
+    return data if out is None else out
 
 
 # --------------------------------------------------------------------------- messages

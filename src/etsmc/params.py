@@ -31,7 +31,7 @@ Pair = tuple[Positive, Positive]
 
 def keys_overlap(a: str, b: str) -> bool:
     """The dotted scenario keys ``a`` and ``b`` name the same value, or one holds the other
-    (``"controller.beta"`` and ``"controller.beta.0"``)."""
+    (``"observer.kappa1"`` and ``"observer.kappa1.0"``)."""
     return a == b or a.startswith(b + ".") or b.startswith(a + ".")
 
 

@@ -218,7 +218,7 @@ def pi_max(surface: SurfaceParams, y_m: float = math.inf) -> float:
 
 
 def command_sup(surface: SurfaceParams, *, beta1: float, beta2: float, k: float, k_s: float,
-                lambda_s: float, t: float, v_m: float, omega_m: float, omega_dot_m: float,
+                lam_s: float, t: float, v_m: float, omega_m: float, omega_dot_m: float,
                 x_m: float, y_m: float, d_hat_bar: np.ndarray) -> tuple[float, float]:
     """Upper bounds ``(v_bar, omega_bar)`` of ``|v|``, ``|omega|`` of the proposed law (3.29) /
     (3.42) over Assumption 2's region ``|E_x| <= x_m``, ``|E_y| <= y_m``, ``|E_theta| <= pi``,
@@ -240,7 +240,7 @@ def command_sup(surface: SurfaceParams, *, beta1: float, beta2: float, k: float,
     c = psi_coefficients(surface.xi, surface.alpha3)
     fy = f(y_m, c)
     pm = pi_max(surface, y_m)
-    e = math.exp(-lambda_s * t)
+    e = math.exp(-lam_s * t)
     big_s = np.array([x_m + lam * omega_m * fy, math.pi])
     theta = k_s * k_s * big_s / (k_s * big_s + e)
     u1 = (v_m * math.hypot(1.0, lam * omega_m * pm) + lam * omega_dot_m * fy + beta1

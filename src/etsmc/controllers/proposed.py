@@ -19,14 +19,14 @@ from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import Context, layout
 from etsmc.functions import SWITCHING_CODES, switch
-from etsmc.params import STRICT, Pair, Positive
+from etsmc.params import STRICT, Positive
 from etsmc.reference import REF
 from etsmc.surface import SURFACE, apply_b_inverse, sliding_variable, surface_terms
 
-L = layout("Proposed", SURFACE, "beta_1", "beta_2", "k", "k_s", "lambda_s", "switching", "width",
+L = layout("Proposed", SURFACE, "beta_1", "beta_2", "k", "k_s", "lam_s", "switching", "width",
            "ex_gain")
 """Packed gains of (3.29) / (3.42): the surface first (:data:`etsmc.surface.SURFACE`), then
-``beta_1, beta_2, k, k_s, lambda_s``, the switching function's code and width, and ``ex_gain``
+``beta_1, beta_2, k, k_s, lam_s``, the switching function's code and width, and ``ex_gain``
 (1 for (3.42)'s ``beta_1 = |E_x| + beta_3``, 0 for (3.29))."""
 
 SwitchingName = Literal["sign", "boundary_layer", "tanh"]
@@ -41,7 +41,7 @@ def proposed_compute(p: np.ndarray, x: np.ndarray, t: float, dt: float, E, ref: 
     and ``t = t_k``: it is then the event-triggered law (3.42) (with ``beta_1 = |E_x| + beta_3``
     when ``ex_gain = 1``, see :class:`etsmc.controllers.proposed_et.ProposedETController`).
     """
-    k, ks, lam_s = p[L.k], p[L.k_s], p[L.lambda_s]
+    k, ks, lam_s = p[L.k], p[L.k_s], p[L.lam_s]
     code, width = int(p[L.switching]), p[L.width]
     s1, s2, b, g1, g2 = surface_terms(E, ref, p)  # the surface heads p
     smooth = ks * ks / (ks * math.sqrt(s1 * s1 + s2 * s2) + math.exp(-lam_s * t))
@@ -58,10 +58,10 @@ def proposed_surface(p: np.ndarray, x: np.ndarray, E, ref: np.ndarray):
     return sliding_variable(E, ref[REF.omega_r], p)
 
 
-def pack_proposed(ctx: Context, beta, k, k_s, lambda_s, switching, width,
+def pack_proposed(ctx: Context, beta, k, k_s, lam_s, switching, width,
                   ex_gain) -> np.ndarray:
     """Packed gains of :func:`proposed_compute` (layout :data:`L`)."""
-    return np.concatenate([ctx.surface.pack(), beta, [k, k_s, lambda_s,
+    return np.concatenate([ctx.surface.pack(), beta, [k, k_s, lam_s,
                                                       float(SWITCHING_CODES[switching]), width,
                                                       ex_gain]])
 
@@ -77,13 +77,16 @@ class ProposedController:
     """
 
     kind: Literal["proposed"] = "proposed"
-    beta: Pair = (3.0, 3.0)
-    """Switching gains ``beta_i`` of (3.29) (``beta_i > Gamma_i``)."""
+    beta1: Positive = 3.0
+    """Switching gain ``beta_1`` of ``beta = diag{beta_1, beta_2}`` in (3.29) (``beta_1 > Gamma_1``;
+    Table 1: 3)."""
+    beta2: Positive = 3.0
+    """Switching gain ``beta_2`` of (3.29) (``beta_2 > Gamma_2``; Table 1: 3)."""
     k: Positive = 1.0
     """Linear gain ``k`` of (3.29), 1/s."""
     k_s: Positive = 2.0
     """Gain ``k_s`` of (3.29)."""
-    lambda_s: Annotated[float, Field(ge=0.0)] = 0.05
+    lam_s: Annotated[float, Field(ge=0.0)] = 0.05
     """Decay rate ``lambda_s`` of (3.29), 1/s."""
     switching: SwitchingName = "boundary_layer"
     """Switching function replacing ``sign`` (deviation D2)."""
@@ -95,10 +98,13 @@ class ProposedController:
     input_matrix: ClassVar[bool] = True
     """It inverts an input matrix: a non-finite command from finite inputs means it is singular."""
     layout: ClassVar = L
+    renamed: ClassVar = {"beta": ("beta1", "beta2"), "lambda_s": "lam_s"}
+    """Older names, accepted with a warning until the next release (:mod:`etsmc.config`)."""
 
     def pack(self, ctx: Context) -> np.ndarray:
         """Layout :data:`L`, ``ex_gain = 0``."""
-        return pack_proposed(ctx, self.beta, self.k, self.k_s, self.lambda_s, self.switching,
+        return pack_proposed(ctx, (self.beta1, self.beta2), self.k, self.k_s, self.lam_s,
+                             self.switching,
                              self.switching_width, 0.0)
 
     def initial_state(self, ctx: Context) -> np.ndarray:

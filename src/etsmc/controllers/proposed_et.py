@@ -45,7 +45,7 @@ class ProposedETController:
     """Linear gain ``k``, 1/s (Table 1)."""
     k_s: Positive = 2.0
     """Gain ``k_s`` (Table 1)."""
-    lambda_s: Annotated[float, Field(ge=0.0)] = 0.05
+    lam_s: Annotated[float, Field(ge=0.0)] = 0.05
     """Decay rate ``lambda_s`` of the ``exp(-lambda_s t_k)`` term, 1/s (Table 1)."""
     switching: SwitchingName = "boundary_layer"
     """Switching function replacing ``sign(s_k)`` (deviation D2)."""
@@ -57,10 +57,12 @@ class ProposedETController:
     input_matrix: ClassVar[bool] = True
     """It inverts an input matrix: a non-finite command from finite inputs means it is singular."""
     layout: ClassVar = L
+    renamed: ClassVar = {"lambda_s": "lam_s"}
+    """Older names, accepted with a warning until the next release (:mod:`etsmc.config`)."""
 
     def pack(self, ctx: Context) -> np.ndarray:
         """Same layout as :class:`~etsmc.controllers.proposed.ProposedController`, ``ex_gain = 1``."""
-        return pack_proposed(ctx, (self.beta3, self.beta2), self.k, self.k_s, self.lambda_s,
+        return pack_proposed(ctx, (self.beta3, self.beta2), self.k, self.k_s, self.lam_s,
                              self.switching, self.switching_width, 1.0)
 
     def initial_state(self, ctx: Context) -> np.ndarray:

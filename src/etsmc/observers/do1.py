@@ -32,7 +32,7 @@ from etsmc.observers.channels import Z, channel_commit, channel_drift, channel_e
 from etsmc.params import STRICT, Positive
 from etsmc.surface import apply_b_inverse
 
-L = layout("Do1", "lambda1", "lambda2")
+L = layout("Do1", "lam1", "lam2")
 """Packed gains: ``lambda_1`` of the ``sig(e)^(1/2)`` term, ``lambda_2`` of the ``sign`` layer."""
 
 
@@ -41,7 +41,7 @@ def do1_estimate(p: np.ndarray, z: np.ndarray, t: float, E, ref: np.ndarray, dt:
                    out: np.ndarray):
     """``d_hat = M(E)^-1 z_2`` (no adaptive gains: ``nan``) and the forward-Euler step (into ``out``) of the
     super-twisting observer without its ``M V`` term (``E_y``, the entry of ``M``, in ``z[4]``)."""
-    lam1, lam2 = p[L.lambda1], p[L.lambda2]
+    lam1, lam2 = p[L.lam1], p[L.lam2]
     e = channel_error(z, E)
     f0 = channel_drift(E, ref)
     for i, (k1, k2) in enumerate(((Z.z1_x, Z.z2_x), (Z.z1_theta, Z.z2_theta))):
@@ -57,18 +57,20 @@ class Do1Observer:
     """Super-twisting observer gains, ``lambda_1 = 1.5 sqrt(L)``, ``lambda_2 = 1.1 L``, ``L = 2``."""
 
     kind: Literal["do1"] = "do1"
-    lambda1: Positive = 1.5 * math.sqrt(2.0)
+    lam1: Positive = 1.5 * math.sqrt(2.0)
     """Gain of the ``sig(e)^(1/2)`` term."""
-    lambda2: Positive = 2.2
+    lam2: Positive = 2.2
     """Gain of the ``sign(e)`` layer, 1/s^2 (must exceed the bound ``L`` of ``|Delta'|``)."""
 
     name: ClassVar[str] = "do1"
     role: ClassVar[str] = "observer"
     layout: ClassVar = L
+    renamed: ClassVar = {"lambda1": "lam1", "lambda2": "lam2"}
+    """Older names, accepted with a warning until the next release (:mod:`etsmc.config`)."""
 
     def pack(self, ctx: Context) -> np.ndarray:
         """Layout :data:`L`."""
-        return np.array([self.lambda1, self.lambda2])
+        return np.array([self.lam1, self.lam2])
 
     def initial_state(self, ctx: Context) -> np.ndarray:
         """Layout :data:`etsmc.observers.channels.Z`."""

@@ -38,7 +38,7 @@ def applies_every_command(ts: TuneScenario) -> bool:
     """The scenario's actuator never applies another command than the controller's, in any
     trial (no limit or fault, none tuned)."""
     act = ts.scenario.actuator
-    tuned = {p.key.split(".")[1] for p in ts.spec.param if p.key.startswith("actuator.")}
+    tuned = {k.split(".")[1] for p in ts.spec.param for k in p.keys if k.startswith("actuator.")}
     return (all(getattr(act, k, None) is None for k in LIMITS) and not getattr(act, "faults", ())
             and not tuned & set(LIMITS))
 
@@ -73,7 +73,7 @@ def sends_on_a_schedule(ts: TuneScenario) -> bool:
     """The scenario's trigger sends on a schedule whatever the error (``scheduled``: every step,
     periodic sampling) and no tuned key changes the schedule (a ``trigger.*`` or
     ``simulation.*`` key): the same transmissions in every trial."""
-    tuned = {p.key.split(".")[0] for p in ts.spec.param}
+    tuned = {k.split(".")[0] for p in ts.spec.param for k in p.keys}
     return bool(getattr(ts.scenario.trigger, "scheduled", False)) and not tuned & {"trigger",
                                                                                   "simulation"}
 

@@ -191,7 +191,7 @@ def export_points(out: Path, ts, front: list[dict]) -> list[Path]:
         plain["description"] = (f"{ts.scenario.name} tuned (trial {r['number']}): "
                                 + ", ".join(f"{o.name} = {r[o.name]:.4g}" for o in spec.objective))
         header = (f"Tuned by 'etsmc tune' from {ts.source}: trial {r['number']} of the front.\n"
-                  + "".join(f"{p.key} = {values[p.key]!r}\n" for p in spec.param)
+                  + "".join(f"{k} = {values[p.key]!r}\n" for p in spec.param for k in p.keys)
                   + "".join(f"{o.name} = {r[o.name]:.6g} over {spec.runs} run(s)\n"
                             for o in spec.objective)
                   + ("Rows of 'etsmc check' that hold here and on each run of the robustness "

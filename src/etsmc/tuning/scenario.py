@@ -18,6 +18,7 @@ from etsmc.config import (
     FIXED_SECTIONS,
     Scenario,
     ScenarioError,
+    current_keys,
     format_validation_error,
     parse_scenario,
 )
@@ -87,11 +88,28 @@ def load_tune_scenario(name_or_path: str) -> TuneScenario:
         sc = parse_scenario(strip_tune(text), source=source, base_dir=base_dir)
     except ScenarioError as exc:
         raise TuneError(str(exc)) from None
+    spec = current_spec(spec, sc)
     check_spec(sc, spec, source)
     return TuneScenario(sc, spec, text, source)
 
 
 # --------------------------------------------------------------------------- parameters
+
+def current_spec(spec: TuneSpec, sc: Scenario) -> TuneSpec:
+    """``spec`` with every tuned key under its current name (an older one warns,
+    :func:`etsmc.config.current_keys`): an older key that became several
+    (``controller.beta`` -> ``controller.beta1``, ``controller.beta2``) is tuned as the first,
+    the others set to the same value (``same``)."""
+    params = []
+    for p in spec.param:
+        keys = [k for old in p.keys for k in current_keys(old, sc)]
+        params.append(p if keys == list(p.keys) else
+                      p.model_copy(update={"key": keys[0], "same": keys[1:]}))
+    if all(a is b for a, b in zip(params, spec.param, strict=True)):
+        return spec
+    return TuneSpec.model_validate({**spec.model_dump(),
+                                    "param": [p.model_dump() for p in params]})
+
 
 def _node(data, keys: list[str]):
     for k in keys:
@@ -124,7 +142,8 @@ def base_data(sc: Scenario) -> dict:
 def apply_params(data: dict, spec: TuneSpec, values: dict[str, float]) -> dict:
     """``data`` with each tuned key set to ``values[key]``."""
     for p in spec.param:
-        data = _set(data, p.key.split("."), float(values[p.key]))
+        for key in p.keys:
+            data = _set(data, key.split("."), float(values[p.key]))
     return data
 
 
@@ -173,9 +192,12 @@ def check_spec(sc: Scenario, spec: TuneSpec, source: str) -> None:
     from etsmc.montecarlo import MonteCarloError, check_variations
 
     data = base_data(sc)
-    for i, p in enumerate(spec.param):
-        at = f"{source}: tune.param.{i}.key = {p.key!r}"
-        keys = p.key.split(".")
+    for i, p, field, key in ((i, p, field, key) for i, p in enumerate(spec.param)
+                             for field, key in (("key", p.key),
+                                                *((f"same.{j}", k) for j, k in
+                                                  enumerate(p.same)))):
+        at = f"{source}: tune.param.{i}.{field} = {key!r}"
+        keys = key.split(".")
         node = _node(data, keys)
         if keys[0] in (*FIXED_SECTIONS, "name", "description") or keys[-1] == "kind":
             raise TuneError(f"{at}: the grid, the reference, the metric definitions (by which "
@@ -195,8 +217,8 @@ def check_spec(sc: Scenario, spec: TuneSpec, source: str) -> None:
                 raise TuneError(f"{at}: {end} = {value:g} leaves the key's allowed range: "
                                 f"{format_validation_error(exc)}") from None
     for i, p in enumerate(spec.param):
-        for v in sc.montecarlo.vary:
-            a, b = p.key, v.key
+        for a, v in ((a, v) for a in p.keys for v in sc.montecarlo.vary):
+            b = v.key
             if (v.mode == "set" or v.dist == "disc_pose") and keys_overlap(a, b):
                 raise TuneError(f"{source}: tune.param.{i}.key = {a!r}: [montecarlo] sets "
                                 f"{b!r} in every run (mode = 'set'), so tuning it changes "

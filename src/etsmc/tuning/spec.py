@@ -15,7 +15,8 @@ population = 20           # trials asked, run and told together (one NSGA-II gen
 checks = ["theorem1.*", "theorem3.*", "discrete.*"]   # rows of `etsmc check` that must hold
 min_success = 1.0         # fraction of the robustness set meeting [montecarlo]'s criterion
 [[tune.param]]
-key = "controller.beta"   # a pair key sets both entries; "controller.beta.0" sets one
+key = "controller.beta1"  # a pair key (observer.kappa1) sets both entries, kappa1.0 one
+same = ["controller.beta2"]  # keys set to the same value in every trial (beta_1 = beta_2)
 low = 1.0
 high = 20.0
 log = true
@@ -78,7 +79,11 @@ class Param(_Model):
 
     key: str
     """Dotted key (``controller.k``, ``observer.kappa1.0``); a key holding a pair
-    (``controller.beta``) sets both entries to the same value."""
+    (``observer.kappa1``) sets both entries to the same value. The trial's column is named by
+    it."""
+    same: list[str] = Field(default_factory=list)
+    """Further keys set to the same value in every trial (``key = "controller.beta1"``,
+    ``same = ["controller.beta2"]``: ``beta_1 = beta_2``)."""
     low: Finite
     high: Finite
     log: bool = False
@@ -92,6 +97,11 @@ class Param(_Model):
         if self.log and not self.low > 0.0:
             raise ValueError(f"log = true needs 0 < low, got low = {self.low:g}")
         return self
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """Every key the parameter sets: ``key``, then ``same``."""
+        return (self.key, *self.same)
 
 
 class Objective(_Model):
@@ -159,7 +169,7 @@ class TuneSpec(_Model):
 
     @model_validator(mode="after")
     def _unique(self):
-        keys = [p.key for p in self.param]
+        keys = [k for p in self.param for k in p.keys]
         for i, a in enumerate(keys):
             for b in keys[i + 1:]:
                 if keys_overlap(a, b):
