@@ -166,6 +166,39 @@ def _table(model: dict, defs: dict) -> list[str]:
     return lines
 
 
+def _naming() -> list[str]:
+    """The naming rule of the keys, and every older name still accepted (from the records'
+    ``renamed`` tables, so the list cannot miss one)."""
+    from etsmc import components
+    from etsmc.surface import SurfaceParams
+
+    rows = []
+    for role in ("surface", *components.ROLES):
+        found = ({"-": SurfaceParams} if role == "surface" else components.kinds(role))
+        for kind, cls in found.items():
+            for older, current in getattr(cls, "renamed", {}).items():
+                now = [current] if isinstance(current, str) else list(current)
+                where = f"`[{role}]`" + ("" if kind == "-" else f" `kind = \"{kind}\"`")
+                rows.append(f"| {where} | `{older}` | {', '.join(f'`{c}`' for c in now)} |")
+    lines = ["## Names", "",
+             "One name per idea, in every section: a Greek symbol is spelled out (`kappa1`, "
+             "`beta2`, `omega_m`), except lambda, which is `lam` (`lambda` is a Python keyword): "
+             "`surface.lam` is the article's lambda of (3.1), `controller.lam_s` its lambda_s. A "
+             "numeric subscript is appended (`beta2` is beta_2 of (3.29) and of (3.42) alike), a "
+             "letter subscript follows an underscore (`k_s`, `d_m`). A gain the article writes "
+             "as one diagonal matrix of the observer, `kappa_1 = diag{kappa_11, kappa_12}`, is "
+             "a pair `kappa1 = [2.0, 2.0]`; its entries are `observer.kappa1.0` and `.1`, and "
+             "one number for the whole key sets both (in `Scenario.replace` and a tuned key; a "
+             "`[montecarlo]` variation names one entry)."]
+    if rows:
+        lines += ["", "Older names, still read for one release with a `FutureWarning` that names "
+                  "the current key (in a file, `Scenario.replace`, a `[montecarlo]` variation "
+                  "and a tuned key alike); an older key that became two takes one number for "
+                  "both or an array of two:", "", "| section | older name | current name |",
+                  "|---|---|---|", *rows]
+    return [*lines, ""]
+
+
 def scenario_page() -> str:
     from etsmc.config import Scenario
 
@@ -176,7 +209,7 @@ def scenario_page() -> str:
              "`etsmc.config.Scenario` when the site is built (`etsmc schema` prints the same "
              "schema for editors). Unknown keys are refused; a value outside its range is a "
              "one-line error naming the file, the key and the range. Sections with a `kind` "
-             "take the keys of the kind chosen.", "", "## Top level", ""]
+             "take the keys of the kind chosen.", "", *_naming(), "## Top level", ""]
     lines += _table({"properties": {k: v for k, v in schema["properties"].items()
                                     if "$ref" not in v and "oneOf" not in v}}, defs)
     for section, prop in schema["properties"].items():
