@@ -290,7 +290,7 @@ def test_replace_takes_one_number_for_a_pair_as_tuning_does():
     sc = load_scenario("exp1_case1")
     assert sc.replace(**{"observer.kappa1": 3.0}).observer.kappa1 == (3.0, 3.0)
     assert sc.replace(**{"observer.kappa1.1": 4.0}).observer.kappa1 == (2.0, 4.0)
-    with pytest.raises(ScenarioError, match="observer.kappa1"):
+    with pytest.raises(ScenarioError, match=r"observer\.kappa1"):
         sc.replace(**{"observer.kappa1": -1.0})
 
 

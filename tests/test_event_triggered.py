@@ -114,7 +114,8 @@ def test_et_controller_is_3_29_on_sampled_values():
 
     surf = Context(dt=0.01, n_steps=1, surface=SurfaceParams())  # the packing's context
     ref = np.array([0, 0, 0, 0.7, 0.6, 0, 0.0])
-    et, plain = ProposedETController(beta2=2.0, beta3=3.0), ProposedController(beta=(3.0, 2.0))
+    et = ProposedETController(beta2=2.0, beta3=3.0)
+    plain = ProposedController(beta1=3.0, beta2=2.0)
     E = (0.0, 0.4, -0.1)  # E_x = 0: the two laws coincide
     assert et.compute(et.pack(surf), np.zeros(0), 1.0, 0.0, E, ref, (0.1, 0.0))[0] == \
         plain.compute(plain.pack(surf), np.zeros(0), 1.0, 0.0, E, ref, (0.1, 0.0))[0]

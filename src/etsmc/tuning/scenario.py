@@ -192,10 +192,10 @@ def check_spec(sc: Scenario, spec: TuneSpec, source: str) -> None:
     from etsmc.montecarlo import MonteCarloError, check_variations
 
     data = base_data(sc)
-    for i, p, field, key in ((i, p, field, key) for i, p in enumerate(spec.param)
-                             for field, key in (("key", p.key),
-                                                *((f"same.{j}", k) for j, k in
-                                                  enumerate(p.same)))):
+    every = [(i, p, field, key) for i, p in enumerate(spec.param)
+             for field, key in (("key", p.key), *((f"same.{j}", k) for j, k in
+                                                  enumerate(p.same)))]
+    for i, p, field, key in every:
         at = f"{source}: tune.param.{i}.{field} = {key!r}"
         keys = key.split(".")
         node = _node(data, keys)
