@@ -10,6 +10,8 @@ the error dynamics (2.3) assume.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from dataclasses import dataclass
 from typing import Annotated
@@ -45,6 +47,11 @@ LIMIT_GRID = 20_001
 
 REPEAT_TOL = 1e-9
 """Two consecutive points of a course closer than this (m) are a repeated point."""
+FITS_KEPT = 16
+"""Fitted paths of each kind kept per process, keyed by their section's data
+(:func:`etsmc._memo.by_data`): a benchmark, a Monte Carlo batch or a tuning study builds the same
+reference section for every entry, run or trial, and fits it once. A recorded path of
+:data:`~etsmc.references.recorded.MAX_ROWS` rows keeps about 2.6 MB (its heading table)."""
 
 
 class ReferenceInputError(ValueError):
@@ -53,6 +60,20 @@ class ReferenceInputError(ValueError):
 
 class ReferenceWarning(UserWarning):
     """A reference that runs but is likely not what was meant (one line naming the key)."""
+
+
+def data_key(record) -> str:
+    """The validated data of a reference record (its fields, every float exact: ``-0.0``,
+    ``inf`` are told apart) as JSON text: what its fitted path depends on, the key under which it
+    is kept (:data:`FITS_KEPT`)."""
+    return json.dumps(dataclasses.asdict(record))
+
+
+def read_only(*arrays: np.ndarray) -> None:
+    """Make ``arrays`` read-only in place: a fitted path is shared by every record of the same
+    data, so no caller may write into it."""
+    for a in arrays:
+        a.flags.writeable = False
 
 
 def refuse_repeats(points: np.ndarray, closed: bool) -> None:

@@ -41,8 +41,10 @@ import numpy as np
 from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass as record
 
+from etsmc._memo import by_data
 from etsmc.params import STRICT
 from etsmc.references.base import (
+    FITS_KEPT,
     MAX_EXTENT,
     MAX_TURN_RATE,
     Coordinate,
@@ -52,6 +54,8 @@ from etsmc.references.base import (
     ReferenceInputError,
     Speed,
     check_grid,
+    data_key,
+    read_only,
     refuse_repeats,
 )
 
@@ -147,13 +151,21 @@ class PolylinePath:
     closed: bool
 
     @cached_property
-    def _s0_list(self) -> list[float]:
-        return self.s0.tolist()
+    def _s0_list(self) -> tuple[float, ...]:
+        return tuple(self.s0.tolist())
 
     @cached_property
-    def _rows(self) -> list[tuple]:
-        return [piece_constants(int(k), *row) for k, row in zip(self.kinds.tolist(),
-                                                                 self.start.tolist(), strict=True)]
+    def _rows(self) -> tuple[tuple, ...]:
+        return tuple(piece_constants(int(k), *row) for k, row in zip(self.kinds.tolist(),
+                                                                     self.start.tolist(),
+                                                                     strict=True))
+
+    def read_only(self) -> PolylinePath:
+        """This path, its arrays made read-only: a path kept by its data
+        (:data:`etsmc.references.base.FITS_KEPT`) is shared by every record that has the same
+        data."""
+        read_only(self.s0, self.kinds, self.start)
+        return self
 
     @property
     def end(self) -> float:
@@ -341,10 +353,13 @@ class PolylineReference(CourseKind):
 
     @cached_property
     def path(self) -> PolylinePath:
-        """The course's pieces."""
-        return build_path(np.array(self.points, dtype=float), self.closed, self.radius,
-                          self.transition, self.speed)
+        """The course's pieces, built once per process for the same data
+        (:data:`~etsmc.references.base.FITS_KEPT`), read-only."""
+        return _PATHS(data_key(self), self)
 
+    def _build(self) -> PolylinePath:
+        return build_path(np.array(self.points, dtype=float), self.closed, self.radius,
+                          self.transition, self.speed).read_only()
 
     def bounds(self, duration: float, n: int) -> ReferenceBounds:
         """Assumption 1's constants, exact: ``v_m = speed``, ``omega_m = speed / radius`` (if a
@@ -368,5 +383,8 @@ class PolylineReference(CourseKind):
             g=self.speed * float(least[i]), t_g=float(p.s0[reached][i]) / self.speed,
             omega_dot_m=dot)
 
+
+_PATHS = by_data(PolylineReference._build, FITS_KEPT)
+"""The built courses by their section's data."""
 
 __all__ = ["PolylineReference"]

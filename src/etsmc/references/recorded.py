@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import io
 import math
 from functools import cached_property
@@ -34,12 +35,16 @@ import numpy as np
 from pydantic import Field, ValidationInfo, model_validator
 from pydantic.dataclasses import dataclass
 
+from etsmc._memo import by_data
 from etsmc.params import STRICT, NonNegative, Positive
 from etsmc.references.base import (
+    FITS_KEPT,
     MAX_EXTENT,
     ReferenceInputError,
     ReferenceKind,
+    data_key,
     horizon_error,
+    read_only,
 )
 from etsmc.references.spline import SplinePath
 
@@ -72,6 +77,12 @@ def read_recording(path: str | Path, max_gap: float = 5.0) -> Recording:
     few rows, times not strictly increasing, or a step longer than ``max_gap`` times the median.
     """
     path = Path(path)
+    return parse_recording(path, _read_bytes(path), max_gap)
+
+
+def _read_bytes(path: Path) -> bytes:
+    """The bytes of a recorded path; a one-line :class:`ReferenceInputError` naming the file
+    when it is missing, a directory, too large or unreadable."""
     at = f"reference.file: {path}"
     try:
         if path.is_dir():
@@ -80,13 +91,21 @@ def read_recording(path: str | Path, max_gap: float = 5.0) -> Recording:
         if size > MAX_CSV_BYTES:
             raise ReferenceInputError(f"{at}: {size:,} bytes, larger than the {MAX_CSV_BYTES:,} "
                                       "allowed for a recorded path")
-        text = path.read_bytes().decode("utf-8-sig")
+        return path.read_bytes()
     except FileNotFoundError:
         raise ReferenceInputError(f"{at}: file not found") from None
-    except UnicodeDecodeError:
-        raise ReferenceInputError(f"{at}: not UTF-8 text") from None
     except OSError as exc:
         raise ReferenceInputError(f"{at}: cannot read ({exc.strerror or exc})") from None
+
+
+def parse_recording(path: Path, raw: bytes, max_gap: float = 5.0) -> Recording:
+    """The checked rows of ``raw``, the bytes of the recorded path ``path``
+    (:func:`read_recording`, which reads them); its arrays read-only."""
+    at = f"reference.file: {path}"
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise ReferenceInputError(f"{at}: not UTF-8 text") from None
     rows, lines, width, header = [], [], None, None
     for lineno, cells in enumerate(csv.reader(io.StringIO(text)), start=1):
         cells = [c.strip() for c in cells]
@@ -144,6 +163,7 @@ def read_recording(path: str | Path, max_gap: float = 5.0) -> Recording:
             f"{at}: lines {lines[i]}-{lines[i + 1]}: a gap of {dt[i]:g} s (t = {data[i, 0]:g} to "
             f"{data[i + 1, 0]:g}), more than max_gap = {max_gap:g} times the median step "
             f"{median:g} s")
+    read_only(data, lines)
     return Recording(path, data, lines)
 
 
@@ -178,19 +198,28 @@ class CsvReference(ReferenceKind):
         self._fitted  # noqa: B018 (read and fit now: a bad file is refused at construction)
         return self
 
-    @cached_property
+    @property
     def recording(self) -> Recording:
-        """The file's checked rows."""
-        return read_recording(self.file, self.max_gap)
+        """The file's checked rows (read-only)."""
+        return self._fitted[0]
 
     @property
     def path(self) -> SplinePath:
         """The smoothed spline path."""
-        return self._fitted
+        return self._fitted[1]
 
     @cached_property
-    def _fitted(self) -> SplinePath:
-        rec = self.recording
+    def _fitted(self) -> tuple[Recording, SplinePath]:
+        """The file's rows and their spline, fitted once per process for the same section and
+        the same file contents (:data:`~etsmc.references.base.FITS_KEPT`; the file is read
+        every time, its digest is part of the key), read-only."""
+        raw = _read_bytes(Path(self.file))
+        return _FITS((data_key(self), hashlib.sha256(raw).hexdigest()), (self, raw))
+
+    @staticmethod
+    def _fit(source: tuple[CsvReference, bytes]) -> tuple[Recording, SplinePath]:
+        self, raw = source
+        rec = parse_recording(Path(self.file), raw, self.max_gap)
         t = rec.data[:, 0] - rec.data[0, 0]
         xy = rec.data[:, 1:3]
         at = f"reference.file: {rec.path}"
@@ -221,7 +250,7 @@ class CsvReference(ReferenceKind):
                     f"smoothed path's heading {heading[i]:.4g} by {off[i]:.3g} rad, more than "
                     f"heading_tolerance = {self.heading_tolerance:g} (the robot must drive "
                     "forwards along the path)")
-        return path
+        return rec, path.read_only()
 
     @property
     def end_time(self) -> float:
@@ -243,3 +272,7 @@ class CsvReference(ReferenceKind):
                                 "shorten simulation.duration to the recording")
 
 
+
+
+_FITS = by_data(CsvReference._fit, FITS_KEPT)
+"""The fitted recordings by their section's data and their file's digest."""

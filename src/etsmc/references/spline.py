@@ -29,6 +29,7 @@ from etsmc.references.base import (
     heading_table,
     kinematics,
     planar_kinematics,
+    read_only,
 )
 
 TABLE_PER_INTERVAL = 32
@@ -82,6 +83,13 @@ class SplinePath:
             turn = 2.0 * math.pi * round((table[-1] - table[0]) / (2.0 * math.pi))
         return cls(spline, float(end), periodic, t, table, turn, kind)
 
+    def read_only(self) -> SplinePath:
+        """This path, its arrays (knots, coefficients, heading table) made read-only: a path
+        kept by its data (:data:`etsmc.references.base.FITS_KEPT`) is shared by every record
+        that has the same data."""
+        read_only(self.spline.t, self.spline.c, self.table_t, self.table_theta)
+        return self
+
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Shape ``(len(t), 7)``, columns ``REF_COLUMNS``: the pose and rates of the spline."""
         t = np.asarray(t, dtype=float)
@@ -134,16 +142,16 @@ class SplinePath:
         return (x0, y0, theta, *kinematics(x1, y1, 2.0 * x2, 2.0 * y2, 6.0 * x3, 6.0 * y3))
 
     @cached_property
-    def _table(self) -> tuple[list[float], list[float]]:
-        return self.table_t.tolist(), self.table_theta.tolist()
+    def _table(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        return tuple(self.table_t.tolist()), tuple(self.table_theta.tolist())
 
     @cached_property
-    def _pieces(self) -> tuple[list[float], list[list[tuple[float, float]]]]:
+    def _pieces(self) -> tuple[tuple[float, ...], tuple[tuple[tuple[float, float], ...], ...]]:
         """Breakpoints and, per knot interval, the power-basis coefficients (highest first) of
         ``x_r`` and ``y_r``, paired."""
         from scipy.interpolate import BSpline, PPoly
 
         sp = self.spline
         px, py = (PPoly.from_spline(BSpline(sp.t, sp.c[:, j], sp.k)) for j in (0, 1))
-        return px.x.tolist(), [list(zip(cx, cy, strict=True))
-                               for cx, cy in zip(px.c.T.tolist(), py.c.T.tolist(), strict=True)]
+        return tuple(px.x.tolist()), tuple(tuple(zip(cx, cy, strict=True)) for cx, cy
+                                           in zip(px.c.T.tolist(), py.c.T.tolist(), strict=True))

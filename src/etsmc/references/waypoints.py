@@ -30,13 +30,17 @@ import numpy as np
 from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass
 
+from etsmc._memo import by_data
 from etsmc.params import STRICT, Positive
 from etsmc.references.base import (
+    FITS_KEPT,
     Coordinate,
     CourseKind,
     ReferenceInputError,
     ReferenceWarning,
     Speed,
+    data_key,
+    read_only,
     refuse_repeats,
 )
 from etsmc.references.spline import SplinePath
@@ -120,11 +124,16 @@ class WaypointsReference(CourseKind):
 
     @property
     def waypoint_times(self) -> np.ndarray:
-        """The time at each waypoint (closed: and the lap time), s."""
+        """The time at each waypoint (closed: and the lap time), s; read-only."""
         return self._fitted[0]
 
     @cached_property
     def _fitted(self) -> tuple[np.ndarray, SplinePath]:
+        """The waypoint times and the path, fitted once per process for the same data
+        (:data:`~etsmc.references.base.FITS_KEPT`), read-only."""
+        return _FITS(data_key(self), self)
+
+    def _fit(self) -> tuple[np.ndarray, SplinePath]:
         pts = np.array(self.points, dtype=float)
         if self.closed:
             pts = np.vstack([pts, pts[:1]])
@@ -170,7 +179,8 @@ class WaypointsReference(CourseKind):
                                   float(t[-1]), self.closed, "waypoints", self.min_speed,
                                   where=where)
         _warn_outside_hull(self, path, where)
-        return t, path
+        read_only(t)
+        return t, path.read_only()
 
     def _interpolate(self, t: np.ndarray, pts: np.ndarray, bc):
         """scipy's interpolating spline through ``pts`` at ``t``; its failure (a singular
@@ -197,6 +207,8 @@ class WaypointsReference(CourseKind):
             "shorten simulation.duration, stretch reference.times or add waypoints"
 
 
+_FITS = by_data(WaypointsReference._fit, FITS_KEPT)
+"""The fitted courses by their section's data (its hull warning said again on every use)."""
 
 
 def _end_conditions(ref: WaypointsReference):
