@@ -30,7 +30,7 @@ from typer.core import TyperGroup
 from etsmc import __version__
 from etsmc.components import ComponentError
 from etsmc.config import ScenarioError, load_scenario, shipped_scenarios
-from etsmc.verbosity import QUIET, VERBOSE, Output, with_verbosity
+from etsmc.verbosity import COMPILE_NOTICE, QUIET, VERBOSE, Output, compile_notice, with_verbosity
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
@@ -71,7 +71,7 @@ class _OneLineErrors(TyperGroup):
         said at the end of the command."""
         from etsmc.checks import CheckWarning
 
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), compile_notice(_compiling):
             warnings.simplefilter("always", CheckWarning)
             warnings.showwarning = _out.python_warning
             try:
@@ -168,6 +168,12 @@ def info(message: str) -> None:
 
 _out = Output()
 """The current command's :class:`Output` (a new one per command line)."""
+
+
+def _compiling() -> None:
+    """The line before a cold compile of the engine (issue 19), except under ``--quiet``."""
+    if _out.level > QUIET:
+        typer.echo(COMPILE_NOTICE, err=True)
 
 
 def _set_level(quiet: bool, verbose: bool) -> None:

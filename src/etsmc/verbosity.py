@@ -1,11 +1,13 @@
-"""What a command of the command line says besides its result (:class:`Output`), and the
-``--quiet`` / ``-q`` and ``--verbose`` options every command has (:func:`with_verbosity`)."""
+"""What a command of the command line says besides its result (:class:`Output`), the
+``--quiet`` / ``-q`` and ``--verbose`` options every command has (:func:`with_verbosity`), and
+the one line before the engine is compiled (:func:`compile_notice`)."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -108,3 +110,44 @@ def with_verbosity(command: Callable, set_level: Callable[[bool, bool], None]) -
     wrapper.__annotations__ = {**{n: p.annotation for n, p in signature.parameters.items()},
                                "quiet": Quiet, "verbose": Verbose}
     return wrapper
+
+
+COMPILE_NOTICE = ("compiling the engine once (about a minute on a 2-core machine; cached "
+                  "afterwards)")
+"""What a command says on standard error before numba compiles the engine's loop."""
+LOOP_MODULES = "etsmc_loop_"
+"""How the generated loop's modules are named (:func:`etsmc.components.generate.compiled`)."""
+
+
+@contextlib.contextmanager
+def compile_notice(say: Callable[[], None]) -> Iterator[None]:
+    """Within the block, call ``say()`` once, just before numba starts compiling a function of
+    the engine's generated loop (:data:`LOOP_MODULES`).
+
+    numba's ``"numba:compile"`` event (:mod:`numba.core.event`) fires only when a function is
+    not found in its on-disk cache, so a warm run says nothing and costs nothing; the small
+    kernels compiled on their own (a few seconds) are not announced. Without numba (or with
+    ``ETSMC_JIT=0``) nothing is compiled and the block runs as it is. Compiles in worker
+    processes are not seen here.
+    """
+    from etsmc._kernel import JIT
+
+    if not JIT:
+        yield
+        return
+    from numba.core import event
+
+    class _Notice(event.Listener):
+        said = False
+
+        def on_start(self, ev: event.Event) -> None:
+            fn = getattr(ev.data.get("dispatcher"), "py_func", None)
+            if not self.said and getattr(fn, "__module__", "").startswith(LOOP_MODULES):
+                self.said = True
+                say()
+
+        def on_end(self, ev: event.Event) -> None:
+            pass
+
+    with event.install_listener("numba:compile", _Notice()):
+        yield
