@@ -423,3 +423,26 @@ def test_python_warnings_once_and_on_one_line(monkeypatch):
     assert p.returncode == 0 and p.stderr == "warning: two lines\n", p.stderr
     p = etsmc("scenarios", "--verbose")
     assert p.stderr.startswith("warning: two lines (RuntimeWarning, ") and p.stderr.count("\n") == 1
+
+
+def test_every_help_lists_quiet_and_verbose_and_they_go_before_the_command_too(tmp_path):
+    """Each command's --help lists --quiet / -q and --verbose, so does etsmc --help (with where
+    they go); 'etsmc -q COMMAND' is 'etsmc COMMAND -q', and the two levels together exit 2."""
+    from etsmc.cli import app
+
+    names = [c.name or c.callback.__name__ for c in app.registered_commands]
+    for args in ([], *([name] for name in names)):
+        text = etsmc(*args, "--help").stdout
+        assert all(opt in text for opt in ("-q, --quiet", "--verbose")), args
+    assert "'etsmc -q run ...'" in " ".join(etsmc("--help").stdout.split())
+    path = _short(tmp_path)
+    for where in (("-q", "run", str(path)), ("run", str(path), "-q")):
+        p = etsmc(*where, "--out", str(tmp_path / where[0]), "--no-figures")
+        assert (p.returncode, p.stderr) == (0, "")
+    loud = etsmc("--verbose", "check", str(path))
+    assert loud.returncode == 0
+    for args in (("-q", "check", str(path), "--verbose"), ("--verbose", "check", str(path), "-q"),
+                 ("-q", "--verbose", "check", str(path))):
+        p = etsmc(*args)
+        assert p.returncode == 2
+        assert p.stderr == "etsmc: error: --quiet and --verbose exclude each other\n"

@@ -30,7 +30,17 @@ from typer.core import TyperGroup
 from etsmc import __version__
 from etsmc.components import ComponentError
 from etsmc.config import ScenarioError, load_scenario, shipped_scenarios
-from etsmc.verbosity import COMPILE_NOTICE, QUIET, VERBOSE, Output, compile_notice, with_verbosity
+from etsmc.verbosity import (
+    COMPILE_NOTICE,
+    NORMAL,
+    QUIET,
+    VERBOSE,
+    Output,
+    Quiet,
+    Verbose,
+    compile_notice,
+    with_verbosity,
+)
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
@@ -177,9 +187,13 @@ def _compiling() -> None:
 
 
 def _set_level(quiet: bool, verbose: bool) -> None:
+    """The level of ``--quiet`` / ``--verbose``, given before the command's name (``etsmc -q
+    run``), after it (``etsmc run -q``) or both; the two together exit 2."""
+    quiet = quiet or _out.level == QUIET
+    verbose = verbose or _out.level == VERBOSE
     if quiet and verbose:
         fail("--quiet and --verbose exclude each other")
-    _out.level = QUIET if quiet else VERBOSE if verbose else _out.level
+    _out.level = QUIET if quiet else VERBOSE if verbose else NORMAL
 
 
 def _version(value: bool) -> None:
@@ -188,11 +202,14 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
+@app.callback(epilog="--quiet / -q and --verbose go before or after the command's name "
+                     "('etsmc -q run ...' or 'etsmc run ... -q'); 'etsmc COMMAND --help' lists "
+                     "each command's own options.")
 def _main(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
-                                                help="Print the version and exit.")] = False
-          ) -> None:
+                                                help="Print the version and exit.")] = False,
+          quiet: Quiet = False, verbose: Verbose = False) -> None:
     """etsmc: event-triggered sliding-mode control of differential-drive robots."""
+    _set_level(quiet, verbose)
 
 
 def _load(scenario: str):
