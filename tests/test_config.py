@@ -234,3 +234,34 @@ def test_a_fault_after_the_run_is_refused():
                                             r"duration = 40 .*got 99"):
         parse_scenario('[simulation]\nduration = 40.0\n[actuator]\nkind = "limited"\n'
                        'faults = [ { kind = "stuck", wheel = "left", start = 99.0 } ]\n')
+
+
+def test_an_empty_scenario_file_is_refused(tmp_path):
+    """A file that sets no key (0 bytes, comments, blank lines, a byte-order mark) is refused in
+    one line rather than run as the default scenario; from the command line, exit 2."""
+    from helpers import cli
+
+    for i, raw in enumerate((b"", b"\n  \n", b"# a comment\n\n# another\n", b"\xef\xbb\xbf")):
+        path = tmp_path / f"empty{i}.toml"
+        path.write_bytes(raw)
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(path)
+        assert str(info.value).startswith(f"{path}: empty scenario file: it sets no key")
+        p = cli("run", str(path), "--out", str(tmp_path / "out"), "--no-figures")
+        assert (p.returncode, p.stdout) == (2, "")
+        assert p.stderr == f"etsmc: error: {info.value}\n"
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "named.toml").write_text("# just a name\nname = 'mine'\n")
+    assert load_scenario(tmp_path / "named.toml").name == "mine"
+
+
+@pytest.mark.parametrize(("value", "expected"), [
+    ("-1", "sensor.noise_std must be an array of 3 numbers, got -1"),
+    ("[-1]", "sensor.noise_std.0 must satisfy noise_std >= 0, got -1; sensor.noise_std must be an "
+             "array of 3 numbers, got [-1]"),
+    ("[0.1, -1, 0]", "sensor.noise_std.1 must satisfy noise_std >= 0, got -1")])
+def test_a_negative_noise_std_is_said_once(value, expected):
+    text = f'[sensor]\nkind = "noisy"\nnoise_std = {value}\n'
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, source="n.toml")
+    assert str(info.value) == f"n.toml: {expected}"

@@ -567,7 +567,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: file not found") from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    return parse_scenario(raw, source=str(path), base_dir=str(path.resolve().parent))
+    data = _toml(raw, str(path))
+    if not data:  # every key has a default: an empty file would run a scenario nobody wrote
+        raise ScenarioError(f"{path}: empty scenario file: it sets no key (0 bytes, or only "
+                            "comments and blank lines); start from a shipped one with 'etsmc "
+                            "scenarios --copy NAME FILE'")
+    return parse_scenario(data, source=str(path), base_dir=str(path.resolve().parent))
 
 
 def parse_scenario(text: str | bytes | Mapping[str, Any], source: str = "<string>",
@@ -747,7 +752,7 @@ def format_validation_error(exc: ValidationError) -> str:
         else:
             text = f"{msg}, got {_show(got)}"
         parts.append(f"{key or '<top>'} {text}")
-    return "; ".join(parts)
+    return "; ".join(dict.fromkeys(parts))  # pydantic repeats an error per union member
 
 
 def _num(x: float | int) -> str:
