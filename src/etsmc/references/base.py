@@ -51,7 +51,8 @@ FITS_KEPT = 16
 """Fitted paths of each kind kept per process, keyed by their section's data
 (:func:`etsmc._memo.by_data`): a benchmark, a Monte Carlo batch or a tuning study builds the same
 reference section for every entry, run or trial, and fits it once. A recorded path of
-:data:`~etsmc.references.recorded.MAX_ROWS` rows keeps about 2.6 MB (its heading table)."""
+:data:`~etsmc.references.recorded.MAX_ROWS` rows interpolated (``smoothing = 0``) keeps 2.8 MB of
+arrays (measured: a 159,841-sample heading table), smoothed at 2 mm 0.2 MB."""
 
 
 class ReferenceInputError(ValueError):
