@@ -223,7 +223,7 @@ def test_a_key_of_another_kind_names_that_kind():
     with pytest.raises(ScenarioError, match=r"actuator\.wheel_speed_max is not a key of \[actuator\]"
                        r".*it is a key of \[actuator\] kind = 'limited'"):
         parse_scenario("[actuator]\nwheel_speed_max = 30.0\n")
-    with pytest.raises(ScenarioError, match=r"kind = 'line' or 'waypoints'"):
+    with pytest.raises(ScenarioError, match=r"kind = 'line' or 'polyline' or 'waypoints'"):
         parse_scenario("[reference]\nspeed = 0.5\n")
 
 

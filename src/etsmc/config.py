@@ -56,7 +56,7 @@ from pydantic.fields import FieldInfo
 from etsmc import components
 from etsmc.metrics import MetricsParams
 from etsmc.params import Positive, keys_overlap
-from etsmc.references import DEFAULT_REFERENCE_KIND, REFERENCE_KINDS, SignalSpec
+from etsmc.references import DEFAULT_REFERENCE_KIND, SignalSpec
 from etsmc.signals import Signal
 from etsmc.surface import SurfaceParams
 from etsmc.tuning.spec import TuneSpec
@@ -156,12 +156,8 @@ DEFAULT_KINDS = {**components.DEFAULTS, "reference": DEFAULT_REFERENCE_KIND}
 
 
 def _registered(role: str) -> tuple[type, ...]:
-    """The record classes of a role's registered kinds (:mod:`etsmc.components`); the references
-    also from their own list, until every reference kind registers itself."""
-    found = dict(components.kinds(role))
-    if role == "reference":
-        found = {cls.kind: cls for cls in REFERENCE_KINDS} | found
-    return tuple(found.values())
+    """The record classes of a role's registered kinds (:mod:`etsmc.components`)."""
+    return tuple(components.kinds(role).values())
 
 
 _UNIONS = {role: _kinds(DEFAULT_KINDS[role], *_registered(role)) for role in components.ROLES}

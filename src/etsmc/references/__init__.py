@@ -34,7 +34,9 @@ from etsmc.references.waypoints import WaypointsReference
 
 REFERENCE_KINDS = (UnicycleReference, LineReference, FigureEightReference, WaypointsReference,
                    PolylineReference, CsvReference)
-"""Every reference record, the default (``unicycle``) first."""
+"""The shipped reference records, the default (``unicycle``) first; each registers itself
+(:mod:`etsmc.components`), as a plug-in's reference kind does, and the scenario schema reads the
+registry."""
 DEFAULT_REFERENCE_KIND = UnicycleReference.kind
 
 __all__ = [

@@ -14,7 +14,7 @@ import dataclasses
 import json
 import math
 from dataclasses import dataclass
-from typing import Annotated
+from typing import Annotated, ClassVar
 
 import numpy as np
 from pydantic import Field
@@ -217,6 +217,9 @@ class ReferenceKind:
     """What every reference kind shares: the robot-limit check and Assumption 1's bounds from
     samples; a kind overrides :meth:`check_horizon` when its path ends, and :meth:`bounds` when
     it knows them exactly."""
+
+    role: ClassVar[str] = "reference"
+    """Its role in the component registry (:mod:`etsmc.components`)."""
 
     def check_horizon(self, duration: float) -> None:
         """An unending (or periodic) reference: any duration."""

@@ -27,6 +27,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass
 
+from etsmc.components import register
 from etsmc.params import STRICT
 from etsmc.references.base import (
     MAX_SPEED,
@@ -42,6 +43,7 @@ MAX_PERIOD = 1e9
 """Longest period, s (32 years: a slower figure's speed underflows the turn rate's formula)."""
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class FigureEightReference(ReferenceKind):
     """Gerono's lemniscate (module docstring) about ``centre``."""

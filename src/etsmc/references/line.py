@@ -13,10 +13,12 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic.dataclasses import dataclass
 
+from etsmc.components import register
 from etsmc.params import STRICT
 from etsmc.references.base import Angle, Coordinate, ReferenceKind, Speed
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class LineReference(ReferenceKind):
     """``p(t) = start + speed t (cos heading, sin heading)``."""

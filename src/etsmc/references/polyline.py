@@ -42,6 +42,7 @@ from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass as record
 
 from etsmc._memo import by_data
+from etsmc.components import register
 from etsmc.params import STRICT
 from etsmc.references.base import (
     FITS_KEPT,
@@ -316,6 +317,7 @@ def _floor(x: float) -> str:
     return f"{math.floor(x / 10.0**e) * 10.0**e:.4g}"
 
 
+@register
 @record(frozen=True, config=STRICT, kw_only=True)
 class PolylineReference(CourseKind):
     """Straight segments through points at one speed, corners rounded (module docstring)."""

@@ -36,6 +36,7 @@ from pydantic import Field, ValidationInfo, model_validator
 from pydantic.dataclasses import dataclass
 
 from etsmc._memo import by_data
+from etsmc.components import register
 from etsmc.params import STRICT, NonNegative, Positive
 from etsmc.references.base import (
     FITS_KEPT,
@@ -167,6 +168,7 @@ def parse_recording(path: Path, raw: bytes, max_gap: float = 5.0) -> Recording:
     return Recording(path, data, lines)
 
 
+@register
 @dataclass(frozen=True, config=STRICT, kw_only=True)
 class CsvReference(ReferenceKind):
     """A recorded path from a CSV file, smoothed and differentiated (module docstring)."""

@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import model_validator
 from pydantic.dataclasses import dataclass
 
+from etsmc.components import register
 from etsmc.params import STRICT
 from etsmc.reference import Reference
 from etsmc.references.base import (
@@ -33,6 +34,7 @@ from etsmc.references.signal_spec import SignalSpec
 from etsmc.signals import Signal
 
 
+@register
 @dataclass(frozen=True, config=STRICT)
 class UnicycleReference(ReferenceKind):
     """A unicycle driven by ``v_r(t)``, ``omega_r(t)`` from ``q_r(0)`` (the default kind)."""

@@ -31,6 +31,7 @@ from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass
 
 from etsmc._memo import by_data
+from etsmc.components import register
 from etsmc.params import STRICT, Positive
 from etsmc.references.base import (
     FITS_KEPT,
@@ -59,6 +60,7 @@ NEWTON_PASSES = 20
 _GAUSS = np.polynomial.legendre.leggauss(16)
 
 
+@register
 @dataclass(frozen=True, config=STRICT, kw_only=True)
 class WaypointsReference(CourseKind):
     """A spline through waypoints (module docstring)."""
