@@ -421,12 +421,12 @@ def _judge(sc: Scenario, runs: list[Scenario], loops, out: np.ndarray) -> None:
     (status 4), each judged on its own scenario ``runs[i]`` (a study may vary the surface or the
     observer, whose parameters set the thresholds), initial error and disturbance bound."""
     from etsmc import checks
-    from etsmc.observers import AdaptiveObserver
     from etsmc.plant import posture_error
 
     rows = out[:, COL_METRICS:]
     omega_m = checks.bounds(sc).omega_m
-    adaptive = isinstance(sc.observer, AdaptiveObserver)  # kinds do not vary
+    # an observer with an adaptive gain declares the level it tends to (kinds do not vary)
+    adaptive = callable(getattr(sc.observer, "adaptive_level", None))
     d_bar = np.stack([lp.disturbance.bound() for lp in loops])
     # Runs that no rule of judge can flag, found at once (judge's own thresholds; a lower bound
     # of the adaptive level): only the others are judged one by one. The thresholds are the

@@ -37,6 +37,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import ACTUATOR, ACTUATOR_MEMORY, Context, layout
+from etsmc.conditions import CheckContext, Row
 from etsmc.params import STRICT, Positive, StageWarning
 
 FAULT_CODES = {"effectiveness": 0, "bias": 1, "stuck": 2, "free": 3}
@@ -181,5 +182,19 @@ class LimitedActuator:
             if f.kind == "free":
                 out[WHEELS[f.wheel]] = min(out[WHEELS[f.wheel]], f.start)
         return out[0], out[1]
+
+    def loop_conditions(self, ctx: CheckContext) -> list[Row]:
+        """The reference against the wheel-speed limit (beyond the article): ``(v_m + omega_m L
+        / 2) / r <= wheel_speed_max``, none without a limit; the velocity limits are checked when
+        the scenario is loaded (a path beyond them is refused)."""
+        if self.wheel_speed_max is None:
+            return []
+        need = (ctx.v_m + ctx.omega_m * self.track_width / 2.0) / self.wheel_radius
+        return [Row("actuator.wheel_speed", "The reference within the wheel-speed limit",
+                    "actuator", f"(v_m + omega_m L / 2) / r <= wheel_speed_max = "
+                    f"{self.wheel_speed_max:g} rad/s", f"{need:.4g} rad/s",
+                    need <= self.wheel_speed_max, "the reference alone asks more than the "
+                    "wheels give: expect saturation along the path and a tracking error that "
+                    "stays", {"required": self.wheel_speed_max, "actual": need})]
 
     apply = staticmethod(limited_apply)

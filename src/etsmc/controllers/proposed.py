@@ -18,6 +18,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import Context, layout
+from etsmc.conditions import CheckContext, Command, Row
 from etsmc.functions import SWITCHING_CODES, switch
 from etsmc.params import STRICT, Pair, Positive
 from etsmc.reference import REF
@@ -104,6 +105,29 @@ class ProposedController:
     def initial_state(self, ctx: Context) -> np.ndarray:
         """No memory."""
         return np.zeros(0)
+
+    def switching_gains(self, x_m: float = 0.0) -> np.ndarray:
+        """``(beta_1, beta_2)`` of (3.29), shape (2,), whatever the bound ``x_m`` of ``|E_x|``."""
+        return np.array(self.beta)
+
+    def conditions(self, ctx: CheckContext) -> list[Row]:
+        """Remark 8 and Theorem 3 (:func:`etsmc.controllers.proposed_conditions.conditions`)."""
+        from etsmc.controllers import proposed_conditions
+
+        return proposed_conditions.conditions(self, ctx)
+
+    def loop_conditions(self, ctx: CheckContext) -> list[Row]:
+        """Its held command (:func:`etsmc.controllers.proposed_conditions.loop_conditions`)."""
+        from etsmc.controllers import proposed_conditions
+
+        return proposed_conditions.loop_conditions(self, ctx)
+
+    def command(self, ctx: CheckContext) -> Command:
+        """The bound of its command, for (3.49)
+        (:func:`etsmc.controllers.proposed_conditions.command`)."""
+        from etsmc.controllers import proposed_conditions
+
+        return proposed_conditions.command(self, ctx)
 
     surface = staticmethod(proposed_surface)
     compute = staticmethod(proposed_compute)

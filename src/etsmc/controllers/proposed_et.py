@@ -21,6 +21,7 @@ from pydantic.dataclasses import dataclass
 
 from etsmc.components import register
 from etsmc.components.contract import Context
+from etsmc.conditions import CheckContext, Command, EventGains, Row
 from etsmc.controllers.proposed import (
     L,
     SwitchingName,
@@ -66,6 +67,33 @@ class ProposedETController:
     def initial_state(self, ctx: Context) -> np.ndarray:
         """No memory."""
         return np.zeros(0)
+
+    def switching_gains(self, x_m: float = 0.0) -> np.ndarray:
+        """``(beta_1, beta_2)`` of (3.42) at ``|E_x_k| = x_m``, shape (2,): ``beta_1 = x_m +
+        beta_3``, the smallest at ``x_m = 0``, the largest at the bound of ``|E_x_k|``."""
+        return np.array([self.beta3 + x_m, self.beta2])
+
+    def conditions(self, ctx: CheckContext) -> list[Row]:
+        """Remark 8 and Theorem 3 at the smallest ``beta_1 = beta_3``
+        (:func:`etsmc.controllers.proposed_conditions.conditions`)."""
+        from etsmc.controllers import proposed_conditions
+
+        return proposed_conditions.conditions(
+            self, ctx, " (beta_1 = |E_x_k| + beta_3 >= beta_3)")
+
+    def loop_conditions(self, ctx: CheckContext) -> list[Row]:
+        """Its held command (:func:`etsmc.controllers.proposed_conditions.loop_conditions`)."""
+        from etsmc.controllers import proposed_conditions
+
+        return proposed_conditions.loop_conditions(self, ctx)
+
+    def command(self, ctx: CheckContext) -> Command:
+        """The bound of its command, for (3.49), and its gains, for Theorem 4's (3.45)
+        (:func:`etsmc.controllers.proposed_conditions.command`)."""
+        from etsmc.controllers import proposed_conditions
+
+        return proposed_conditions.command(self, ctx, EventGains(self.beta2, self.beta3,
+                                                                 self.k_s))
 
     surface = staticmethod(proposed_surface)
     compute = staticmethod(proposed_compute)

@@ -31,6 +31,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import Context, layout
+from etsmc.conditions import CheckContext, Estimation, Row
 from etsmc.functions import psi, sat, wrap_angle
 from etsmc.params import STRICT, NonNegative, Pair, Positive
 from etsmc.reference import REF
@@ -184,6 +185,33 @@ class AdaptiveObserver:
         if self.s_hat0 == "zero":
             s0 = (0.0, 0.0)
         return np.array([*s0, 0.0, 0.0, *self.u_eq0, *self.rho0, 0.0], dtype=np.float64)
+
+    def adaptive_level(self, delta_bar) -> np.ndarray:
+        """The level ``r_bar`` (shape (2,)) its adaptive gain (3.23) tends to for a bound
+        ``delta_bar`` (shape (2,)) of ``Delta = B d`` (Theorem 2): the capability the run's
+        judge reads (:func:`etsmc.observers.adaptive_conditions.adaptive_level`)."""
+        from etsmc.observers import adaptive_conditions
+
+        return adaptive_conditions.adaptive_level(self, delta_bar)
+
+    def estimation(self, ctx: CheckContext) -> Estimation:
+        """Theorem 1's estimation bounds, for the controller's and the trigger's rows
+        (:func:`etsmc.observers.adaptive_conditions.estimation`)."""
+        from etsmc.observers import adaptive_conditions
+
+        return adaptive_conditions.estimation(self, ctx)
+
+    def conditions(self, ctx: CheckContext) -> list[Row]:
+        """Theorems 1 and 2 (:func:`etsmc.observers.adaptive_conditions.conditions`)."""
+        from etsmc.observers import adaptive_conditions
+
+        return adaptive_conditions.conditions(self, ctx)
+
+    def loop_conditions(self, ctx: CheckContext) -> list[Row]:
+        """Its forward-Euler step (:func:`etsmc.observers.adaptive_conditions.loop_conditions`)."""
+        from etsmc.observers import adaptive_conditions
+
+        return adaptive_conditions.loop_conditions(self, ctx)
 
     estimate = staticmethod(adaptive_estimate)
     commit = staticmethod(adaptive_commit)

@@ -10,6 +10,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import Context
+from etsmc.conditions import CheckContext, Estimation, Row, fmt
 from etsmc.params import STRICT
 
 
@@ -42,6 +43,19 @@ class NullObserver:
     def initial_state(self, ctx: Context) -> np.ndarray:
         """No memory."""
         return np.zeros(0)
+
+    def estimation(self, ctx: CheckContext) -> Estimation:
+        """Without an observer the estimation error is ``Delta`` itself (Remark 3): ``Gamma =
+        gamma = Delta_bar`` (shape (2,)), for the controller's and the trigger's rows."""
+        gamma = ctx.delta_bar.copy()
+        return Estimation({"-": (gamma, gamma)})
+
+    def conditions(self, ctx: CheckContext) -> list[Row]:
+        """Remark 3's row: the estimation error is ``Delta``, bounded by ``Delta_bar``."""
+        gamma = ctx.estimation.default[1]
+        return [Row("theorem1.none", "No observer: estimation error = Delta", "Remark 3", "-",
+                    f"gamma = Delta_bar = ({fmt(gamma[0])}, {fmt(gamma[1])})", None,
+                    values={"gamma": gamma})]
 
     estimate = staticmethod(null_estimate)
     commit = staticmethod(null_commit)

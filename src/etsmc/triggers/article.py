@@ -20,6 +20,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import Context, layout
+from etsmc.conditions import CheckContext, Row
 from etsmc.functions import wrap_angle
 from etsmc.params import STRICT, Positive
 
@@ -69,5 +70,12 @@ class ArticleTrigger:
     def initial_state(self, ctx: Context) -> np.ndarray:
         """No memory."""
         return np.zeros(0)
+
+    def conditions(self, ctx: CheckContext) -> list[Row]:
+        """(3.43)'s ``omega_m``, Theorem 4 (3.45) and Theorem 5 (3.49)
+        (:func:`etsmc.triggers.article_conditions.conditions`)."""
+        from etsmc.triggers import article_conditions
+
+        return article_conditions.conditions(self, ctx)
 
     check = staticmethod(article_check)

@@ -44,6 +44,7 @@ from pydantic.dataclasses import dataclass
 from etsmc._kernel import kernel
 from etsmc.components import register
 from etsmc.components.contract import Context, layout
+from etsmc.conditions import CheckContext, Row
 from etsmc.params import STRICT, NonNegative, Positive, UnitInterval
 from etsmc.triggers.relative import error_norms2
 
@@ -108,13 +109,11 @@ class DynamicTrigger:
         """Layout :data:`W`: ``eta0``."""
         return np.array([self.eta0], dtype=np.float64)
 
-    def conditions(self, bounds) -> list:
-        """Its row of ``etsmc check``: forward Euler keeps ``eta >= 0`` by itself when
-        ``dt (lam + 1 / theta) <= 1`` (module docstring); above it the update is projected onto
-        ``eta >= 0``, a departure from Girard's continuous-time rule."""
-        from etsmc.checks import Row
-
-        step = bounds.dt * (self.lam + 1.0 / self.theta)
+    def loop_conditions(self, ctx: CheckContext) -> list[Row]:
+        """Its row of ``etsmc check`` among the sampled loop's: forward Euler keeps ``eta >= 0``
+        by itself when ``dt (lam + 1 / theta) <= 1`` (module docstring); above it the update is
+        projected onto ``eta >= 0``, a departure from Girard's continuous-time rule."""
+        step = ctx.dt * (self.lam + 1.0 / self.theta)
         return [Row("trigger.dynamic.euler", "Dynamic trigger: Euler step keeps eta >= 0",
                     "sampled Girard (2015)", "dt (lam + 1 / theta) <= 1", f"{step:.4g}",
                     step <= 1.0, "eta is projected onto eta >= 0 at each step (not Girard's "

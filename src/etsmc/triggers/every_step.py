@@ -39,4 +39,9 @@ class EveryStep:
         """No memory."""
         return np.zeros(0)
 
+    def hold(self, dt: float) -> tuple[float, str]:
+        """The command is held for one step ``dt`` (s), and in words
+        (:func:`etsmc.conditions.hold_time`)."""
+        return dt, f"h = dt = {dt:g} s"
+
     check = staticmethod(every_step_check)
