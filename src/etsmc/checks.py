@@ -9,6 +9,16 @@ run (:func:`guard`: one warning summarising the violated conditions, or an error
 ``degraded`` when its tracking or observer visibly broke down; a warning when it left
 Assumption 2's region or outran (3.49)'s ``Gamma``).
 
+The report is the scenario's assumptions (below) followed by what its components contribute
+(:mod:`etsmc.conditions`): each component carries its own rows (``conditions(ctx)``, then the
+sampled loop's ``loop_conditions(ctx)``) and reads what the components before it contribute
+(the observer's estimation bounds, the controller's command bound and gains) from one context,
+in a fixed role order. The article's rows live in the components they are about: the adaptive
+observer (:mod:`etsmc.observers.adaptive_conditions`), the null observer, the proposed laws
+(:mod:`etsmc.controllers.proposed_conditions`), the article's trigger
+(:mod:`etsmc.triggers.article_conditions`), the limited actuator. This module never asks what
+kind a component is.
+
 Readings (:data:`etsmc.theory.GAMMA_READINGS`, :data:`etsmc.theory.BETA1_READINGS`): a row
 whose verdict depends on how the article is read keeps in ``holds`` the verdict under the
 default reading (the one the article's proof needs) and in ``values["readings"]`` the verdict

@@ -43,7 +43,7 @@ def estimation(obs, ctx: CheckContext) -> Estimation:
     """Theorem 1's bounds ``(Gamma, gamma)`` of (3.20)-(3.21) under each reading of ``Gamma_i``
     (:data:`etsmc.theory.GAMMA_READINGS`, the proof's (3.20) first), and ``r_bar``."""
     surf = ctx.scenario.surface
-    r_bar = adaptive_level(obs, ctx.delta_bar)
+    r_bar = obs.adaptive_level(ctx.delta_bar)  # the level it declares (one definition)
     q = _q(obs, ctx.delta_bar, r_bar)
     res = {}
     for reading in GAMMA_READINGS:  # the proof's (3.20) first: the default
