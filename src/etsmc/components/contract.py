@@ -19,9 +19,12 @@ with their units and ranges in the field docstrings) with these class attributes
 ``initial_state(ctx) -> x0``
     Its memory at ``t = 0`` (1-D ``float64``, possibly empty), owned by the engine and updated in
     place by its kernels.
-``conditions(bounds) -> rows`` (optional)
-    Its rows of ``etsmc check`` (:class:`etsmc.checks.Row`), from the scenario's a priori
-    bounds: ``etsmc check`` is the concatenation of what the components contribute.
+``conditions(ctx) -> rows`` and ``loop_conditions(ctx) -> rows`` (optional)
+    Its rows of ``etsmc check`` (:class:`etsmc.checks.Row`), from the check's context
+    (:class:`etsmc.conditions.CheckContext`: the scenario's a priori bounds, the scenario and
+    what the components before it contribute, an observer's ``estimation(ctx)`` and a
+    controller's ``command(ctx)``): ``etsmc check`` is the concatenation of what the components
+    contribute (:mod:`etsmc.conditions`).
 
 and its role's kernels (static methods), with the signatures of :data:`KERNELS`:
 
