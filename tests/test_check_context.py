@@ -11,72 +11,40 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
-from typing import ClassVar, Literal
 
 import numpy as np
 import pytest
-from pydantic.dataclasses import dataclass
 from test_checks import B_BAR, DELTA_BAR, GAMMA_PROOF, GAMMA_STATEMENT
+from test_components import SlowKanayama
 
 import etsmc
 from etsmc import components
 from etsmc.checks import Row, check
 from etsmc.components import register
-from etsmc.components.contract import Context, layout
-from etsmc.params import STRICT, Positive
-from etsmc.reference import REF
 from etsmc.triggers.periodic import Periodic
 
 SRC = Path(etsmc.__file__).parent
-L = layout("Reader", "k")
 
 
-def reader_compute(p, x, t, dt, E, ref, d_hat):
-    """A proportional law (plain Python): enough to run; its rows are what the tests read."""
-    v = ref[REF.v_r] * math.cos(E[2]) + p[L.k] * E[0]
-    w = ref[REF.omega_r] + ref[REF.v_r] * p[L.k] * E[1]
-    return (v - d_hat[0], w - d_hat[1]), (E[0], E[2]), x
+def gamma_condition(self, ctx) -> list[Row]:
+    """A plug-in controller's condition ``k_x > gamma_i`` for the observer's residual set
+    ``gamma`` (every reading kept in ``values``), and a row saying so when no observer bound
+    exists (a made-up rule, for the test)."""
+    if ctx.estimation is None:
+        return [Row("slow_kanayama.gamma", "k_x dominates gamma", "(test)", "k_x > gamma_i",
+                    "no estimation bound from the observer: not evaluated", None)]
+    by = {r: (list(big), list(gam)) for r, (big, gam) in ctx.estimation.by_reading.items()}
+    gam = ctx.estimation.default[1]
+    return [Row("slow_kanayama.gamma", "k_x dominates gamma", "(test)", f"k_x > {max(gam):g}",
+                f"k_x = {self.k_x:g}", bool(self.k_x > max(gam)), values={"by_reading": by})]
 
 
-def reader_surface(p, x, E, ref):
-    return E[0], E[2]
-
-
-@dataclass(frozen=True, config=STRICT)
-class GammaReader:
-    """A plug-in controller whose condition is ``k > gamma_i`` for the observer's residual set
-    ``gamma`` (every reading), and which says so in a row when no observer bound exists."""
-
-    kind: Literal["gamma_reader"] = "gamma_reader"
-    k: Positive = 5.0
-    name: ClassVar[str] = "gamma_reader"
-    role: ClassVar[str] = "controller"
-    layout: ClassVar = L
-    compiled: ClassVar[bool] = False
-
-    def pack(self, ctx: Context) -> np.ndarray:
-        return np.array([self.k])
-
-    def initial_state(self, ctx: Context) -> np.ndarray:
-        return np.zeros(0)
-
-    def conditions(self, ctx) -> list[Row]:
-        if ctx.estimation is None:
-            return [Row("gamma_reader.k", "k dominates gamma", "(test)", "k > gamma_i",
-                        "no estimation bound from the observer: not evaluated", None)]
-        by = {r: (list(big), list(gam)) for r, (big, gam) in ctx.estimation.by_reading.items()}
-        gam = ctx.estimation.default[1]
-        return [Row("gamma_reader.k", "k dominates gamma", "(test)", f"k > {max(gam):g}",
-                    f"k = {self.k:g}", bool(self.k > max(gam)), values={"by_reading": by})]
-
-    compute = staticmethod(reader_compute)
-    surface = staticmethod(reader_surface)
-
-
-@pytest.fixture(scope="module")
-def reader():
-    register(GammaReader, replace=True)
-    return GammaReader
+@pytest.fixture
+def reader(monkeypatch):
+    """tests/test_components.py's plug-in controller (plain Python), with the condition above."""
+    register(SlowKanayama, replace=True)
+    monkeypatch.setattr(SlowKanayama, "conditions", gamma_condition, raising=False)
+    return SlowKanayama
 
 
 def case1(**changes) -> etsmc.Scenario:
@@ -91,29 +59,29 @@ def test_a_plugin_controller_reads_the_adaptive_observers_estimation_bounds(read
     """Theorem 1's (3.20)-(3.21) of Case 1, derived by hand: ``gamma = (Gamma_1 + b_bar
     Gamma_2, Gamma_2)`` under the proof's reading (the default, first) and the statement's.
     Before: the controller's ``conditions`` got the bounds alone (no estimation: it raised)."""
-    rows = keyed(check(case1(controller={"kind": "gamma_reader", "k": 60.0})))
-    got = rows["gamma_reader.k"].values["by_reading"]
+    rows = keyed(check(case1(controller={"kind": "slow_kanayama", "k_x": 60.0})))
+    got = rows["slow_kanayama.gamma"].values["by_reading"]
     assert list(got) == ["proof", "statement"]
     for reading, big in (("proof", GAMMA_PROOF), ("statement", GAMMA_STATEMENT)):
         np.testing.assert_allclose(got[reading][0], big, rtol=1e-12)
         np.testing.assert_allclose(got[reading][1], [big[0] + B_BAR * big[1], big[1]],
                                    rtol=1e-12)
     gamma1 = GAMMA_PROOF[0] + B_BAR * GAMMA_PROOF[1]
-    assert gamma1 < 60.0 and rows["gamma_reader.k"].holds is True
-    small = keyed(check(case1(controller={"kind": "gamma_reader", "k": 1.0})))
-    assert small["gamma_reader.k"].holds is False  # the condition can fail
+    assert gamma1 < 60.0 and rows["slow_kanayama.gamma"].holds is True
+    small = keyed(check(case1(controller={"kind": "slow_kanayama", "k_x": 1.0})))
+    assert small["slow_kanayama.gamma"].holds is False  # the condition can fail
     # its row takes the controller's place: after the observer's, before the sampled loop's
     keys = list(rows)
-    assert keys.index("theorem2.chi") < keys.index("gamma_reader.k") < keys.index(
+    assert keys.index("theorem2.chi") < keys.index("slow_kanayama.gamma") < keys.index(
         "discrete.observer_euler")
-    assert "controller.gamma_reader" not in rows  # not "no conditions"
+    assert "controller.slow_kanayama" not in rows  # not "no conditions"
 
 
 def test_without_an_observer_the_estimation_bound_is_delta_bar(reader):
     """Remark 3: with no observer the estimation error is ``Delta``, so ``Gamma = gamma =
     Delta_bar = (delta_11 + b_bar delta_12, delta_12)``, one entry (no reading)."""
-    rows = keyed(check(case1(controller={"kind": "gamma_reader"}, observer={"kind": "none"})))
-    got = rows["gamma_reader.k"].values["by_reading"]
+    rows = keyed(check(case1(controller={"kind": "slow_kanayama"}, observer={"kind": "none"})))
+    got = rows["slow_kanayama.gamma"].values["by_reading"]
     assert list(got) == ["-"]
     np.testing.assert_allclose(got["-"][0], DELTA_BAR, rtol=1e-12)
     np.testing.assert_allclose(got["-"][1], DELTA_BAR, rtol=1e-12)
@@ -123,9 +91,9 @@ def test_without_an_observer_the_estimation_bound_is_delta_bar(reader):
 def test_an_observer_without_a_bound_leaves_a_clear_row(reader):
     """do1 gives no a priori residual set: the observer's row says the conditions needing
     gamma are not evaluated, and the plug-in says it has nothing to compare."""
-    rows = keyed(check(case1(controller={"kind": "gamma_reader"}, observer={"kind": "do1"})))
+    rows = keyed(check(case1(controller={"kind": "slow_kanayama"}, observer={"kind": "do1"})))
     assert rows["theorem1.other"].holds is None
-    assert "not evaluated" in rows["gamma_reader.k"].actual and rows["gamma_reader.k"].holds is None
+    assert "not evaluated" in rows["slow_kanayama.gamma"].actual and rows["slow_kanayama.gamma"].holds is None
     bd = check(case1(observer={"kind": "do1"})).bounds
     assert bd["gamma"] is None and bd["r_bar"] is None
 

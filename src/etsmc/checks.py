@@ -60,6 +60,7 @@ from etsmc.conditions import (
     ROLE_ORDER,
     Bounds,
     CheckContext,
+    Command,
     Row,
     hold_time,
 )
@@ -85,10 +86,10 @@ from etsmc.surface import sliding_variable
 from etsmc.theory import b_bound, ex_residual_bound, inter_event_gamma
 
 __all__ = ["CONVERGE_FACTOR", "CONVERGE_FROM", "ESTIMATE_FACTOR", "ESTIMATE_MARGIN", "MAX_GRID",
-           "R_RUNAWAY", "Bounds", "CheckContext", "CheckError", "CheckWarning", "Diagnostic", "Report", "Row",
-           "RunSummary", "adaptive_level", "bounds", "check", "command_bound", "diagnose",
-           "ex_residual_bound", "guard", "hold_time", "judge", "observed_gamma", "region",
-           "region_exit", "summarize_run", "zeno_bound"]
+           "R_RUNAWAY", "Bounds", "CheckContext", "CheckError", "CheckWarning", "Diagnostic",
+           "Report", "Row", "RunSummary", "adaptive_level", "bounds", "check", "command_bound",
+           "diagnose", "ex_residual_bound", "guard", "hold_time", "judge", "observed_gamma",
+           "region", "region_exit", "summarize_run", "zeno_bound"]
 
 MAX_GRID = 2_000_000
 """Largest number of samples of the reference signals used for Assumption 1's bounds."""
@@ -169,7 +170,7 @@ def check(sc: Scenario) -> Report:
     (:data:`etsmc.conditions.CONTRIBUTIONS`) and its ``conditions(ctx)``, then every
     component's ``loop_conditions(ctx)``."""
     b = bounds(sc)
-    ctx = CheckContext(**{k: getattr(b, k) for k in Bounds.__dataclass_fields__}, scenario=sc)
+    ctx = CheckContext.of(b, sc)
     rows = _assumptions(sc, b)
     for role in ROLE_ORDER:
         record = getattr(sc, role)
@@ -295,9 +296,11 @@ def command_bound(sc: Scenario, b: Bounds, points: int = 7, t: float | None = No
 
 
 _UNSET = object()
+"""``zeno_bound``'s ``command`` when not given: the controller's, computed from the scenario."""
 
 
-def zeno_bound(sc: Scenario, b: Bounds | None = None, command=_UNSET) -> dict:
+def zeno_bound(sc: Scenario, b: Bounds | None = None, command: Command | object | None = _UNSET
+               ) -> dict:
     """(3.49) from a priori quantities: ``{"Gamma", "bound", "v_bar", "omega_bar", "Gamma_t0",
     "method"}``. ``Gamma`` of (3.51) (:func:`etsmc.theory.inter_event_gamma`) takes the
     command's supremum over Assumption 2's region, the reference's range and every time of the
@@ -309,9 +312,7 @@ def zeno_bound(sc: Scenario, b: Bounds | None = None, command=_UNSET) -> dict:
     ``Gamma_t0`` is the same with the command at ``t = 0`` only, for comparison."""
     b = b or bounds(sc)
     if command is _UNSET:  # the controller's contribution (etsmc.conditions.CONTRIBUTIONS)
-        ctx = CheckContext(**{k: getattr(b, k) for k in Bounds.__dataclass_fields__},
-                           scenario=sc)
-        command = _contribute(sc, "controller", sc.controller, ctx).command
+        command = _contribute(sc, "controller", sc.controller, CheckContext.of(b, sc)).command
     if command is not None and command.sup is not None:
         sup, method = command.sup, "bound"
     else:

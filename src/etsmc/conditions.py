@@ -173,6 +173,12 @@ class CheckContext(Bounds):
     command: Command | None = None
     """The controller's (``None``: it contributes nothing, or not yet evaluated)."""
 
+    @classmethod
+    def of(cls, bounds: Bounds, scenario: Any) -> CheckContext:
+        """The context of ``scenario`` before any component contributed."""
+        return cls(**{k: getattr(bounds, k) for k in Bounds.__dataclass_fields__},
+                   scenario=scenario)
+
     @property
     def bounds(self) -> Bounds:
         """The a priori bounds alone."""
