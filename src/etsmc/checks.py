@@ -62,9 +62,9 @@ from etsmc.conditions import (
     CheckContext,
     Command,
     Row,
+    fmt,
     hold_time,
 )
-from etsmc.conditions import fmt as _g
 from etsmc.config import Scenario, ScenarioError
 from etsmc.diagnostics import (
     CONVERGE_FACTOR,
@@ -126,8 +126,8 @@ class Report:
         body = [(r.condition, r.equation, r.required, r.actual, r.holds_text())
                 for r in self.rows]
         widths = [min(60, max(len(x[i]) for x in [head, *body])) for i in range(5)]
-        fmt = lambda cells: " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True))
-        lines = [fmt(head), "-+-".join("-" * w for w in widths), *map(fmt, body)]
+        line = lambda cells: " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True))
+        lines = [line(head), "-+-".join("-" * w for w in widths), *map(line, body)]
         n = len(self.violated)
         lines.append(f"\n{self.scenario}: {n} condition{'s' * (n != 1)} violated"
                      + ("" if not n else ": " + ", ".join(r.key for r in self.violated)))
@@ -242,24 +242,24 @@ def adaptive_level(obs, delta_bar) -> np.ndarray:
 def _assumptions(sc: Scenario, b: Bounds) -> list[Row]:
     rows = [Row("assumption1.g", "Assumption 1: omega_r bounded away from zero",
                 "Assumption 1", "g = inf |omega_r| > 0 over [0, T]",
-                f"inf |omega_r| = {_g(b.g)} rad/s (near t = {b.t_g:.4g} s)", b.g > 0.0,
+                f"inf |omega_r| = {fmt(b.g)} rad/s (near t = {b.t_g:.4g} s)", b.g > 0.0,
                 "E_y is not controlled while omega_r = 0 (surface (3.1) loses E_y); "
                 "T_rs (3.41) is undefined; expect E_y to stay near its value then",
                 {"g": b.g, "t": b.t_g})]
     rows.append(Row("assumption1.bounds", "Assumption 1: reference bounds", "Assumption 1",
                     "|v_r| <= v_m, |omega_r| <= omega_m, |omega_r'| <= omega_dot_m",
-                    f"v_m = {_g(b.v_m)} m/s, omega_m = {_g(b.omega_m)} rad/s, omega_dot_m = "
-                    f"{_g(b.omega_dot_m)} rad/s^2", None,
+                    f"v_m = {fmt(b.v_m)} m/s, omega_m = {fmt(b.omega_m)} rad/s, omega_dot_m = "
+                    f"{fmt(b.omega_dot_m)} rad/s^2", None,
                     values={"v_m": b.v_m, "omega_m": b.omega_m, "omega_dot_m": b.omega_dot_m}))
     rows.append(Row("assumption2.region", "Assumption 2: error region Omega_E (premise)",
                     "Assumption 2", "|E_x| < x_m, |E_y| < y_m, |E_theta| <= pi for all t",
-                    f"x_m = {_g(b.x_m)} m, y_m = {_g(b.y_m)} m (from E(0) = "
+                    f"x_m = {fmt(b.x_m)} m, y_m = {fmt(b.y_m)} m (from E(0) = "
                     f"({b.E0[0]:.3g}, {b.E0[1]:.3g}, {b.E0[2]:.3g}) and Remark 8's set); "
                     "assumed, not checkable before a run", None,
                     values={"x_m": b.x_m, "y_m": b.y_m}))
     rows.append(Row("assumption3.bounds", "Assumption 3: disturbance bounds", "(2.12)",
-                    "|d_i| < delta_1i, |d_i'| < delta_2i", f"delta_1 = ({_g(b.d_bar[0])}, "
-                    f"{_g(b.d_bar[1])}), delta_2 = ({_g(b.d_dot_bar[0])}, {_g(b.d_dot_bar[1])})",
+                    "|d_i| < delta_1i, |d_i'| < delta_2i", f"delta_1 = ({fmt(b.d_bar[0])}, "
+                    f"{fmt(b.d_bar[1])}), delta_2 = ({fmt(b.d_dot_bar[0])}, {fmt(b.d_dot_bar[1])})",
                     None, values={"delta_1": b.d_bar, "delta_2": b.d_dot_bar}))
     return rows
 
