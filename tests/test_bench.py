@@ -304,7 +304,7 @@ def test_worker_processes_give_the_same_leaderboard(tiny):
     (["--controller", "no_such_controller"], "'no_such_controller': not an entry"),
     (["--controller", "no_such_module_xyz:Thing"], "does not import: ModuleNotFoundError"),
     (["--controller", "bench_runaway_mod:Nothing"], "does not import: AttributeError"),
-    (["--controller", "bench_runaway_mod:L"], "not a class"),
+    (["--controller", "bench_runaway_mod:L"], "neither a controller class nor a callable policy"),
     (["--controller", "bench_runaway_mod:Short"], "pack(ctx) has 0 values"),
     (["--suite-version", "v0"], "suite version 'v0' does not exist"),
     (["--suite", "huge"], "'huge': not a tier"),

@@ -494,7 +494,9 @@ def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite:
                                              "full.")] = "quick",
           controller: Annotated[list[str] | None, typer.Option(
               "--controller", "-c", help="An entry of the suite, a registered controller kind "
-              "(a plug-in's too) or module:Class; repeat for several (default: every entry).")
+              "(a plug-in's too), module:Class (a controller component) or module:callable (a "
+              "Gymnasium policy of etsmc/Tracking-v0); repeat for several (default: every "
+              "entry).")
           ] = None,
           out: Annotated[Path, typer.Option("--out", "-o")] = Path("out/bench"),
           version: Annotated[str, typer.Option("--suite-version", help="Version of the suite "

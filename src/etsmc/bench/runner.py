@@ -39,11 +39,9 @@ def _kind_registered(role: str, kind: str) -> bool:
     return kind in components.kinds(role)
 
 
-def _import_class(spec: str) -> type:
-    """The class ``module:Class``, imported; a :class:`BenchError` in one line if it does not
-    import, is not there, is not a controller or fails the contract checks."""
-    from etsmc import components
-
+def _import_object(spec: str):
+    """The object ``module:name`` (``name`` may be dotted), imported; a :class:`BenchError` in
+    one line if it does not import or is not there."""
     module, _, name = spec.partition(":")
     try:
         obj = importlib.import_module(module)
@@ -53,30 +51,58 @@ def _import_class(spec: str) -> type:
         first = str(exc).splitlines()[0] if str(exc) else ""
         raise BenchError(f"--controller {spec}: does not import: {type(exc).__name__}: "
                          f"{first}") from None
-    if not isinstance(obj, type):
-        raise BenchError(f"--controller {spec}: not a class ({type(obj).__name__})")
-    if getattr(obj, "role", None) != "controller":
-        raise BenchError(f"--controller {spec}: not a controller component (role = "
-                         f"{getattr(obj, 'role', None)!r})")
+    return obj
+
+
+def import_entry(spec: str) -> type:
+    """The controller class of ``spec``, imported and registered (idempotent: a worker calls it
+    again). ``module:Class``, a class, must be a controller component that passes the contract
+    checks; ``module:callable``, any other callable (a function, an instance with
+    ``__call__``), is a Gymnasium policy, wrapped as a component (:mod:`etsmc.bench.policy`).
+    Anything else, or a failure, is a :class:`BenchError` in one line."""
+    from etsmc import components
+    from etsmc.bench import policy
+
+    obj = _import_object(spec)
+    if isinstance(obj, type):
+        if getattr(obj, "role", None) != "controller":
+            raise BenchError(f"--controller {spec}: a class must be a controller component "
+                             f"(role = {getattr(obj, 'role', None)!r}); a Gymnasium policy is "
+                             "a function or an instance with __call__")
+        cls = obj
+    elif callable(obj):
+        kind = policy.kind_of(spec, obj)
+        have = components.kinds("controller").get(kind)
+        if have is not None and getattr(have, "policy", None) == spec:
+            return have
+        if have is not None:
+            raise BenchError(f"--controller {spec}: the policy's name {kind!r} is a controller "
+                             f"kind already (registered by {components.origin('controller', kind)}"
+                             "); rename the callable")
+        cls = policy.component(spec, obj)
+    else:
+        raise BenchError(f"--controller {spec}: neither a controller class nor a callable "
+                         f"policy ({type(obj).__name__})")
     try:
-        components.check_component(obj)
-        if components.kinds("controller").get(obj.name) is not obj:
-            components.register(obj)
+        if cls is obj:  # a policy's component is etsmc's own; the policy is checked in run()
+            components.check_component(cls)
+        if components.kinds("controller").get(cls.name) is not cls:
+            components.register(cls)
     except components.ComponentError as exc:
         raise BenchError(f"--controller {spec}: {exc}") from None
-    return obj
+    return cls
 
 
 def select_entries(suite: Suite, names: list[str] | None,
                    warn: Callable[[str], None]) -> tuple[dict[str, Entry], list[str]]:
-    """The entries to score and the ``module:Class`` specifications among them (to import again
+    """The entries to score and the ``module:`` specifications among them (to import again
     where the entries run).
 
     Without ``names``: every entry of the suite whose kinds are registered (the others are
     skipped with one warning line each). Each name is an entry of the suite, a registered
-    controller kind (a plug-in's included) or a ``module:Class``; a controller entered by kind
-    runs with the suite's ``[custom]`` observer and trigger. A name that is none of these is a
-    :class:`BenchError`.
+    controller kind (a plug-in's included), a ``module:Class`` or a ``module:callable`` (a
+    Gymnasium policy, :func:`import_entry`); a controller entered by kind runs with the suite's
+    ``[custom]`` observer and trigger. A name that is none of these is a :class:`BenchError`.
     """
     chosen: dict[str, Entry] = {}
     imported: list[str] = []
@@ -94,9 +120,13 @@ def select_entries(suite: Suite, names: list[str] | None,
         if spec in suite.entries:
             chosen[spec] = suite.entries[spec]
             continue
+        what = spec
         if ":" in spec:
-            kind = _import_class(spec).name
+            cls = import_entry(spec)
+            kind = cls.name
             imported.append(spec)
+            if getattr(cls, "policy", None) is not None:
+                what = f"Gymnasium policy {spec}"
         elif _kind_registered("controller", spec):
             kind = spec
         else:
@@ -104,10 +134,28 @@ def select_entries(suite: Suite, names: list[str] | None,
 
             raise BenchError(f"--controller {spec!r}: not an entry of {suite.tag} "
                              f"({', '.join(suite.entries)}), a registered controller kind "
-                             f"({', '.join(components.kinds('controller'))}) or a module:Class")
-        chosen[kind] = Entry(label=f"{kind} ({spec})", controller={"kind": kind},
+                             f"({', '.join(components.kinds('controller'))}), a module:Class or a "
+                             "module:callable")
+        chosen[kind] = Entry(label=f"{kind} ({what})", controller={"kind": kind},
                              **{k: dict(v) for k, v in suite.custom.items()})
     return chosen, imported
+
+
+def check_policies(suite: Suite, tier: str, entries: dict[str, Entry]) -> None:
+    """Call every policy entry (:mod:`etsmc.bench.policy`) on the first observation of ``tier``
+    (its first task, from its first pose, at ``t = 0``): a one-line :class:`BenchError` naming
+    the policy if it raises or its action is not 2 finite numbers, before anything runs."""
+    from etsmc import components
+    from etsmc.bench import policy
+
+    registered = components.kinds("controller")
+    first = suite.tasks(tier)[0]
+    for name, entry in entries.items():
+        cls = registered.get(entry.controller.get("kind"))
+        if getattr(cls, "policy", None) is None:
+            continue
+        data, sc = first.scenario(name, entry)
+        policy.check(cls.policy, cls.target, policy.designed(sc, data["robot"]["initial_pose"]))
 
 
 # --------------------------------------------------------------------------- results
@@ -189,12 +237,13 @@ def prepare(out: Path, suite: Suite, tier: str, entries: dict[str, Entry], impor
 
 def _worker_start(parent: int, imported: list[str]) -> None:
     """A worker process: the Monte Carlo workers' start (ignore Ctrl-C, die with the parent),
-    then the ``module:Class`` entries imported and registered as in the parent."""
+    then the ``module:Class`` and ``module:callable`` entries imported and registered as in the
+    parent."""
     from etsmc.montecarlo import _worker_init
 
     _worker_init(parent)
     for spec in imported:
-        _import_class(spec)
+        import_entry(spec)
 
 
 def _score_pair(name: str, entry: Entry, task: Task) -> tuple[str, str, dict]:
@@ -231,6 +280,7 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
     if not entries:
         raise BenchError(f"{suite.tag}: no entry to score (every entry's kinds are missing)")
     out = Path(out)
+    check_policies(suite, tier, entries)
     prepare(out, suite, tier, entries, imported or [], resume)
     tasks = suite.tasks(tier)
     pairs = [(n, e, t) for n, e in entries.items() for t in tasks]
@@ -264,4 +314,5 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
     return [json.loads(result_path(out, n, t.name).read_text()) for n, _, t in pairs]
 
 
-__all__ = ["MANIFEST", "BenchInterrupted", "columns", "prepare", "result_path", "run", "score", "select_entries"]
+__all__ = ["MANIFEST", "BenchInterrupted", "check_policies", "columns", "import_entry", "prepare",
+           "result_path", "run", "score", "select_entries"]

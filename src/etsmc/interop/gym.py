@@ -79,6 +79,37 @@ OBS_LABELS = ("E_x", "E_y", "E_theta", "t", *REF_COLUMNS, "v", "omega")
 ACTION_LABELS = ("v", "omega")
 RENDER_PIXELS = 480
 """Width and height of a rendered frame."""
+V_MAX, OMEGA_MAX = 8.0, 4.0
+"""The action's bounds (m/s, rad/s) for a scenario whose actuator has none."""
+
+
+def observation(E, t: float, ref, last) -> np.ndarray:
+    """The observation (``OBS_SIZE`` ``float64``, labels :data:`OBS_LABELS`): the posture error
+    ``E`` (2.2) of the measured pose (3), the time ``t`` (s), the reference row ``ref`` at ``t``
+    (7, :data:`etsmc.reference.REF_COLUMNS`) and the last command ``last = (v, omega)`` (zeros
+    before the first). The one definition: the environment's, and that of a policy entered in
+    ``etsmc bench`` (:mod:`etsmc.bench.policy`)."""
+    out = np.empty(OBS_SIZE, dtype=np.float64)
+    out[I_E:I_E + 3] = E
+    out[I_T] = t
+    out[I_REF:I_V] = ref
+    out[I_V:I_V + 2] = last
+    return out
+
+
+def observation_space() -> spaces.Box:
+    """The observation space: ``OBS_SIZE`` unbounded ``float64``."""
+    return spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float64)
+
+
+def action_space(scenario, v_max: float = V_MAX, omega_max: float = OMEGA_MAX) -> spaces.Box:
+    """The action space of ``scenario``: ``(v, omega)`` in ``[-v_max, v_max] x [-omega_max,
+    omega_max]``, the scenario's actuator limits where it has them (m/s, rad/s), else the
+    arguments."""
+    act = getattr(scenario, "actuator", None)
+    high = np.array([getattr(act, "v_max", None) or v_max,
+                     getattr(act, "omega_max", None) or omega_max], dtype=np.float64)
+    return spaces.Box(-high, high, dtype=np.float64)
 
 
 class TrackingEnv(gym.Env):
@@ -89,7 +120,7 @@ class TrackingEnv(gym.Env):
     ``check_env``, which makes the environment in each listed mode, passes on a headless
     machine); its ``render_fps`` is its scenario's rate, one frame per step (capped at 60)."""
 
-    def __init__(self, scenario="exp1_case1", v_max: float = 8.0, omega_max: float = 4.0,
+    def __init__(self, scenario="exp1_case1", v_max: float = V_MAX, omega_max: float = OMEGA_MAX,
                  effort_weight: float = 0.0, transmission_cost: float = 0.0,
                  start_spread: float = 0.0, render_mode: str | None = None):
         sc = arguments.scenario(scenario)
@@ -117,12 +148,8 @@ class TrackingEnv(gym.Env):
         self._drv = drivers(*lp.components())
         self._code = int(lp.kernel_codes()[KC.plant_step])
         self._scratch = np.empty((len(lp.tableau.b), 5))
-        act = sc.actuator
-        v_max = getattr(act, "v_max", None) or v_max
-        omega_max = getattr(act, "omega_max", None) or omega_max
-        high = np.array([v_max, omega_max], dtype=np.float64)
-        self.action_space = spaces.Box(-high, high, dtype=np.float64)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float64)
+        self.action_space = action_space(sc, v_max, omega_max)
+        self.observation_space = observation_space()
         self.effort_weight, self.transmission_cost = float(effort_weight), float(transmission_cost)
         self.start_spread = float(start_spread)
         self._x = lp.plant_state()
@@ -150,8 +177,7 @@ class TrackingEnv(gym.Env):
             j = k if self._noise.shape[0] > 1 else 0
             q = self._drv.sensor_measure(self._sensor_code, lp.sensor_p, self._ws, k, q,
                                tuple(self._noise[j].tolist()))
-        E = posture_error(q, r)
-        return np.concatenate([E, [k * lp.dt], r, self._last]).astype(np.float64)
+        return observation(posture_error(q, r), k * lp.dt, r, self._last)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if options is not None and not isinstance(options, dict):
