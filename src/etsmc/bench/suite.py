@@ -72,11 +72,34 @@ class ReferenceTask(_Record):
     """The scenario's ``[reference]`` section."""
 
 
+class Source(_Record):
+    """Where a tuned entry's gains come from (:mod:`etsmc.bench.tuned`)."""
+
+    study: str
+    """The shipped tuning study (``etsmc tune STUDY``)."""
+    trial: int
+    """Its trial whose values the entry has."""
+    point: str
+    """Which point of the front the trial is (``knee``: :func:`etsmc.bench.tuned.knee`)."""
+    front_size: int
+    objectives: str
+    """The trial's objective values over the study's robustness set, as text."""
+    values: dict[str, float]
+    """The tuned keys and the trial's values."""
+    command: str
+    """The command that ran the study."""
+
+
 class Entry(_Record):
     label: str = ""
     controller: dict[str, Any]
     observer: dict[str, Any] = {}
     trigger: dict[str, Any] = {}
+    surface: dict[str, Any] = {}
+    """Keys of the sliding surface that differ from the suite's ``[base]`` (a tuned entry's
+    ``lam``); empty for the others."""
+    source: Source | None = None
+    """Where a tuned entry's gains come from; ``None`` for the others."""
 
     def sections(self) -> dict[str, dict[str, Any]]:
         """The scenario sections of the entry."""
@@ -148,6 +171,8 @@ class Task:
         data["robot"] = {"initial_pose": [0.0, 0.0, 0.0]}  # the first pose's, below
         data.update(copy.deepcopy(s.conditions[self.condition]))
         data.update(copy.deepcopy(entry.sections()))
+        if entry.surface:  # a tuned entry's surface, over the base's
+            data["surface"] = {**data.get("surface", {}), **copy.deepcopy(entry.surface)}
         low, high = s.poses.heading
         data["montecarlo"] = {"max_position_error": self.tolerance, "vary": [
             {"key": "robot.initial_pose", "dist": "disc_pose", "radius": s.poses.radius,
@@ -176,6 +201,8 @@ SCENARIO_FILES = resources.files("etsmc") / "scenarios"
 """The folder a task's relative file (a recorded path) is found in: the shipped scenarios'."""
 
 VERSIONS_ROOT = resources.files("etsmc") / "bench"
+TUNED_FILE = "tuned.toml"
+"""The file of a version's tuned variants (:mod:`etsmc.bench.tuned`), beside its ``suite.toml``."""
 
 
 def versions() -> list[str]:
@@ -197,14 +224,23 @@ def load_suite(version: str = LATEST, path: str | Path | None = None) -> Suite:
                              f"{', '.join(versions())}")
         source = f"suite {version}"
         raw = (VERSIONS_ROOT / version / "suite.toml").read_text()
+        tuned = VERSIONS_ROOT / version / TUNED_FILE
+        extra = tuned.read_text() if tuned.is_file() else ""
     else:
-        source, raw = str(path), Path(path).read_text()
+        source, raw, extra = str(path), Path(path).read_text(), ""
     try:
-        return Suite.model_validate(tomllib.loads(raw))
+        data = tomllib.loads(raw)
+        more = tomllib.loads(extra).get("entries", {})
+        clash = sorted(set(more) & set(data.get("entries", {})))
+        if clash:
+            raise BenchError(f"{source}: {TUNED_FILE} redefines the entries {', '.join(clash)}")
+        data.setdefault("entries", {}).update(more)  # the tuned variants after the others
+        return Suite.model_validate(data)
     except tomllib.TOMLDecodeError as exc:
         raise BenchError(f"{source}: not valid TOML ({exc})") from None
     except ValidationError as exc:
         raise BenchError(f"{source}: {format_validation_error(exc)}") from None
 
 
-__all__ = ["LATEST", "BenchError", "Entry", "Suite", "Task", "load_suite", "versions"]
+__all__ = ["LATEST", "TUNED_FILE", "BenchError", "Entry", "Source", "Suite", "Task", "load_suite",
+           "versions"]
