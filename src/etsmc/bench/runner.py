@@ -158,6 +158,27 @@ def check_policies(suite: Suite, tier: str, entries: dict[str, Entry]) -> None:
         policy.check(cls.policy, cls.target, policy.designed(sc, data["robot"]["initial_pose"]))
 
 
+def check_plants(suite: Suite, tier: str, entries: dict[str, Entry]) -> None:
+    """Build once each plant stepped from Python (MuJoCo's) that the tasks of ``tier`` use: a
+    one-line :class:`BenchError` naming the tier and the problem (a missing extra, a model that
+    does not load) before anything runs, instead of every task failing."""
+    name, entry = next(iter(entries.items()))
+    seen = set()
+    for task in suite.tasks(tier):
+        plant = json.dumps(suite.conditions[task.condition].get("plant"), sort_keys=True)
+        if plant in seen:
+            continue
+        seen.add(plant)
+        _, sc = task.scenario(name, entry)
+        if not getattr(sc.plant, "stepped", False):
+            continue
+        try:
+            sc.plant.build(sc)
+        except Exception as exc:  # the plant's own one-line error (PlantError: the extra)
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise BenchError(f"--suite {tier}: task {task.name}: {first}") from None
+
+
 # --------------------------------------------------------------------------- results
 
 def result_path(out: Path, entry: str, task: str) -> Path:
@@ -280,6 +301,7 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
     if not entries:
         raise BenchError(f"{suite.tag}: no entry to score (every entry's kinds are missing)")
     out = Path(out)
+    check_plants(suite, tier, entries)
     check_policies(suite, tier, entries)
     prepare(out, suite, tier, entries, imported or [], resume)
     tasks = suite.tasks(tier)
@@ -314,5 +336,5 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
     return [json.loads(result_path(out, n, t.name).read_text()) for n, _, t in pairs]
 
 
-__all__ = ["MANIFEST", "BenchInterrupted", "check_policies", "columns", "import_entry", "prepare",
-           "result_path", "run", "score", "select_entries"]
+__all__ = ["MANIFEST", "BenchInterrupted", "check_plants", "check_policies", "columns",
+           "import_entry", "prepare", "result_path", "run", "score", "select_entries"]
