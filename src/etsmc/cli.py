@@ -508,6 +508,9 @@ def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite:
                                                       "stop.")] = None,
           workers: Annotated[int, typer.Option(min=1, help="Local worker processes (default "
                                                "1: this process).")] = 1,
+          scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address "
+                                                        "(tcp://host:port): score the (entry, "
+                                                        "task) pairs on that cluster.")] = None,
           progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True) -> None:
     """Score controllers on the versioned benchmark suite (docs/bench.md): every entry on the
     same tasks, poses and noise draws; writes leaderboard.md, leaderboard.csv, figures and the
@@ -534,7 +537,8 @@ def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite:
         _lock(out)
         t0 = time.perf_counter()
         records = run_bench(st, suite, entries, out, imported=imported, resume=resume,
-                            progress=progress and _out.level > QUIET, workers=workers, log=info)
+                            progress=progress and _out.level > QUIET, workers=workers,
+                            scheduler=scheduler, log=info)
         board = Leaderboard(records, {k: e.label for k, e in entries.items()}, st.tag, suite,
                             frozenset(k for k, e in entries.items() if e.event_triggered))
         board.write(out)

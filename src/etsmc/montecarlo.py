@@ -633,6 +633,16 @@ def in_processes(calls, workers: int, initializer, initargs: tuple):
 
 
 def _execute_dask(todo, scenario_json, seed, scheduler):
+    yield from on_dask([(i, run_chunk, (scenario_json, a, b, seed)) for i, a, b in todo],
+                       scheduler)
+
+
+def on_dask(calls, scheduler: str):
+    """Run ``calls`` (``(tag, function, args)`` each) on the Dask cluster whose scheduler is at
+    ``scheduler`` and yield ``(tag, result)`` as each completes (the Monte Carlo chunks, the
+    benchmark's (entry, task) pairs); closing the generator, or an error, cancels the calls not
+    finished. A one-line :class:`MonteCarloError` without the Dask extra or when the scheduler
+    cannot be reached."""
     try:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
@@ -645,8 +655,7 @@ def _execute_dask(todo, scenario_json, seed, scheduler):
         raise MonteCarloError(f"cannot reach the Dask scheduler at {scheduler!r}: "
                               f"{str(exc).splitlines()[0]}") from None
     with client:
-        futures = {client.submit(run_chunk, scenario_json, a, b, seed, pure=False): i
-                   for i, a, b in todo}
+        futures = {client.submit(fn, *args, pure=False): tag for tag, fn, args in calls}
         try:
             for fut in dask_completed(futures):
                 yield futures[fut], fut.result()

@@ -263,38 +263,62 @@ def _worker_start(parent: int, imported: list[str]) -> None:
     from etsmc.montecarlo import _worker_init
 
     _worker_init(parent)
+    _ready(imported)
+
+
+_READY: set[str] = set()
+"""The ``module:`` entries imported and registered in this process."""
+
+
+def _ready(imported: list[str]) -> None:
+    """Import and register the ``module:`` entries not yet imported in this process (a local
+    worker at its start; a Dask worker, which has no start hook, before its first pair)."""
     for spec in imported:
-        import_entry(spec)
+        if spec not in _READY:
+            import_entry(spec)
+            _READY.add(spec)
 
 
-def _score_pair(name: str, entry: Entry, task: Task) -> tuple[str, str, dict]:
+def _score_pair(name: str, entry: Entry, task: Task, imported: list[str] = ()
+                ) -> tuple[str, str, dict]:
+    _ready(list(imported))
     return name, task.name, score(task, name, entry)
 
 
-def _scored(todo: list, workers: int, imported: list[str]):
+def _scored(todo: list, workers: int, imported: list[str], scheduler: str | None = None):
     """Yield ``(entry, task name, record)`` as the pairs of ``todo`` complete: in this process
-    (``workers == 1``) or in ``workers`` local processes, which a Ctrl-C or an error stops
-    (what is not started is cancelled)."""
+    (``workers == 1``), in ``workers`` local processes, or on the Dask cluster at
+    ``scheduler``; a Ctrl-C or an error stops them (what is not started is cancelled)."""
+    from etsmc import montecarlo
+
+    if scheduler:
+        calls = [(None, _score_pair, (*pair, imported)) for pair in todo]
+        try:
+            for _, record in montecarlo.on_dask(calls, scheduler):
+                yield record
+        except montecarlo.MonteCarloError as exc:
+            raise BenchError(str(exc)) from None
+        return
     if workers <= 1 or len(todo) <= 1:
         for name, entry, task in todo:
             yield _score_pair(name, entry, task)
         return
     import os
 
-    from etsmc.montecarlo import in_processes
-
     calls = [(None, _score_pair, pair) for pair in todo]
-    for _, record in in_processes(calls, min(workers, len(todo)), _worker_start,
-                                  (os.getpid(), imported)):
+    for _, record in montecarlo.in_processes(calls, min(workers, len(todo)), _worker_start,
+                                             (os.getpid(), imported)):
         yield record
 
 
 def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
         imported: list[str] | None = None, resume: bool = False, progress: bool = True,
-        workers: int = 1, log: Callable[[str], None] = print) -> list[dict]:
+        workers: int = 1, scheduler: str | None = None,
+        log: Callable[[str], None] = print) -> list[dict]:
     """Score every entry on every task of ``tier`` into ``out`` (in ``workers`` local
-    processes); return the result records (every (entry, task), read back from their files, in
-    the order of the entries and tasks: the same whatever the workers or the interruptions)."""
+    processes, or on the Dask cluster at ``scheduler``); return the result records (every
+    (entry, task), read back from their files, in the order of the entries and tasks: the same
+    whatever the workers, the cluster or the interruptions)."""
     if tier not in suite.tiers:
         raise BenchError(f"{suite.tag}: tier {tier!r} does not exist (tiers: "
                          f"{', '.join(suite.tiers)})")
@@ -314,7 +338,7 @@ def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
     bar = tqdm(total=len(pairs), initial=len(pairs) - len(todo), unit="task",
                disable=not progress, leave=False, dynamic_ncols=True)
     done = len(pairs) - len(todo)
-    results = _scored(todo, workers, imported or [])
+    results = _scored(todo, workers, imported or [], scheduler)
     try:
         for name, task_name, record in results:
             bar.set_postfix_str(f"{name} {task_name}", refresh=False)
