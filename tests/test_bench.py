@@ -258,19 +258,26 @@ def test_the_leaderboard_ranks_as_documented():
     assert got == {"b": 1.0, "c": 2.0, "a": 3.5, "d": 3.5, "e": 5.0}
 
 
+def interrupt_after(n: int, monkeypatch):
+    """Make the benchmark's scoring raise KeyboardInterrupt (a Ctrl-C) after ``n`` pairs, in
+    this process; return the real scoring function (to put back)."""
+    real, calls = runner.score, []
+
+    def killed(*args, **kwargs):
+        calls.append(1)
+        if len(calls) > n:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "score", killed)
+    return real
+
+
 def test_resume_after_an_interruption_gives_the_identical_leaderboard(tiny, monkeypatch):
     whole = tiny / "whole"
     assert cli("bench", "--out", whole, "--no-progress").returncode == 0
     part = tiny / "part"
-    real, calls = runner.score, []
-
-    def killed_after_five(*args, **kwargs):
-        calls.append(1)
-        if len(calls) > 5:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(runner, "score", killed_after_five)
+    real = interrupt_after(5, monkeypatch)
     proc = cli("bench", "--out", part, "--no-progress")
     assert proc.returncode == 130
     assert "interrupted after 5 of 12 (entry, task) results" in proc.stderr

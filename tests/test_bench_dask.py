@@ -7,7 +7,7 @@ import sys
 
 import pytest
 from helpers import cli
-from test_bench import _one_line_error, tiny  # noqa: F401  (the fixture, used by name)
+from test_bench import _one_line_error, interrupt_after, tiny  # noqa: F401  (the fixture)
 
 from etsmc.bench import runner
 
@@ -27,15 +27,7 @@ def test_a_dask_cluster_gives_the_local_leaderboard_and_resumes_a_local_run(tiny
     distributed = pytest.importorskip("dask.distributed")
     local, part = tiny / "local", tiny / "part"
     assert cli("bench", "--out", local, *ENTRIES).returncode == 0
-    real, calls = runner.score, []
-
-    def killed_after_five(*args, **kwargs):
-        calls.append(1)
-        if len(calls) > 5:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(runner, "score", killed_after_five)
+    real = interrupt_after(5, monkeypatch)
     assert cli("bench", "--out", part, *ENTRIES).returncode == 130  # 5 of 12 done, locally
     monkeypatch.setattr(runner, "score", real)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
