@@ -2,6 +2,7 @@
 the whole allowed range; validation is strict and the same on every path."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -336,3 +337,11 @@ def test_a_negative_noise_std_is_said_once(value, expected):
     with pytest.raises(ScenarioError) as info:
         parse_scenario(text, source="n.toml")
     assert str(info.value) == f"n.toml: {expected}"
+
+
+def test_an_older_name_in_a_file_is_said_with_the_file(tmp_path):
+    path = tmp_path / "old.toml"
+    path.write_text("[controller]\nlambda_s = 0.1\n")
+    with pytest.warns(FutureWarning, match=rf"^{re.escape(str(path))}: controller\.lambda_s is "
+                                           r"the older name of controller\.lam_s"):
+        assert load_scenario(path).controller.lam_s == 0.1

@@ -417,7 +417,7 @@ class Scenario(_Model):
         data = self.model_dump(mode="json")
         where = f"{self.name}.replace"
         for older, change in changes.items():
-            paths = current_keys(older, data)
+            paths = current_keys(older, data, where)
             split = len(paths) > 1 and isinstance(change, (list, tuple)) and \
                 len(change) == len(paths)  # an older pair key that became scalars
             for j, path in enumerate(paths):
@@ -518,6 +518,8 @@ def _number(x: Any) -> bool:
 
 
 def _validated(data: Any, source: str, base_dir: str | None = None) -> Scenario:
+    if isinstance(data, Mapping):  # an older key's warning names the file
+        data = _current_names(data, source)
     try:
         return Scenario.model_validate(data, context={"base_dir": base_dir} if base_dir else None)
     except ValidationError as exc:
@@ -651,7 +653,7 @@ def parse_section(name: str, value: Any, source: str = "<string>") -> Any:
     table = isinstance(value, Mapping)
     try:
         if table:
-            value = _current_table(name, value)
+            value = _current_table(name, value, source)
             return adapter.validate_json(_json_text(dict(value)), strict=True)
         return adapter.validate_python(value, strict=True)
     except ValidationError as exc:
@@ -710,12 +712,14 @@ def _renames(section: str, table: Any) -> Mapping[str, str | tuple[str, ...]]:
     return getattr(cls, "renamed", {}) if cls is not None else {}
 
 
-def _warn_renamed(older: str, current: tuple[str, ...]) -> None:
-    warnings.warn(f"{older} is the older name of {' and '.join(current)}; the older name goes "
-                  "in the next release", FutureWarning, stacklevel=4)  # shown to end users
+def _warn_renamed(older: str, current: tuple[str, ...], where: str | None = None) -> None:
+    at = f"{where}: " if where else ""
+    warnings.warn(f"{at}{older} is the older name of {' and '.join(current)}; the older name "
+                  "goes in the next release", FutureWarning, stacklevel=4)  # shown to end users
 
 
-def current_keys(path: str, data: Mapping[str, Any] | None = None) -> tuple[str, ...]:
+def current_keys(path: str, data: Mapping[str, Any] | None = None,
+                 where: str | None = None) -> tuple[str, ...]:
     """Dotted key ``path`` under the current names (:func:`_renames`): itself, or, for an older
     name, its current name (several for a key that became several: ``controller.beta`` ->
     ``controller.beta1``, ``controller.beta2``; ``controller.beta.1`` -> ``controller.beta2``),
@@ -736,11 +740,12 @@ def current_keys(path: str, data: Mapping[str, Any] | None = None) -> tuple[str,
     else:
         names = tuple(current)
     out = tuple(".".join([keys[0], name, *rest]) for name in names)
-    _warn_renamed(path, out)
+    _warn_renamed(path, out, where)
     return out
 
 
-def _current_table(section: str, table: Mapping[str, Any]) -> Mapping[str, Any]:
+def _current_table(section: str, table: Mapping[str, Any],
+                   where: str | None = None) -> Mapping[str, Any]:
     """Section ``table`` (plain data) with each older key moved to its current name(s), with a
     ``FutureWarning``; a key that became several takes an array of as many values, or one
     value for all (``beta = 3`` -> ``beta1 = beta2 = 3``). The older name wins over a current one
@@ -765,18 +770,18 @@ def _current_table(section: str, table: Mapping[str, Any]) -> Mapping[str, Any]:
             out.update(zip(current, values, strict=True))
         _warn_renamed(f"{section}.{older}", tuple(f"{section}.{c}" for c in
                                                    ((current,) if isinstance(current, str)
-                                                    else current)))
+                                                    else current)), where)
     return out
 
 
-def _current_names(data: Mapping[str, Any]) -> Mapping[str, Any]:
+def _current_names(data: Mapping[str, Any], where: str | None = None) -> Mapping[str, Any]:
     """Scenario ``data`` (plain data) under the current key names: each section's older keys
     (:func:`_current_table`) and the keys a Monte Carlo variation names (:func:`current_keys`).
     Returns ``data`` itself when nothing is older (the common case costs a few lookups)."""
     out = None
     for section, table in data.items():
         if isinstance(table, Mapping):
-            new = _current_table(section, table)
+            new = _current_table(section, table, where)
             if new is not table:
                 out = dict(data) if out is None else out
                 out[section] = new
@@ -788,7 +793,7 @@ def _current_names(data: Mapping[str, Any]) -> Mapping[str, Any]:
             if not (isinstance(v, Mapping) and isinstance(v.get("key"), str)):
                 renamed.append(v)
                 continue
-            keys = current_keys(v["key"], out or data)
+            keys = current_keys(v["key"], out or data, where)
             if len(keys) > 1:
                 raise ScenarioError(f"montecarlo.vary.{i}.key = {v['key']!r} names "
                                     f"{' and '.join(keys)}: vary each on its own")

@@ -88,21 +88,21 @@ def load_tune_scenario(name_or_path: str) -> TuneScenario:
         sc = parse_scenario(strip_tune(text), source=source, base_dir=base_dir)
     except ScenarioError as exc:
         raise TuneError(str(exc)) from None
-    spec = current_spec(spec, sc)
+    spec = current_spec(spec, sc, source)
     check_spec(sc, spec, source)
     return TuneScenario(sc, spec, text, source)
 
 
 # --------------------------------------------------------------------------- parameters
 
-def current_spec(spec: TuneSpec, sc: Scenario) -> TuneSpec:
+def current_spec(spec: TuneSpec, sc: Scenario, source: str | None = None) -> TuneSpec:
     """``spec`` with every tuned key under its current name (an older one warns,
     :func:`etsmc.config.current_keys`): an older key that became several
     (``controller.beta`` -> ``controller.beta1``, ``controller.beta2``) is tuned as the first,
     the others set to the same value (``same``)."""
     params = []
     for p in spec.param:
-        keys = [k for old in p.keys for k in current_keys(old, sc)]
+        keys = [k for old in p.keys for k in current_keys(old, sc, source)]
         params.append(p if keys == list(p.keys) else
                       p.model_copy(update={"key": keys[0], "same": keys[1:]}))
     if all(a is b for a, b in zip(params, spec.param, strict=True)):
