@@ -255,3 +255,20 @@ def test_a_one_file_controller_runs_from_the_command_line_through_etsmc_plugins(
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "got 'my_pd'" in r.stderr and "ETSMC_PLUGINS module 'missing_module.py' does not " \
         "import: FileNotFoundError" in r.stderr
+
+
+def test_a_plain_python_kind_leaves_the_compiled_loop_and_its_cache_as_they_are():
+    """A kind in plain Python (run by the Python driver) adds nothing to the compiled loop: the
+    generated module, and so numba's cached compilation, stay the same (a plug-in's Python
+    controller used to force a cold compile of an identical loop); a compiled kernel does not."""
+    from etsmc.components import generate
+    from etsmc.dispatch import SIGNATURES, tables
+
+    base = tables()
+    name = next(n for n, (role, *_rest) in SIGNATURES.items() if role == "controller")
+    plain = {**base, name: (*base[name], slow_compute)}
+    assert generate.source(plain) == generate.source(base)
+    assert generate._fingerprint(generate.source(plain), plain) == \
+        generate._fingerprint(generate.source(base), base)
+    compiled = {**base, name: (*base[name], base[name][0])}  # a compiled kernel: a new branch
+    assert generate.source(compiled) != generate.source(base)

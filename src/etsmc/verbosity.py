@@ -112,8 +112,8 @@ def with_verbosity(command: Callable, set_level: Callable[[bool, bool], None]) -
     return wrapper
 
 
-COMPILE_NOTICE = ("compiling the engine once (about a minute on a 2-core machine; cached "
-                  "afterwards)")
+COMPILE_NOTICE = ("compiling the engine's loop for this kind of run (about a minute on a 2-core "
+                  "machine; cached afterwards)")
 """What a command says on standard error before numba compiles the engine's loop."""
 LOOP_MODULES = "etsmc_loop_"
 """How the generated loop's modules are named (:func:`etsmc.components.generate.compiled`)."""

@@ -168,10 +168,14 @@ def _sources(functions) -> list[Path]:
 
 def _fingerprint(text: str, tables: dict[str, tuple]) -> str:
     """A hash of the generated text and of every source file its compiled code comes from (the
-    templates, the kernels and the functions they call): an edit of any of them gives another
-    module, and numba's cache never serves a stale loop."""
+    templates, the compiled kernels and the functions they call): an edit of any of them gives
+    another module, and numba's cache never serves a stale loop; a plain-Python kind changes
+    neither."""
     h = hashlib.sha256(text.encode())
-    for f in sorted(_sources([*_templates(), *(k for t in tables.values() for k in t)])):
+    # only the compiled kernels are the loop's code: a kind in plain Python (a plug-in's, run by
+    # the Python driver) leaves the loop as it is, and so its cached compilation
+    kernels = (k for t in tables.values() for k in t if hasattr(k, "py_func"))
+    for f in sorted(_sources([*_templates(), *kernels])):
         try:
             h.update(f.read_bytes())
         except OSError:
