@@ -228,7 +228,8 @@ def _unstated(role: str, record, ctx: CheckContext) -> list[Row]:
                     "(3.6) only; conditions needing gamma are not evaluated", None)]
     if role == "controller" and not callable(getattr(record, "conditions", None)):
         return [Row(f"controller.{record.name}", f"Controller {record.name}: no conditions",
-                    "-", "-", "the article states no conditions for this baseline", None)]
+                    "-", "-", "no conditions: the article states none for this kind, and the "
+                    "kind adds none of its own (conditions(ctx))", None)]
     return []
 
 

@@ -841,7 +841,8 @@ def format_validation_error(exc: ValidationError) -> str:
         elif kind == "union_tag_invalid":
             key = f"{key}.kind" if key else "kind"
             text = f"must be one of {err['ctx']['expected_tags']}, got {_show(got.get('kind'))}"
-            text += _broken_plugins()
+            text += _broken_plugins() or (" (a plug-in's kind? install its package, or name its "
+                                          "module or file in ETSMC_PLUGINS)")
         elif kind in ("dataclass_exact_type", "tuple_type") and isinstance(got, (dict, list)):
             # Python construction (Scenario(...)) takes records and tuples, not plain data.
             what = "tuple" if kind == "tuple_type" else f"{field.annotation.__name__} record"
