@@ -139,7 +139,11 @@ def _type(prop: dict, defs: dict) -> str:
 
 
 def _range(prop: dict) -> str:
-    parts = []
+    if prop.get("minItems") is not None and prop.get("minItems") == prop.get("maxItems"):
+        prop = {k: v for k, v in prop.items() if k not in ("minItems", "maxItems")} | {
+            "items": prop["minItems"]}
+    parts = [f"{prop['items']} items"] if "items" in prop and isinstance(prop["items"], int) \
+        else []
     for key, sign in (("minimum", ">="), ("exclusiveMinimum", ">"), ("maximum", "<="),
                       ("exclusiveMaximum", "<"), ("minItems", "items >="),
                       ("maxItems", "items <=")):

@@ -360,7 +360,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     for name in ("E_x", "E_y", "E_theta"):
         m = metrics[name]
         settle = (f"{m['settling_time']:.3g} s" if m.get("settled", m["settling_time"] is not None)
-                  else "never settles")
+                  else "none (never within the band)")
         typer.echo(f"  {name:8s} IAE {_num(m['iae'], '.4g')}  MAX {_num(m['max'], '.3g')}  "
                    f"settling {settle}")
     act = metrics["actuator"]

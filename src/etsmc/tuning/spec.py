@@ -142,7 +142,9 @@ class Limit(_Model):
 
 
 class TuneSpec(_Model):
-    """A scenario's ``[tune]`` section (see the module docstring)."""
+    """A scenario's ``[tune]`` section: the keys a study varies (``param``), what it optimises
+    (``objective``), what every trial must satisfy (``limit``, ``checks``, ``min_success``) and
+    the robustness set each trial is scored on (docs/tuning.md)."""
 
     param: list[Param] = Field(min_length=1)
     objective: list[Objective] = Field(min_length=1)
