@@ -345,3 +345,11 @@ def test_an_older_name_in_a_file_is_said_with_the_file(tmp_path):
     with pytest.warns(FutureWarning, match=rf"^{re.escape(str(path))}: controller\.lambda_s is "
                                            r"the older name of controller\.lam_s"):
         assert load_scenario(path).controller.lam_s == 0.1
+
+
+@pytest.mark.parametrize("kind", [[1], {"a": 1}, 3, True])
+def test_a_kind_of_the_wrong_type_is_one_line(kind):
+    """The older-name lookup reads a section's kind before validation: a kind that is no
+    string (unhashable, even) is validation's to refuse, in one line."""
+    with pytest.raises(ScenarioError, match=r"controller\.kind"):
+        parse_scenario({"controller": {"kind": kind}})

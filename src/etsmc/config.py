@@ -708,6 +708,8 @@ def _renames(section: str, table: Any) -> Mapping[str, str | tuple[str, ...]]:
         return {}
     kind = table.get("kind", DEFAULT_KINDS[section]) if isinstance(table, Mapping) else \
         getattr(table, "kind", None)
+    if not isinstance(kind, str):  # validation names a kind of the wrong type
+        return {}
     cls = _section_kinds()[section].get(kind)
     return getattr(cls, "renamed", {}) if cls is not None else {}
 
