@@ -54,3 +54,67 @@ def test_output_commands_refuse_bad_input_in_one_line(tmp_path):
         p = etsmc(*args)
         assert p.returncode == 2, (args, p.stderr)
         assert len(p.stderr.strip().splitlines()) == 1 and text in p.stderr, (args, p.stderr)
+
+
+def _shortened(tmp_path, name: str, duration: float):
+    """The shipped scenario ``name`` copied and shortened to ``duration`` s."""
+    path = tmp_path / f"{name}.toml"
+    assert etsmc("scenarios", "--copy", name, str(path)).returncode == 0
+    lines = [(f"duration = {duration}" if line.strip().startswith("duration") else
+              f"steady_start = {duration / 2}" if line.strip().startswith("steady_start")
+              else line) for line in path.read_text().splitlines()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_a_new_run_replaces_the_previous_runs_files_wholly(tmp_path):
+    """The new-user trial: a run with PNG and PDF figures, its animation and CSV export in the
+    folder, then another, shorter scenario into the same folder: nothing of the first run is
+    left or indexed; a file etsmc never wrote stays and is listed apart."""
+    out = tmp_path / "F"
+    first = etsmc("run", str(_shortened(tmp_path, "exp2_proposed_et", 4.0)), "--out", str(out),
+                  "--format", "png,pdf", "--dpi", "40")
+    assert first.returncode == 0, first.stderr
+    assert etsmc("animate", str(out), "--out", str(out / "robot.gif"), "--fps", "2",
+                 "--dpi", "20").returncode == 0
+    assert etsmc("export", str(out), "--format", "csv").returncode == 0
+    (out / "notes.txt").write_text("my own notes\n")
+    old = {p.name for p in out.iterdir()}
+    assert {"result.csv", "robot.gif", "position.pdf", "events.png"} <= old
+
+    second = etsmc("run", str(_shortened(tmp_path, "exp1_case1", 2.0)), "--out", str(out),
+                   "--dpi", "40")
+    assert second.returncode == 0, second.stderr
+    now = {p.name for p in out.iterdir() if not p.name.startswith(".")}
+    assert not now & {"result.csv", "robot.gif", "events.png", "intervals.png"}, now
+    assert not [n for n in now if n.endswith(".pdf")], now
+    assert {"result.npz", "result.json", "metrics.json", "position.png", "notes.txt",
+            "README.md", "index.html"} <= now
+    from etsmc.result import load_result
+
+    assert load_result(out).t[-1] == 2.0
+    readme = (out / "README.md").read_text()
+    for gone in ("result.csv", "robot.gif", ".pdf", "events.png"):
+        assert gone not in readme and gone not in (out / "index.html").read_text(), gone
+    foreign = readme.split("### Files not written by etsmc")[1]
+    assert "notes.txt" in foreign and "position.png" not in foreign
+    assert "notes.txt" not in readme.split("### Files not written by etsmc")[0]
+
+
+def test_a_run_into_a_folder_of_an_older_etsmc_replaces_its_fixed_names(tmp_path):
+    """A run folder without the record of its files (an older etsmc wrote it): the files a run
+    and an export write under fixed names go, any other file stays."""
+    out = tmp_path / "F"
+    scenario = _shortened(tmp_path, "exp2_proposed_et", 2.0)
+    assert etsmc("run", str(scenario), "--out", str(out), "--format", "png,svg",
+                 "--dpi", "40").returncode == 0
+    assert etsmc("export", str(out), "--format", "csv").returncode == 0
+    from etsmc.result import OUTPUTS_FILE
+
+    (out / OUTPUTS_FILE).unlink()
+    (out / "mine.svg").write_text("<svg/>")
+    p = etsmc("run", str(scenario), "--out", str(out), "--dpi", "40")
+    assert p.returncode == 0, p.stderr
+    names = {q.name for q in out.iterdir()}
+    assert "result.csv" not in names and "position.svg" not in names and "mine.svg" in names
+    assert "position.png" in names and OUTPUTS_FILE in names

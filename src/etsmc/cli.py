@@ -320,7 +320,7 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     from etsmc.lock import LOCK_FILE
     from etsmc.metrics import metrics_json
     from etsmc.plants.mujoco import PlantError
-    from etsmc.result import write_json_atomic
+    from etsmc.result import replace_outputs, write_json_atomic
     from etsmc.simulate import attach_diagnostics, simulate
 
     sc = _load(scenario)
@@ -348,11 +348,16 @@ def run(scenario: Annotated[str, typer.Argument(help="Scenario file (.toml) or s
     ev["continuous"] = len(res.t)
     metrics["status"] = res.status
     metrics["diagnostics"] = res.diagnostics
+    # a folder of an older etsmc (no record of its files) that holds a run: its fixed names go
+    legacy = _run_files() if any((out / f).exists() for f in FOLDER_KINDS["run"]) else ()
     try:
-        res.save(out, events=True)
-        write_json_atomic(out / "metrics.json", metrics)
+        written = [*res.save(out, events=True), out / "result_events.csv",
+                   write_json_atomic(out / "metrics.json", metrics)]
         with _plot_options(formats, dpi, titles, width):
-            skipped = _figures(sc, res, out, formats, dpi) if figures else []
+            drawn, skipped = _figures(sc, res, out, formats, dpi) if figures else ([], [])
+        # the folder holds this run alone: the previous run's files (its figures in every
+        # format, exports, animations) go; files etsmc did not write stay, listed apart
+        replace_outputs(out, [*written, *drawn], legacy)
         _index(out)
     except OSError as exc:
         fail(f"{out}: cannot write the results ({exc.strerror or exc})")
@@ -404,12 +409,14 @@ def _num(x, spec: str) -> str:
 
 
 def _figures(sc, res, out: Path, formats: tuple[str, ...] = ("png",),
-             dpi: float | None = None) -> list[str]:
-    """The run's figures (:func:`etsmc.plots.save_all`); the reasons of those skipped."""
+             dpi: float | None = None) -> tuple[list[Path], list[str]]:
+    """The run's figures (:func:`etsmc.plots.save_all`): the files written, and the reasons of
+    those skipped."""
     from etsmc import plots
 
     written = plots.save_all({sc.controller.name: res}, out, sc.name, formats=formats, dpi=dpi)
-    return [f"figure {path.name} skipped: {reason}" for path, reason in written if reason]
+    return ([path for path, reason in written if not reason],
+            [f"figure {path.name} skipped: {reason}" for path, reason in written if reason])
 
 
 @app.command()
@@ -799,12 +806,15 @@ def animate(result_dir: Annotated[Path, typer.Argument(help="Folder of a run (et
     error and the command. GIF through Pillow, MP4 through ffmpeg (or imageio-ffmpeg)."""
     from etsmc.animate import AnimateError
     from etsmc.animate import animate as make_animation
+    from etsmc.result import record_outputs
 
     t0 = time.perf_counter()
     res = _load_result(result_dir, stem)
     try:
         info = make_animation(res, out, speed=speed, fps=fps, dpi=dpi,
                               title=f"{result_dir.name}/{stem}, x{speed:g}")
+        if out.parent.resolve() == result_dir.resolve():  # the run's own: a new run replaces it
+            record_outputs(result_dir, [out])
     except AnimateError as exc:
         fail(str(exc))
     except OSError as exc:
@@ -868,6 +878,17 @@ def _probe_output(out: Path) -> None:
 FOLDER_KINDS = {"run": ("result.json", "result.npz"), "montecarlo": ("manifest.json", "runs.csv"),
                 "tune": ("tune.json", "study.db", "trials.csv"), "bench": ("bench.json",)}
 """The files that say which command's results a folder holds (a folder holds one command's)."""
+
+
+def _run_files() -> tuple[str, ...]:
+    """The files ``etsmc run`` and ``etsmc export`` write into a run's folder under fixed names
+    (those a folder of an etsmc without :data:`etsmc.result.OUTPUTS_FILE` may hold)."""
+    from etsmc.export import FORMATS as TABLES
+    from etsmc.plots import EVENT_FIGURES, FORMATS, RUN_FIGURES
+
+    return (*FOLDER_KINDS["run"], "result_events.csv", "metrics.json",
+            *(f"result.{fmt}" for fmt in TABLES),
+            *(f"{stem}.{fmt}" for stem, _, _ in RUN_FIGURES + EVENT_FIGURES for fmt in FORMATS))
 
 
 def _same_kind(out: Path, command: str) -> None:

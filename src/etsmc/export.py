@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from etsmc.result import atomic_path, load_result
+from etsmc.result import atomic_path, load_result, record_outputs
 
 FORMATS = ("csv", "parquet")
 
@@ -109,6 +109,9 @@ def export_results(directory: str | Path, fmt: str = "csv",
             df = pd.read_csv(csv_path)
             target = _target(csv_path.with_suffix(""), directory, out).with_suffix(".parquet")
             written.append(write_frame(df, target, fmt, {"source": csv_path.name}))
+    if out is None:  # beside each run: the run's own exports, which a new run there replaces
+        for folder in {p.parent for p in written}:
+            record_outputs(folder, [p for p in written if p.parent == folder])
     return written
 
 

@@ -11,6 +11,9 @@ run cannot be read), the animations; for a tuning study (``etsmc tune``), the po
 Pareto front with their objectives, the reference points and the scenario file of each exported
 point; and, at the top, the command and the etsmc version that made the folder.
 
+In a run's folder, a file that the run's record (:data:`etsmc.result.OUTPUTS_FILE`) does not
+name is listed apart, under "Files not written by etsmc", never as one of the run's results.
+
 An existing ``README.md`` or ``index.html`` that etsmc did not write (no :data:`MARKER` in its
 first line) is never overwritten.
 """
@@ -26,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from etsmc.layout import plain
-from etsmc.result import ResultError, load_result, write_text_atomic
+from etsmc.result import ResultError, load_result, recorded_outputs, write_text_atomic
 
 MARKER = "<!-- etsmc output index -->"
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
@@ -411,6 +414,11 @@ def scan(directory: Path) -> dict[str, list[Entry]]:
                 entries.append(Entry("animation", p.name, [p], "animation of a run"))
             else:
                 entries.append(Entry("other", p.name, [p], KNOWN.get(p.name, "")))
+        recorded = recorded_outputs(folder)
+        if recorded is not None:  # a run's folder: what its record does not name is not the run's
+            for e in entries:
+                if any(p.relative_to(folder).as_posix() not in recorded for p in e.files):
+                    e.kind = "foreign"
         if (folder / "chunks").is_dir():
             n = sum(1 for _ in (folder / "chunks").iterdir())
             entries.append(Entry("other", "chunks/", [folder / "chunks"],
@@ -422,7 +430,8 @@ def scan(directory: Path) -> dict[str, list[Entry]]:
 
 KINDS = (("figure", "Figures"), ("table", "Tables"), ("metrics", "Metrics"),
          ("diagnostics", "Diagnostics"), ("run", "Saved runs"), ("scenario", "Scenario files"),
-         ("animation", "Animations"), ("other", "Other files"))
+         ("animation", "Animations"), ("other", "Other files"),
+         ("foreign", "Files not written by etsmc (not part of these results)"))
 
 
 def _markdown(directory: Path, groups: dict, header: dict) -> str:

@@ -461,6 +461,71 @@ class atomic_path:
         return False
 
 
+OUTPUTS_FILE = ".etsmc-outputs.json"
+"""The record, in a run's folder, of the files etsmc wrote there for that run: its results and
+figures (``etsmc run``), its exports (``etsmc export``) and animations (``etsmc animate``) of it.
+A new run into the folder removes them (:func:`replace_outputs`), and the output index lists the
+files it does not name apart, as not written by etsmc. A dot file: the index does not list it."""
+OUTPUTS_FORMAT = "etsmc.outputs/1"
+"""The ``format`` key of :data:`OUTPUTS_FILE`."""
+
+
+def recorded_outputs(folder: str | Path) -> set[str] | None:
+    """The files (POSIX paths relative to ``folder``) its :data:`OUTPUTS_FILE` names; ``None``
+    where there is no record, or one etsmc cannot read (a folder of an older etsmc)."""
+    try:
+        data = json.loads((Path(folder) / OUTPUTS_FILE).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("format") != OUTPUTS_FORMAT \
+            or not isinstance(data.get("files"), list):
+        return None
+    return {f for f in data["files"] if isinstance(f, str)}
+
+
+def _inside(folder: Path, path: Path) -> str | None:
+    """``path`` relative to ``folder`` (POSIX), or ``None`` when it is not a file below it."""
+    try:
+        rel = Path(os.path.abspath(path)).relative_to(os.path.abspath(folder))
+    except ValueError:
+        return None
+    return rel.as_posix() if rel.parts and ".." not in rel.parts else None
+
+
+def record_outputs(folder: str | Path, paths, *, new: bool = False) -> None:
+    """Add ``paths`` (those inside ``folder``) to ``folder``'s :data:`OUTPUTS_FILE`, atomically.
+
+    ``new=True`` starts the record with them (a run); otherwise only a folder that already has
+    a record gets them (an export or an animation of the run there)."""
+    folder = Path(folder)
+    old = set() if new else recorded_outputs(folder)
+    if old is None:
+        return
+    names = old | {rel for p in paths if (rel := _inside(folder, Path(p))) is not None}
+    write_json_atomic(folder / OUTPUTS_FILE, {"format": OUTPUTS_FORMAT, "files": sorted(names)})
+
+
+def replace_outputs(folder: str | Path, written, legacy=()) -> list[Path]:
+    """Make the files ``written`` (paths inside ``folder``) the folder's whole run: remove every
+    other file the previous run's record names, or, in a folder without a record (written by an
+    older etsmc), those of ``legacy`` (names relative to ``folder``: the files a run writes under
+    fixed names); then record ``written`` (:func:`record_outputs`). A file etsmc did not write is
+    never removed. Returns the files removed."""
+    folder = Path(folder)
+    keep = {rel for p in written if (rel := _inside(folder, Path(p))) is not None}
+    previous = recorded_outputs(folder)
+    stale = sorted((previous if previous is not None else set(legacy)) - keep)
+    removed = []
+    for rel in stale:
+        path = folder / rel
+        if _inside(folder, path) is None or path.name == OUTPUTS_FILE or not path.is_file():
+            continue  # a record edited by hand cannot point outside the folder
+        path.unlink(missing_ok=True)
+        removed.append(path)
+    record_outputs(folder, written, new=True)
+    return removed
+
+
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` so that readers see either the old or the new file, never half."""
     path = Path(path)
