@@ -378,3 +378,53 @@ high = 0.08
             degraded.append(single.status == "degraded")
     assert any(degraded) and not all(degraded)
     assert all(d == (x < 0.04) for d, (x,) in zip(degraded, inputs, strict=True))
+
+
+def test_resume_names_the_settings_that_differ(tmp_path):
+    sc = short()
+    quiet = {"workers": 1, "progress": False, "log": lambda _: None}
+    run_montecarlo(sc, 6, 1, tmp_path, chunk_size=3, **quiet)
+    for kwargs, text in (({"runs": 6, "seed": 2}, "a different seed (1 there, 2 here)"),
+                         ({"runs": 8, "seed": 1}, "a different number of runs (6 there, 8 here)"),
+                         ({"runs": 6, "seed": 1, "chunk_size": 2},
+                          "a different chunk size (3 there, 2 here)"),
+                         ({"runs": 7, "seed": 0}, "a different number of runs (6 there, 7 here) "
+                                                  "and seed (1 there, 0 here)")):
+        kwargs.setdefault("chunk_size", 3)
+        with pytest.raises(MonteCarloError) as err:
+            run_montecarlo(sc, out=tmp_path, resume=True, **kwargs, **quiet)
+        assert str(err.value) == f"{tmp_path}: --resume with {text} than the study there"
+    other = sc.replace(**{"simulation.duration": 4.0})
+    with pytest.raises(MonteCarloError, match=r"a different scenario than the study there$"):
+        run_montecarlo(other, 6, 1, tmp_path, chunk_size=3, resume=True, **quiet)
+
+
+def test_a_finished_study_is_said_finished_not_to_be_resumed(tmp_path):
+    sc = short()
+    quiet = {"workers": 1, "progress": False, "log": lambda _: None}
+    run_montecarlo(sc, 4, 1, tmp_path, chunk_size=2, **quiet)
+    with pytest.raises(MonteCarloError) as err:
+        run_montecarlo(sc, 4, 1, tmp_path, chunk_size=2, **quiet)
+    assert str(err.value) == (f"{tmp_path}: holds a finished Monte Carlo study (4 runs, seed 1); "
+                              "choose another --out")
+    (tmp_path / "chunks" / "chunk_00001.csv").unlink()  # as if stopped before its last chunk
+    with pytest.raises(MonteCarloError, match="unfinished Monte Carlo study; pass --resume"):
+        run_montecarlo(sc, 4, 1, tmp_path, chunk_size=2, **quiet)
+
+
+def test_resume_of_a_missing_or_empty_folder_says_it_starts_a_new_study(tmp_path):
+    notes = []
+    run_montecarlo(short(), 2, 1, tmp_path / "empty", workers=1, resume=True, progress=False,
+                   log=lambda _: None, note=notes.append)
+    assert notes == [f"{tmp_path / 'empty'}: nothing to resume, starting a new study"]
+    out = tmp_path / "nosuchdir"
+    p = subprocess.run([sys.executable, "-m", "etsmc.cli", "montecarlo", SCENARIO, "--runs", "2",
+                        "--out", str(out), "--resume", "--no-progress", "--workers", "1"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert f"{out}: nothing to resume, starting a new study" in p.stderr.splitlines()
+    assert (out / "runs.csv").exists()
+    p = subprocess.run([sys.executable, "-m", "etsmc.cli", "montecarlo", SCENARIO, "--runs", "2",
+                        "--out", str(out), "--resume", "--no-progress", "--workers", "1"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0 and "nothing to resume" not in p.stderr, p.stderr

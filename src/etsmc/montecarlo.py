@@ -500,13 +500,45 @@ def read_table(path: Path) -> tuple[list[str], np.ndarray]:
     return rows[0], np.array([[float(v) for v in r] for r in rows[1:]]).reshape(-1, len(rows[0]))
 
 
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def _finished(out: Path, manifest: dict) -> bool:
+    """Every chunk of the study described by ``manifest`` (its runs and chunk size) is saved."""
+    try:
+        parts = chunks(int(manifest["runs"]), int(manifest["chunk_size"]))
+    except (KeyError, TypeError, ValueError):
+        return False
+    return all(_chunk_path(out, i).exists() for i in range(len(parts)))
+
+
+MANIFEST_KEYS = (("scenario", "scenario"), ("runs", "number of runs"), ("seed", "seed"),
+                 ("chunk_size", "chunk size"))
+"""The settings of a study's ``manifest.json`` a ``--resume`` must repeat, with their names."""
+
+
+def differs(old: dict, new: dict) -> str:
+    """What of :data:`MANIFEST_KEYS` differs between a study's manifest ``old`` and ``new``:
+    ``a different seed (1 there, 2 here)``, ``a different scenario and number of runs (6 there,
+    8 here)`` (a scenario is too long to show on one line)."""
+    parts = [name if key == "scenario" else f"{name} ({old.get(key)} there, {new.get(key)} here)"
+             for key, name in MANIFEST_KEYS if old.get(key) != new.get(key)]
+    if not parts:  # only the columns: an etsmc that names the varied inputs otherwise
+        return "different varied inputs (columns of runs.csv)"
+    return f"a different {' and '.join(parts)}"
+
+
 def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, workers: int | None = None,
                    scheduler: str | None = None, resume: bool = False, chunk_size: int = 250,
                    progress: bool = True, log: Callable[[str], None] = print,
-                   source: str | None = None) -> dict:
+                   source: str | None = None,
+                   note: Callable[[str], None] | None = None) -> dict:
     """Run (or finish, with ``resume``) a study; write the table, summary and figures.
 
-    ``source`` names the scenario in error messages (its file; default its name). Ctrl-C stops
+    ``source`` names the scenario in error messages (its file; default its name). ``note`` gets
+    the one line saying that ``resume`` found no study in ``out`` and starts one (scripts
+    resume idempotently). Ctrl-C stops
     the study: the chunks written are kept and :class:`MonteCarloInterrupted` says how many runs
     they hold (``resume`` finishes it)."""
     if runs < 1:
@@ -527,13 +559,19 @@ def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, worke
             raise MonteCarloError(f"{mpath}: unreadable study manifest ({exc}); choose another "
                                   "--out") from None
         started = any((out / "chunks").glob("chunk_*.csv")) if (out / "chunks").exists() else False
+        if not resume and _finished(out, old):
+            raise MonteCarloError(f"{out}: holds a finished Monte Carlo study "
+                                  f"({old.get('runs')} runs, seed {old.get('seed')}); choose "
+                                  "another --out")
         if not resume and (started or old != manifest):
-            raise MonteCarloError(f"{out}: holds a Monte Carlo study already; pass --resume to "
-                                  "finish it, or choose another --out")
+            raise MonteCarloError(f"{out}: holds an unfinished Monte Carlo study; pass --resume "
+                                  "to finish it, or choose another --out")
         if old != manifest:
-            raise MonteCarloError(f"{out}: --resume with a different scenario, runs, seed or "
-                                  "chunk size than the study there")
+            raise MonteCarloError(f"{out}: --resume with {differs(old, manifest)} than the "
+                                  "study there")
     else:
+        if resume:
+            (note or _stderr)(f"{out}: nothing to resume, starting a new study")
         try:
             out.mkdir(parents=True, exist_ok=True)
             write_text_atomic(mpath, json.dumps(manifest, indent=2) + "\n")
