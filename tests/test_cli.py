@@ -446,3 +446,20 @@ def test_every_help_lists_quiet_and_verbose_and_they_go_before_the_command_too(t
         p = etsmc(*args)
         assert p.returncode == 2
         assert p.stderr == "etsmc: error: --quiet and --verbose exclude each other\n"
+
+
+def test_export_of_a_missing_folder_says_no_such_folder(tmp_path):
+    p = etsmc("export", str(tmp_path / "nowhere_dir"), "--format", "csv")
+    assert p.returncode == 2
+    assert p.stderr == f"etsmc: error: {tmp_path / 'nowhere_dir'}: no such folder\n"
+
+
+def test_bench_help_names_every_tier_of_the_shipped_suite():
+    from etsmc.bench import load_suite
+
+    p = etsmc("bench", "--help")
+    assert p.returncode == 0, p.stderr
+    text = " ".join(p.stdout.replace("│", " ").split())
+    tiers = list(load_suite("v1").tiers)
+    assert "mujoco" in tiers
+    assert f"Tier of the suite: {', '.join(tiers[:-1])} or {tiers[-1]}" in text, text

@@ -1,6 +1,7 @@
 """Results as tables: Result.to_dataframe, CSV and Parquet with units, CSV tables' twins."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -64,8 +65,11 @@ def test_export_errors(tmp_path):
         export_results(tmp_path, "csv")
     with pytest.raises(ExportError, match="allowed: csv, parquet"):
         export_results(tmp_path, "xlsx")
-    with pytest.raises(ExportError, match="not a directory"):
+    with pytest.raises(ExportError, match=f"^{re.escape(str(tmp_path / 'missing'))}: no such folder$"):
         export_results(tmp_path / "missing", "csv")
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(ExportError, match=r"a_file: not a directory$"):
+        export_results(tmp_path / "a_file", "csv")
 
 
 def test_the_sidecar_carries_its_format_and_the_loader_checks_it(tmp_path):

@@ -691,3 +691,26 @@ def test_an_older_metric_name_warns_where_users_see_it():
         spec = parse_tune({"param": [{"key": "trigger.delta", "low": 0.01, "high": 0.1}],
                            "objective": [{"metric": "events"}]}, "test")
     assert spec.objective[0].metric == "transmissions"
+
+
+def test_resume_with_fewer_trials_than_the_study_holds_says_the_true_count(tmp_path):
+    """A study of 6 finished trials resumed with --trials 2: the line says 6 and that nothing
+    runs (it said "2 trial(s) already finished, 0 to go"), and the outcome counts the 6."""
+    path, out = _write(tmp_path), tmp_path / "study"
+    run_tune(str(path), 6, out, **QUIET)
+    said = []
+    res = run_tune(str(path), 2, out, resume=True, **{**QUIET, "log": said.append})
+    assert said == ["resuming: the study holds 6 finished trial(s), more than the 2 asked "
+                    "(--trials): nothing to run"]
+    assert res["complete"] == 6 == len(_complete(out / "study.db"))
+
+
+def test_resume_of_a_missing_folder_says_it_starts_a_new_study(tmp_path):
+    out = tmp_path / "nosuchdir"
+    r = _cli("tune", str(_write(tmp_path)), "--trials", "1", "--out", str(out), "--resume",
+             "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert f"{out}: nothing to resume, starting a new study" in r.stderr.splitlines()
+    notes = []
+    run_tune(str(_write(tmp_path)), 1, out, resume=True, note=notes.append, **QUIET)
+    assert notes == []  # a study to resume now

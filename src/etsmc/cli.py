@@ -180,6 +180,13 @@ _out = Output()
 """The current command's :class:`Output` (a new one per command line)."""
 
 
+def note(message: str) -> None:
+    """A line on standard error said now (not a warning: nothing is wrong), except under
+    ``--quiet``."""
+    if _out.level > QUIET:
+        typer.echo(message, err=True)
+
+
 def _compiling() -> None:
     """The line before a cold compile of the engine (issue 19), except under ``--quiet``."""
     if _out.level > QUIET:
@@ -501,7 +508,7 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
         summary = run_montecarlo(sc, runs, seed, out, workers=workers, scheduler=scheduler,
                                  resume=resume, chunk_size=chunk_size,
                                  progress=progress and _out.level > QUIET, log=info,
-                                 source=scenario)
+                                 source=scenario, note=note)
     except MonteCarloInterrupted as exc:
         fail(str(exc), EXIT_INTERRUPTED)
     except MonteCarloError as exc:
@@ -520,8 +527,8 @@ def montecarlo(scenario: Annotated[str, typer.Argument(help="Scenario with a [mo
 
 
 @app.command()
-def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite: quick or "
-                                             "full.")] = "quick",
+def bench(suite: Annotated[str, typer.Option("--suite", help="Tier of the suite: quick, full "
+                                             "or mujoco (needs the mujoco extra).")] = "quick",
           controller: Annotated[list[str] | None, typer.Option(
               "--controller", "-c", help="An entry of the suite, a registered controller kind "
               "(a plug-in's too), module:Class (a controller component) or module:callable (a "
@@ -718,7 +725,7 @@ def tune(scenario: Annotated[str | None, typer.Argument(
         t0 = time.perf_counter()
         res = run_tune(scenario, trials, out, resume=resume, workers=workers, storage=storage,
                        scheduler=scheduler, log=info, warn=warn,
-                       progress=progress and _out.level > QUIET)
+                       progress=progress and _out.level > QUIET, note=note)
     except TuneError as exc:
         fail(str(exc))
     except OSError as exc:

@@ -85,6 +85,8 @@ def export_results(directory: str | Path, fmt: str = "csv",
     if fmt not in FORMATS:
         raise ExportError(f"format {fmt!r} not supported; allowed: {', '.join(FORMATS)}")
     directory = Path(directory)
+    if not directory.exists():
+        raise ExportError(f"{directory}: no such folder")
     if not directory.is_dir():
         raise ExportError(f"{directory}: not a directory")
     _pandas()

@@ -47,13 +47,18 @@ def _warn(message: str) -> None:
     print(f"warning: {message}", file=sys.stderr)
 
 
+def _note(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
 def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = False,
              workers: int = 1, storage: str | None = None, scheduler: str | None = None,
              log: Callable[[str], None] = print, warn: Callable[[str], None] = _warn,
-             progress: bool = True) -> dict:
+             progress: bool = True, note: Callable[[str], None] | None = None) -> dict:
     """Run a tuning study of ``scenario`` into ``out`` (or resume it, or join the processes
     running it in the same storage); return its outcome (``front``, ``feasible``, ``closest``,
-    ``files``). Raises :class:`TuneError` on bad input, before any trial runs."""
+    ``files``). ``note`` gets the one line saying that ``resume`` found no study to continue and
+    starts one (default: standard error). Raises :class:`TuneError` on bad input, before any trial runs."""
     require_optuna()
     from etsmc.result import write_text_atomic
     from etsmc.tuning.invariant import check_invariants
@@ -95,6 +100,9 @@ def run_tune(scenario: str, trials: int | None, out: Path, *, resume: bool = Fal
     if old is None and not resume and not study.empty():
         raise TuneError(f"{where}: holds trials of this study already; pass --resume to "
                         "continue or join it")
+    if old is None and resume and study.empty():  # scripts resume idempotently: say it
+        (note or _note)(f"{out if storage is None else where}: nothing to resume, starting a "
+                        "new study")
     if old is None:
         manifest = {"scenario": ts.source, "text": ts.text, "storage": url, "study": study.name,
                     "fingerprint": fp}

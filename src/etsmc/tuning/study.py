@@ -194,8 +194,13 @@ def optimize(ts: TuneScenario, study: TuneStudy, trials: int, *, workers: int = 
         again = _interrupted(view, wanted)
         if again:
             log(f"resuming: {again} trial(s) interrupted by a stop are run again")
-        if done:
-            log(f"resuming: {done} trial(s) already finished, {max(trials - done, 0)} to go")
+        held = sum(t.state.name == "COMPLETE" for t in view.reported())  # the whole study's
+        if done >= trials and held > trials:
+            log(f"resuming: the study holds {held} finished trial(s), more than the {trials} "
+                "asked (--trials): nothing to run")
+        elif done:
+            log(f"resuming: {done} trial(s) already finished, {trials - done} to go"
+                + (f" ({held} finished in the study)" if held > done else ""))
         bar = tqdm(total=trials, initial=min(done, trials), unit="trial", disable=not progress,
                    leave=False, dynamic_ncols=True)
         pool = executor(workers, scheduler, spec.population)
