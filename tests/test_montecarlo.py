@@ -428,3 +428,22 @@ def test_resume_of_a_missing_or_empty_folder_says_it_starts_a_new_study(tmp_path
                         "--out", str(out), "--resume", "--no-progress", "--workers", "1"],
                        capture_output=True, text=True)
     assert p.returncode == 0 and "nothing to resume" not in p.stderr, p.stderr
+
+
+def test_a_dead_worker_is_one_line_for_every_caller_of_the_process_pool():
+    """A worker that dies (here: exits at once) is a MonteCarloError naming it, raised by the
+    shared pool itself, so the benchmark's pool says it as the Monte Carlo study's does."""
+    from etsmc.montecarlo import MonteCarloError, in_processes
+
+    with pytest.raises(MonteCarloError, match="a worker process died"):
+        list(in_processes([(0, os._exit, (1,))], 1, int, ()))
+
+
+def test_a_manifest_that_is_not_an_object_is_refused_in_one_line(tmp_path):
+    from etsmc.montecarlo import MonteCarloError, run_montecarlo
+
+    (tmp_path / "manifest.json").write_text("[]")
+    sc = load_scenario("mc_exp1_robustness").replace(**{"simulation.duration": 1.0,
+                                                        "metrics.steady_start": 0.5})
+    with pytest.raises(MonteCarloError, match="not a JSON object"):
+        run_montecarlo(sc, runs=2, seed=0, out=tmp_path, resume=True, progress=False)

@@ -558,6 +558,9 @@ def run_montecarlo(scenario: Scenario, runs: int, seed: int, out: Path, *, worke
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise MonteCarloError(f"{mpath}: unreadable study manifest ({exc}); choose another "
                                   "--out") from None
+        if not isinstance(old, dict):
+            raise MonteCarloError(f"{mpath}: unreadable study manifest (not a JSON object); "
+                                  "choose another --out")
         started = any((out / "chunks").glob("chunk_*.csv")) if (out / "chunks").exists() else False
         if not resume and _finished(out, old):
             raise MonteCarloError(f"{out}: holds a finished Monte Carlo study "
@@ -639,12 +642,8 @@ def _execute(todo, scenario_json, seed, workers, scheduler):
     # Compile the batch kernel once here (a one-run chunk, discarded): numba's on-disk cache
     # then gives it to every worker without compiling again.
     run_chunk(scenario_json, todo[0][1], todo[0][1] + 1, seed)
-    try:
-        yield from in_processes([(i, run_chunk, (scenario_json, a, b, seed)) for i, a, b in todo],
-                                workers, _worker_init, (os.getpid(),))
-    except BrokenProcessPool as exc:
-        raise MonteCarloError(f"a worker process died ({exc}); the chunks written are kept: "
-                              "rerun with --resume") from None
+    yield from in_processes([(i, run_chunk, (scenario_json, a, b, seed)) for i, a, b in todo],
+                            workers, _worker_init, (os.getpid(),))
 
 
 def in_processes(calls, workers: int, initializer, initargs: tuple):
@@ -652,7 +651,8 @@ def in_processes(calls, workers: int, initializer, initargs: tuple):
     by :data:`START_METHOD`, each running ``initializer(*initargs)`` first) and yield
     ``(tag, result)`` as each completes. On an error or an interruption (Ctrl-C) the calls not
     started are cancelled and the workers stopped; the results already yielded are the
-    caller's to keep."""
+    caller's to keep. A worker that dies (killed, out of memory, a crash in an extension) is a
+    one-line :class:`MonteCarloError`."""
     before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(
         START_METHOD), initializer=initializer, initargs=initargs)
@@ -660,7 +660,12 @@ def in_processes(calls, workers: int, initializer, initargs: tuple):
     try:
         futures = {pool.submit(fn, *args): tag for tag, fn, args in calls}
         for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+            try:
+                result = fut.result()
+            except BrokenProcessPool as exc:
+                raise MonteCarloError(f"a worker process died ({exc}); the results written are "
+                                      "kept: rerun with --resume") from None
+            yield futures[fut], result
         finished = True
     finally:
         if finished:

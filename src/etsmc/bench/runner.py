@@ -169,7 +169,11 @@ def check_plants(suite: Suite, tier: str, entries: dict[str, Entry]) -> None:
         if plant in seen:
             continue
         seen.add(plant)
-        _, sc = task.scenario(name, entry)
+        try:
+            _, sc = task.scenario(name, entry)
+        except BenchError:  # this task's own refusal: score() records it, the others run
+            seen.discard(plant)
+            continue
         if not getattr(sc.plant, "stepped", False):
             continue
         try:
@@ -306,9 +310,12 @@ def _scored(todo: list, workers: int, imported: list[str], scheduler: str | None
     import os
 
     calls = [(None, _score_pair, pair) for pair in todo]
-    for _, record in montecarlo.in_processes(calls, min(workers, len(todo)), _worker_start,
-                                             (os.getpid(), imported)):
-        yield record
+    try:
+        for _, record in montecarlo.in_processes(calls, min(workers, len(todo)), _worker_start,
+                                                 (os.getpid(), imported)):
+            yield record
+    except montecarlo.MonteCarloError as exc:  # a worker died: one line, the results kept
+        raise BenchError(str(exc)) from None
 
 
 def run(suite: Suite, tier: str, entries: dict[str, Entry], out: Path, *,
