@@ -518,10 +518,11 @@ def _number(x: Any) -> bool:
 
 
 def _validated(data: Any, source: str, base_dir: str | None = None) -> Scenario:
-    if isinstance(data, Mapping):  # an older key's warning names the file
+    if isinstance(data, Mapping):  # an older key's warning names the file; translated once here
         data = _current_names(data, source)
     try:
-        return Scenario.model_validate(data, context={"base_dir": base_dir} if base_dir else None)
+        return Scenario.model_validate_json(_json_text(data), context={"base_dir": base_dir}
+                                            if base_dir else None)
     except ValidationError as exc:
         raise ScenarioError(f"{source}: {format_validation_error(exc)}") from None
 
@@ -653,7 +654,10 @@ def parse_section(name: str, value: Any, source: str = "<string>") -> Any:
     table = isinstance(value, Mapping)
     try:
         if table:
-            value = _current_table(name, value, source)
+            try:
+                value = _current_table(name, value, source)
+            except ScenarioError as exc:
+                raise ScenarioError(f"{source}: {exc}") from None
             return adapter.validate_json(_json_text(dict(value)), strict=True)
         return adapter.validate_python(value, strict=True)
     except ValidationError as exc:
@@ -710,7 +714,7 @@ def _renames(section: str, table: Any) -> Mapping[str, str | tuple[str, ...]]:
         getattr(table, "kind", None)
     if not isinstance(kind, str):  # validation names a kind of the wrong type
         return {}
-    cls = _section_kinds()[section].get(kind)
+    cls = components.kinds(section).get(kind)
     return getattr(cls, "renamed", {}) if cls is not None else {}
 
 
